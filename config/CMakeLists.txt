@@ -1,0 +1,6 @@
+add_library(wallsync_config
+  config_loader.cpp
+  wall_geometry.cpp
+)
+target_include_directories(wallsync_config PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(wallsync_config PUBLIC glm::glm PRIVATE tomlplusplus::tomlplusplus)

@@ -1,0 +1,24 @@
+// Loads and validates a cluster config file (TOML) into an immutable Config.
+//
+// Every failure is one Error whose `where` names file, line and column of the
+// offending key or value, and whose message reads "<what is wrong>, expected
+// <what>". Unknown keys get a "did you mean" suggestion. Never throws, never
+// aborts on any input bytes.
+// Thread safety: reentrant.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+#include "config/config.h"
+#include "config/result.h"
+
+namespace wallsync::config {
+
+// Reads `path` and validates it.
+Result<Config> load_config(const std::string& path);
+
+// Validates TOML text as if it had been read from `source_name`.
+Result<Config> parse_config(std::string_view text, const std::string& source_name);
+
+}  // namespace wallsync::config
