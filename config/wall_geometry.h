@@ -38,6 +38,17 @@ struct TileView {
   glm::dvec3 eye_m{0.0};
 };
 
+// Grid walls: fills wall.tiles (names "r{row}c{col}", corners, canvas
+// positions, row-major, row 0 at the top) and the canvas size from the grid
+// fields and the per-tile resolution. Bezel gaps appear on the canvas at the
+// tiles' pixel density, rounded to whole pixels. Requires: wall.is_grid and
+// validated (positive) sizes. Called by the loader.
+void layout_grid(WallConfig& wall, const DisplayConfig& display);
+
+// Explicit-corner walls: sets the canvas size to enclose every tile's pixel
+// rectangle (tiles keep the canvas positions the config gave). Called by the loader.
+void layout_canvas(WallConfig& wall, const DisplayConfig& display);
+
 // The eye position for `eye`, offset by half the eye separation along viewer.right.
 glm::dvec3 eye_position(const Config& config, Eye eye);
 
