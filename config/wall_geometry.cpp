@@ -1,0 +1,1 @@
+#include "config/wall_geometry.h"

@@ -1,0 +1,18 @@
+# The master library: report writing, and (later) the TCP server and launcher.
+set(MASTER_SOURCES
+)
+# The `wallsync` executable: one file per subcommand.
+set(MASTER_CLI_SOURCES
+  main.cpp
+)
+if(MASTER_SOURCES)
+  add_library(wallsync_master ${MASTER_SOURCES})
+  target_include_directories(wallsync_master PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(wallsync_master PUBLIC wallsync_config)
+endif()
+add_executable(wallsync ${MASTER_CLI_SOURCES})
+target_include_directories(wallsync PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(wallsync PRIVATE wallsync_config CLI11::CLI11)
+if(TARGET wallsync_master)
+  target_link_libraries(wallsync PRIVATE wallsync_master)
+endif()

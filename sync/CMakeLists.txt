@@ -1,0 +1,12 @@
+# Clocks, retrace, clock sync, genlock.
+set(SYNC_CLOCK_SOURCES
+)
+# Wire protocol, swap barrier, frame statistics.
+set(SYNC_WIRE_SOURCES
+)
+# Master/node frame state machines and the deterministic simulator (sim/).
+set(SYNC_CORE_SOURCES
+)
+add_library(wallsync_sync ${SYNC_CLOCK_SOURCES} ${SYNC_WIRE_SOURCES} ${SYNC_CORE_SOURCES})
+target_include_directories(wallsync_sync PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(wallsync_sync PUBLIC wallsync_config)
