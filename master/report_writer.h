@@ -1,0 +1,145 @@
+// A run's report files, written from records (DESIGN.md, "Report contract").
+//
+// ReportWriter::open creates the output folder and the files frames.csv,
+// cluster.csv, timing.csv (exactly the contract's columns) and events.csv
+// (frame,node,kind,detail), each with its header line, replacing old ones.
+// append_* adds a row to a memory buffer and feeds the run's statistics;
+// flush() writes the buffers out (the owner calls it at least once a second,
+// so a crash loses at most the unflushed rows). write_summary() writes
+// summary.json (schema "wallsync.summary/1"). Nodes are named in the files by
+// their config name (node_names[NodeId]).
+// Number formatting is fixed and locale-independent (std::to_chars): `ms_`
+// columns with 4 decimals, `_us` with 3, t_s with 3; a NaN metric ("does not
+// apply") is an empty cell. Identical records give byte-identical files.
+// RunStats and the functions below are pure: a summary is a function of the
+// records alone, so the simulator, the master and the tests share them.
+// Thread safety: none; one owner (the master's event loop).
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "config/result.h"
+#include "sync/frame_record.h"
+#include "sync/percentiles.h"
+
+namespace wallsync::master {
+
+// Per-node totals and distributions of the per-frame metrics of frames.csv.
+struct NodeSummary {
+  std::string name;
+  std::string status = "ok";  // "ok", "dropped", "crashed", "stopped", ... (latest word)
+  std::uint64_t frames_presented = 0;
+  std::int64_t missed_retraces = 0;
+  sync::StatsSummary ms_render, ms_gpu, ms_barrier_wait, ms_vsync_wait, ms_between_presents,
+      ms_until_displayed, wake_error_us;
+};
+
+struct ClusterSummary {
+  std::uint64_t frames = 0;
+  sync::StatsSummary swap_skew_us, barrier_latency_us;
+  std::uint64_t split_swaps = 0;
+  std::vector<sync::Event> events;
+};
+
+struct RunSummary {
+  std::vector<NodeSummary> nodes;  // in NodeId order
+  ClusterSummary cluster;
+};
+
+// Accumulates records into a RunSummary with bounded memory (events are kept).
+class RunStats {
+ public:
+  explicit RunStats(std::vector<std::string> node_names);
+
+  // Requires (all): record.node < number of node names.
+  void add(const sync::NodeFrameRecord& record);
+  void add(const sync::ClusterFrameRecord& record);
+  void add(const sync::Event& event);
+  void set_status(config::NodeId node, std::string status);
+
+  const std::vector<std::string>& node_names() const { return names_; }
+  RunSummary summary() const;
+
+ private:
+  struct NodeStats {
+    std::string status = "ok";
+    std::uint64_t frames_presented = 0;
+    std::int64_t missed_retraces = 0;
+    sync::StreamingStats ms_render, ms_gpu, ms_barrier_wait, ms_vsync_wait, ms_between_presents,
+        ms_until_displayed, wake_error_us;
+  };
+  std::vector<std::string> names_;
+  std::vector<NodeStats> nodes_;
+  std::uint64_t frames_ = 0;
+  std::uint64_t split_swaps_ = 0;
+  sync::StreamingStats swap_skew_us_, barrier_latency_us_;
+  std::vector<sync::Event> events_;
+};
+
+// The header line and one row of each CSV file (no trailing newline in rows' text
+// but a '\n' at the end of each returned string).
+std::string frames_csv_header();
+std::string cluster_csv_header();
+std::string timing_csv_header();
+std::string events_csv_header();
+std::string frames_csv_row(const sync::NodeFrameRecord& r, const std::vector<std::string>& names);
+std::string cluster_csv_row(const sync::ClusterFrameRecord& r,
+                            const std::vector<std::string>& names);
+std::string timing_csv_row(const sync::TimingRecord& r, const std::vector<std::string>& names);
+std::string events_csv_row(const sync::Event& e, const std::vector<std::string>& names);
+
+// summary.json text (2-space indented, ends with '\n').
+std::string summary_json(const RunSummary& summary);
+// The end-of-run terminal table: per node frames presented, missed retraces,
+// p50/p99 of frame interval, barrier wait and vsync wait; cluster swap skew
+// p50/p99/max, split swaps, barrier latency, events.
+std::string format_summary_table(const RunSummary& summary);
+
+class ReportWriter {
+ public:
+  // Errors (kIo) name the path that could not be created or opened.
+  static Result<ReportWriter> open(const std::filesystem::path& out_dir,
+                                   std::vector<std::string> node_names);
+
+  ReportWriter(ReportWriter&&) noexcept = default;
+  ReportWriter& operator=(ReportWriter&&) noexcept = default;
+  ~ReportWriter();  // flushes
+
+  void append(const sync::NodeFrameRecord& record);
+  void append(const sync::ClusterFrameRecord& record);
+  void append(const sync::TimingRecord& record);
+  void append(const sync::Event& event);
+  void set_status(config::NodeId node, std::string status) { stats_.set_status(node, std::move(status)); }
+
+  // Writes buffered rows to the files; an error names the file.
+  Status flush();
+  // Flushes, then writes summary.json (replacing it) from everything appended.
+  Status write_summary();
+
+  const RunStats& stats() const { return stats_; }
+  const std::filesystem::path& out_dir() const { return out_dir_; }
+
+ private:
+  struct FileCloser {
+    void operator()(std::FILE* f) const { if (f) std::fclose(f); }
+  };
+  struct File {
+    std::filesystem::path path;
+    std::unique_ptr<std::FILE, FileCloser> handle;
+    std::string pending;
+  };
+  ReportWriter(std::filesystem::path out_dir, std::vector<std::string> node_names);
+  static Status flush_file(File& file);
+
+  std::filesystem::path out_dir_;
+  RunStats stats_;
+  File frames_, cluster_, timing_, events_;
+};
+
+}  // namespace wallsync::master
