@@ -1,0 +1,135 @@
+// MasterCore: the master's frame state machine, sans-IO.
+//
+// It owns the membership, the swap barrier, frame numbering, swap-target
+// scheduling and the turning of node statistics into report records. The
+// caller (the Asio master in master/, or sim::Simulator) feeds it events with
+// the master's time `now` and carries out the returned MasterOutput: send each
+// message, close the listed connections, write the records, and call
+// on_tick() again no later than `wake_at`. Calling on_tick early is harmless.
+//
+// The frame (DESIGN.md): FrameStart f goes to every barrier member; each
+// answers Ready f (carrying its records of f-1); when the barrier releases,
+// Swap{f, target, release} goes to the arrived nodes and FrameStart f+1 right
+// after it. target = the first house retrace at or after
+// release + max one-way latency estimate over the members + swap_margin_us.
+// The one-way estimate of a node is its reported clock error bound (which
+// bounds half the round trip it measured), clamped to [kMinLatency, kMaxLatency],
+// kDefaultLatency until it reports.
+// With swaplock off there is no barrier: each node gets FrameStart f+1 as soon
+// as its Ready f arrives and presents without a Swap; the run records the
+// event "swaplock_off" and cluster records show what the nodes did.
+//
+// Join: the transport checks Hello with check_hello() (answer Refuse with the
+// error's message on failure), runs the challenge-response itself, and then
+// calls on_joined(), which answers Welcome. The node syncs its clock (and
+// genlock); the GenlockReport in which it says LOCKED (or any report when
+// genlock is off) admits it to the barrier at the next frame boundary
+// (event "rejoined" for a node that was in the wall before). Frames start once
+// every configured node is admitted, or start_timeout after the first join
+// with the nodes admitted so far.
+// Disconnect: removed from the barrier at once (event "dropped", status
+// "disconnected"). Barrier timeout: the late policy (events "late",
+// "dropped", "stopped"). A dropped node that is still connected and sends a
+// late Ready gets that frame's Swap (it presents late) and is admitted again at
+// the next frame boundary.
+// End: after frame_limit frames, or run_duration after the first frame, one
+// more FrameStart drains the last records (its Ready is answered with Quit,
+// not Swap); finish() ends at once. The last MasterOutput has finished = true.
+// Records of a frame are complete when every node it was released to has sent
+// them (or left); cluster records come out in frame order.
+// Thread safety: none; one owner. Deterministic: no clocks, no randomness, no
+// unordered iteration.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "config/config.h"
+#include "config/result.h"
+#include "sync/frame_record.h"
+#include "sync/house_sync.h"
+#include "sync/protocol.h"
+#include "sync/time.h"
+
+namespace wallsync::sync {
+
+struct MasterOptions {
+  TimePoint run_start{};                        // master time of run time 0 and house retrace 0
+  std::optional<std::int64_t> frame_limit;      // frames to present (>= 1)
+  std::optional<Duration> run_duration;         // or: run time after the first frame
+  Duration start_timeout = std::chrono::seconds(10);
+  // Maps a node's local time to true time (its known simulated clock). When
+  // set, timing records state the real clock-offset and genlock errors; when
+  // empty they are NaN.
+  std::function<TimePoint(config::NodeId, TimePoint t_local)> local_to_true;
+};
+
+enum class MasterNodeState {
+  kAbsent,    // not connected
+  kJoining,   // connected, Welcome sent, not yet in the barrier
+  kAdmitted,  // enters the barrier at the next frame boundary
+  kActive,    // in the wall: gets FrameStart, counted in the barrier
+  kDropped,   // connected but removed by the late policy
+};
+
+struct Outgoing {
+  config::NodeId to;
+  Message message;
+};
+
+struct MasterOutput {
+  std::vector<Outgoing> send;             // in order
+  std::vector<config::NodeId> disconnect; // close after sending (Refuse/Quit already queued)
+  std::vector<NodeFrameRecord> frames;    // frames.csv rows, arrival order
+  std::vector<ClusterFrameRecord> cluster;// cluster.csv rows, frame order
+  std::vector<TimingRecord> timing;       // timing.csv rows
+  std::vector<Event> events;
+  std::vector<std::pair<config::NodeId, std::string>> status;  // summary status changes
+  std::optional<TimePoint> wake_at;       // master time; empty: only events wake it
+  bool finished = false;                  // the run is over; nothing more will be sent
+};
+
+class MasterCore {
+ public:
+  static constexpr Duration kDefaultLatency = std::chrono::milliseconds(1);
+  static constexpr Duration kMinLatency = std::chrono::microseconds(20);
+  static constexpr Duration kMaxLatency = std::chrono::milliseconds(20);
+
+  MasterCore(const config::Config& config, MasterOptions options);
+  ~MasterCore();
+  MasterCore(MasterCore&&) noexcept;
+  MasterCore& operator=(MasterCore&&) noexcept;
+
+  // Cluster, version, node name, tiles and "already connected" checks.
+  // Error code kRefused; the message is the Refuse reason.
+  Result<config::NodeId> check_hello(const msg::Hello& hello) const;
+  // Requires: check_hello() accepted this node and it is kAbsent.
+  MasterOutput on_joined(config::NodeId node, TimePoint now);
+  // Ready, TimeRequest, GenlockReport, Quit; anything else from a node is ignored.
+  MasterOutput on_message(config::NodeId from, const Message& message, TimePoint now);
+  MasterOutput on_disconnected(config::NodeId node, TimePoint now);
+  MasterOutput on_tick(TimePoint now);
+  // Ends the run now: Quit to every connected node, pending records out.
+  MasterOutput finish(TimePoint now, const std::string& reason);
+
+  const HouseSync& house() const;
+  MasterNodeState node_state(config::NodeId node) const;
+  bool started() const;
+  bool finished() const;
+  std::int64_t frames_released() const;  // Swaps sent, counted per frame
+  FrameNumber open_frame() const;        // the frame being collected
+  std::size_t node_count() const;
+  // The node's current one-way latency estimate used for swap targets.
+  Duration latency_estimate(config::NodeId node) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace wallsync::sync

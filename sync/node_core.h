@@ -1,0 +1,129 @@
+// NodeCore: a render node's frame state machine, sans-IO.
+//
+// It owns the node's clock sync (to master time), its display (a RetraceClock
+// on the node's local timeline, from the node's config: refresh, display
+// drift, phase) and the genlock servo that steers that display onto the
+// master's house sync, and it produces the node's NodeFrameRecords. The caller
+// (the Asio node process in node/, or sim::Simulator) feeds it events with the
+// node's local time and carries out the returned NodeOutput:
+//   send       the messages, in order (the transport sends Hello itself, from
+//              hello(), and answers Challenge with Auth itself: HMAC is not here);
+//   render     start drawing that frame into the back buffer now; call
+//              on_rendered() when done;
+//   present    wait until `at_local` (absolute deadline), swap, then call
+//              on_presented() with the time it actually woke;
+//   wake_at    call on_wake() no later than this local time (early is harmless);
+//   quit       the master ended the connection (Quit or Refuse): exit with it.
+// At most one render and one present are outstanding; the core never asks to
+// render a frame before the previous one is presented (the back buffer is
+// busy until the swap).
+//
+// Frame flow: FrameStart f (queued if f-1 is not yet presented) → render →
+// Ready f with every record not yet sent → Swap f → present on the local
+// retrace for Swap.target_retrace → record. With genlock on, that retrace is
+// the local retrace nearest clock_sync.to_local(house time of the target);
+// with genlock off, the first one at or after it. With swaplock off the core
+// presents on the first retrace after rendering without waiting for Swap.
+// A present that wakes more than kLatchWindow after its retrace slips to the
+// next retrace at or after the wake (missed_retraces counts the slip).
+// Side flow: TimeRequest every clock_sync_interval_ms; after each TimeResponse
+// the genlock servo measures the phase of the local retrace nearest now against
+// the house sync and steps or slews the display; a GenlockReport goes out about
+// once a second and at once when the servo first reports LOCKED (the master
+// admits the node to the barrier on it).
+// Record times: t_present_true_ns and t_swap_received_true_ns use
+// NodeOptions::local_to_true when given (the node's known simulated clock),
+// else the clock-sync estimate of master time.
+// Thread safety: none; one owner. Deterministic.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "config/config.h"
+#include "sync/frame_record.h"
+#include "sync/house_sync.h"
+#include "sync/protocol.h"
+#include "sync/time.h"
+
+namespace wallsync::sync {
+
+class RetraceClock;
+class ClockSync;
+
+struct NodeOptions {
+  std::function<TimePoint(TimePoint t_local)> local_to_true;  // optional
+  Duration report_interval = std::chrono::seconds(1);
+};
+
+struct RenderRequest {
+  FrameNumber frame;
+  std::int64_t scene_time_ns = 0;
+  std::array<double, 3> head_offset_m{};
+};
+
+struct PresentRequest {
+  FrameNumber frame;
+  std::int64_t local_retrace = 0;  // index on the node's RetraceClock
+  TimePoint at_local{};            // that retrace's local time
+};
+
+struct NodeOutput {
+  std::vector<Message> send;
+  std::optional<RenderRequest> render;
+  std::optional<PresentRequest> present;
+  std::optional<TimePoint> wake_at;  // local time
+  std::optional<std::string> quit;   // reason
+};
+
+enum class NodePhase {
+  kConnecting,  // Hello sent, no Welcome yet
+  kSyncing,     // joined; clock sync / genlock converging
+  kRunning,     // reported ready; takes part in frames when the master sends them
+  kQuit,
+};
+
+class NodeCore {
+ public:
+  static constexpr Duration kLatchWindow = std::chrono::microseconds(500);
+
+  // Requires: self indexes config.nodes.
+  NodeCore(const config::Config& config, config::NodeId self, NodeOptions options = {});
+  ~NodeCore();
+  NodeCore(NodeCore&&) noexcept;
+  NodeCore& operator=(NodeCore&&) noexcept;
+
+  // The first message of a connection.
+  msg::Hello hello() const;
+  // Welcome, Refuse, FrameStart, Swap, TimeResponse, Quit; others are ignored.
+  NodeOutput on_message(const Message& message, TimePoint now_local);
+  NodeOutput on_wake(TimePoint now_local);
+  // Requires: frame is the one of the last RenderRequest. ms_gpu: GPU time, 0 for none.
+  NodeOutput on_rendered(FrameNumber frame, TimePoint now_local, double ms_gpu);
+  // Requires: frame is the one of the last PresentRequest. woke_local: when the
+  // caller actually woke to swap (its wake-up error is recorded).
+  NodeOutput on_presented(FrameNumber frame, TimePoint woke_local);
+
+  NodePhase phase() const;
+  config::NodeId id() const;
+  const std::string& name() const;
+  // The servo state as GenlockReport carries it: 0 unlocked, 1 locking, 2 locked.
+  std::uint8_t genlock_state() const;
+  const RetraceClock& display() const;
+  const ClockSync& clock_sync() const;
+  const HouseSync& house() const;  // valid after Welcome
+  std::int64_t frames_presented() const;
+  // Local display retrace time nearest t_local (for tests and the simulator).
+  TimePoint nearest_retrace(TimePoint t_local) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace wallsync::sync
