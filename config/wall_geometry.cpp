@@ -245,8 +245,11 @@ PixelRect tile_pixel_rect(const Config& config, TileId tile) {
 }
 
 TileView tile_view(const Config& config, TileId tile, Eye eye) {
+  return tile_view(config, tile, eye_position(config, eye));
+}
+
+TileView tile_view(const Config& config, TileId tile, const glm::dvec3& eye_m) {
   const TileConfig& t = config.tile(tile);
-  const dvec3 eye_m = eye_position(config, eye);
   if (!config.wall.is_grid)
     return kooima_view(t.pa, t.pb, t.pc, eye_m, config.viewer.near_m, config.viewer.far_m);
   const Lattice g = make_lattice(config.wall, config.display);
@@ -257,19 +260,22 @@ TileView tile_view(const Config& config, TileId tile, Eye eye) {
 }
 
 TileView full_wall_view(const Config& config, Eye eye) {
+  return full_wall_view(config, eye_position(config, eye));
+}
+
+TileView full_wall_view(const Config& config, const glm::dvec3& eye_m) {
   require(config.wall.is_grid, "full_wall_view on an explicit-corner wall");
   const Lattice g = make_lattice(config.wall, config.display);
   const Corners c = lattice_corners(g, 0.0, 0.0, static_cast<double>(config.wall.canvas_width_px),
                                     static_cast<double>(config.wall.canvas_height_px));
-  return kooima_view(c.pa, c.pb, c.pc, eye_position(config, eye), config.viewer.near_m,
-                     config.viewer.far_m);
+  return kooima_view(c.pa, c.pb, c.pc, eye_m, config.viewer.near_m, config.viewer.far_m);
 }
 
 Status validate_views(const Config& config) {
   const bool stereo = config.display.stereo == StereoMode::kQuad;
   const Eye eyes[] = {Eye::kCenter, Eye::kLeft, Eye::kRight};
   const char* eye_names[] = {"the eye", "the left eye", "the right eye"};
-  const Lattice g = make_lattice(config.wall, config.display);
+  const Lattice g = config.wall.is_grid ? make_lattice(config.wall, config.display) : Lattice{};
   for (const TileConfig& t : config.wall.tiles) {
     Corners c{t.pa, t.pb, t.pc};
     if (config.wall.is_grid)

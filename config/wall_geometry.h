@@ -104,6 +104,10 @@ TileView kooima_view(const glm::dvec3& pa, const glm::dvec3& pb, const glm::dvec
 // from the canvas pixel lattice (see the top of this file); explicit tiles use
 // pa/pb/pc as given. Requires: the config passed validate_views; tile exists.
 TileView tile_view(const Config& config, TileId tile, Eye eye = Eye::kCenter);
+// The same for an eye anywhere (a tracked head): render code must use this,
+// not kooima_view on pa/pb/pc, or grid tiles stop sharing the canvas lattice.
+// Requires: the eye in front of the tile's screen.
+TileView tile_view(const Config& config, TileId tile, const glm::dvec3& eye_m);
 // The tile's rectangle on the full-wall canvas: its canvas position and the
 // display resolution.
 PixelRect tile_pixel_rect(const Config& config, TileId tile);
@@ -112,6 +116,7 @@ PixelRect tile_pixel_rect(const Config& config, TileId tile);
 // included, so that a stitched image of tiles matches it pixel for pixel.
 // Requires: config.wall.is_grid (calling it for an explicit wall aborts).
 TileView full_wall_view(const Config& config, Eye eye = Eye::kCenter);
+TileView full_wall_view(const Config& config, const glm::dvec3& eye_m);
 
 // Checks what kooima_view requires for every tile and every eye the config
 // uses (the centre eye; left and right too in quad stereo): corners finite and

@@ -175,6 +175,32 @@ TEST(WallStitchTest, SamePixelsOnAWideWallWithHalfPixelBezels) {
   expect_same_pixels(s, 100, 3);
 }
 
+TEST(WallStitchTest, TrackedEyeViewsStillShareTheCanvasLattice) {
+  const Config c = make_grid_config(tilted_bezel_wall());
+  const glm::dvec3 head{-0.7, 1.9, 0.9};  // a tracked head, not the configured eye
+  const TileView full = full_wall_view(c, head);
+  const testing::WallAxes ax = wall_axes(27.0, -11.0);
+  for (std::uint32_t i = 0; i < c.wall.tiles.size(); ++i) {
+    const TileView v = tile_view(c, TileId{i}, head);
+    EXPECT_EQ(v.eye_m, head);
+    const PixelRect r = tile_pixel_rect(c, TileId{i});
+    const glm::dvec3 p = c.wall.tiles[i].pa + 0.3 * c.wall.tile_width_m * ax.right +
+                         0.8 * c.wall.tile_height_m * ax.up;
+    const glm::dvec2 a = testing::ndc_to_pixel(
+        testing::project(v, p), static_cast<double>(r.x), static_cast<double>(r.y),
+        static_cast<double>(r.width), static_cast<double>(r.height));
+    const glm::dvec2 b = testing::ndc_to_pixel(testing::project(full, p), 0, 0,
+                                               static_cast<double>(c.wall.canvas_width_px),
+                                               static_cast<double>(c.wall.canvas_height_px));
+    EXPECT_NEAR(a.x, b.x, kTolPx) << c.wall.tiles[i].name;
+    EXPECT_NEAR(a.y, b.y, kTolPx) << c.wall.tiles[i].name;
+  }
+  // The Eye overloads are the explicit-eye ones at eye_position.
+  const glm::dmat4 l1 = tile_view(c, TileId{5}, Eye::kLeft).projection;
+  const glm::dmat4 l2 = tile_view(c, TileId{5}, eye_position(c, Eye::kLeft)).projection;
+  EXPECT_EQ(l1, l2);
+}
+
 TEST(WallStitchTest, TilesAndGapsCoverTheCanvasWithoutOverlap) {
   const Config c = make_grid_config(tilted_bezel_wall());
   // Every tile lies inside the canvas; neighbours never overlap and leave a gap
