@@ -24,14 +24,14 @@
 // anchored at the top-left corner of tile r0c0's active area. The full-wall
 // frustum spans exactly canvas_width_px x canvas_height_px of that lattice, and
 // a grid tile's frustum spans exactly its pixel rectangle of it. So a stitched
-// image matches the full-wall image pixel for pixel (up to float rounding), and
-// each tile's projected image sits within < 0.5 px per axis of its physical
+// image matches the full-wall image pixel for pixel (to ~1e-9 px in double), and
+// each tile's projected image sits at most 0.5 px per axis from its physical
 // position (tile r0c0: exactly; the rounding error does not accumulate).
 //
 // Parallelogram screens (explicit corners whose edges are not perpendicular):
-// the view uses the orthonormal basis vr = |pb - pa|, vn = |vr x (pc - pa)|,
-// vu = vn x vr, and the projection adds an x-shear so that all four corners
-// (pd = pb + pc - pa included) land exactly on the NDC corners.
+// the view uses the orthonormal basis vr = normalize(pb - pa),
+// vn = normalize(vr x (pc - pa)), vu = vn x vr, and the projection adds an x-shear so that all four
+// corners (pd = pb + pc - pa included) land exactly on the NDC corners.
 #pragma once
 
 #include <cstdint>
