@@ -1,0 +1,236 @@
+#include "master/launcher.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <thread>
+
+namespace wallsync::master {
+
+namespace {
+
+Error io_error(const std::string& what) {
+  return make_error(ErrorCode::kIo, what + ": " + std::strerror(errno));
+}
+
+// Runs in a freshly forked child: join the run's group, die with the launcher,
+// and start from a clean signal state (exec keeps the mask and ignored signals).
+void child_common_setup(pid_t pgid, pid_t launcher) {
+  setpgid(0, pgid);
+  prctl(PR_SET_PDEATHSIG, SIGKILL);
+  if (getppid() != launcher) _exit(127);  // the launcher died before prctl took effect
+  sigset_t none;
+  sigemptyset(&none);
+  sigprocmask(SIG_SETMASK, &none, nullptr);
+  for (int sig : {SIGINT, SIGTERM, SIGPIPE, SIGHUP, SIGCHLD}) signal(sig, SIG_DFL);
+}
+
+}  // namespace
+
+bool is_local_host(const std::string& host) {
+  return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.empty();
+}
+
+std::string shell_quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) {
+    if (c == '\'') {
+      out += "'\\''";
+    } else {
+      out += c;
+    }
+  }
+  out += '\'';
+  return out;
+}
+
+std::string expand_launch_command(const std::string& tmpl, const std::string& host,
+                                  const std::string& command, const std::string& node) {
+  std::string out;
+  for (std::size_t i = 0; i < tmpl.size();) {
+    if (tmpl[i] == '{') {
+      const std::size_t close = tmpl.find('}', i);
+      if (close != std::string::npos) {
+        const std::string field = tmpl.substr(i + 1, close - i - 1);
+        const std::string* value = field == "host"      ? &host
+                                   : field == "command" ? &command
+                                   : field == "node"    ? &node
+                                                        : nullptr;
+        if (value) {
+          out += *value;
+          i = close + 1;
+          continue;
+        }
+      }
+    }
+    out += tmpl[i++];
+  }
+  return out;
+}
+
+Result<std::string> executable_dir() {
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (ec) return make_error(ErrorCode::kIo, "cannot read /proc/self/exe: " + ec.message());
+  return exe.parent_path().string();
+}
+
+std::string ChildExit::describe() const {
+  if (WIFEXITED(status)) return "exited with status " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    return "killed by signal " + std::to_string(sig) + " (" + strsignal(sig) + ")";
+  }
+  return "ended (wait status " + std::to_string(status) + ")";
+}
+
+Launcher::Launcher(const config::Config& config, LaunchOptions options)
+    : config_(&config), options_(std::move(options)), pids_(config.nodes.size()) {}
+
+Launcher::~Launcher() { stop_all(std::chrono::milliseconds(500)); }
+
+Status Launcher::ensure_group() {
+  if (pgid_ != 0) return {};
+  // Orphaned grandchildren (a remote command's ssh) are re-parented to us, so
+  // stop_all can reap the whole group.
+  prctl(PR_SET_CHILD_SUBREAPER, 1);
+  std::error_code ec;
+  std::filesystem::create_directories(options_.log_dir, ec);
+  if (ec) return make_error(ErrorCode::kIo, "cannot create " + options_.log_dir + ": " + ec.message());
+  const pid_t launcher = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) return io_error("fork");
+  if (pid == 0) {
+    child_common_setup(0, launcher);
+    for (;;) pause();  // the group's anchor: lives until the group is killed
+  }
+  setpgid(pid, pid);  // also here, so the group exists before the first node forks
+  pgid_ = pid;
+  return {};
+}
+
+std::vector<std::string> Launcher::node_argv(config::NodeId node) const {
+  const config::NodeConfig& nc = config_->node(node);
+  std::vector<std::string> args = {options_.node_exe, options_.config_path, "--node", nc.name};
+  args.insert(args.end(), options_.extra_node_args.begin(), options_.extra_node_args.end());
+  if (is_local_host(nc.host)) return args;
+  std::string command;
+  for (const auto& a : args) {
+    if (!command.empty()) command += ' ';
+    command += shell_quote(a);
+  }
+  return {"/bin/sh", "-c",
+          expand_launch_command(config_->cluster.launch_command, nc.host, command, nc.name)};
+}
+
+Status Launcher::start_all() {
+  for (std::uint32_t i = 0; i < config_->nodes.size(); ++i) {
+    if (Status s = start_node(config::NodeId{i}); !s) return s;
+  }
+  return {};
+}
+
+Status Launcher::start_node(config::NodeId node) {
+  if (running(node)) {
+    return make_error(ErrorCode::kInvalidInput,
+                      "node '" + config_->node(node).name + "' is already running");
+  }
+  if (Status s = ensure_group(); !s) return s;
+  const std::string& name = config_->node(node).name;
+  const std::string log_path = options_.log_dir + "/" + name + ".log";
+  const int log_fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (log_fd < 0) return io_error("cannot open " + log_path);
+  const int null_fd = open("/dev/null", O_RDONLY | O_CLOEXEC);
+
+  // Everything the child needs is prepared before fork: no allocation after it.
+  const std::vector<std::string> args = node_argv(node);
+  std::vector<char*> argv;
+  for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+
+  const pid_t launcher = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) {
+    close(log_fd);
+    if (null_fd >= 0) close(null_fd);
+    return io_error("fork");
+  }
+  if (pid == 0) {
+    child_common_setup(pgid_, launcher);
+    if (null_fd >= 0) dup2(null_fd, STDIN_FILENO);
+    dup2(log_fd, STDOUT_FILENO);
+    dup2(log_fd, STDERR_FILENO);
+    execv(argv[0], argv.data());
+    const char* why = std::strerror(errno);
+    (void)!write(STDERR_FILENO, "launch: cannot run ", 19);
+    (void)!write(STDERR_FILENO, argv[0], std::strlen(argv[0]));
+    (void)!write(STDERR_FILENO, ": ", 2);
+    (void)!write(STDERR_FILENO, why, std::strlen(why));
+    (void)!write(STDERR_FILENO, "\n", 1);
+    _exit(127);
+  }
+  setpgid(pid, pgid_);  // both sides call it: whichever runs first wins the race
+  close(log_fd);
+  if (null_fd >= 0) close(null_fd);
+  pids_[node.value] = pid;
+
+  const std::string pid_path = options_.log_dir + "/" + name + ".pid";
+  if (FILE* f = std::fopen(pid_path.c_str(), "w")) {
+    std::fprintf(f, "%d\n", static_cast<int>(pid));
+    std::fclose(f);
+  }
+  return {};
+}
+
+std::vector<ChildExit> Launcher::reap() {
+  std::vector<ChildExit> out;
+  for (std::uint32_t i = 0; i < pids_.size(); ++i) {
+    if (!pids_[i]) continue;
+    int status = 0;
+    const pid_t r = waitpid(*pids_[i], &status, WNOHANG);
+    if (r == *pids_[i]) {
+      out.push_back(ChildExit{config::NodeId{i}, r, status});
+      pids_[i].reset();
+    }
+  }
+  return out;
+}
+
+std::optional<pid_t> Launcher::pid_of(config::NodeId node) const { return pids_.at(node.value); }
+
+std::size_t Launcher::running_count() const {
+  std::size_t n = 0;
+  for (const auto& p : pids_) n += p.has_value() ? 1 : 0;
+  return n;
+}
+
+void Launcher::stop_all(sync::Duration grace) {
+  if (pgid_ == 0) return;
+  kill(-pgid_, SIGTERM);
+  const auto deadline = std::chrono::steady_clock::now() + grace;
+  while (running_count() > 0 && std::chrono::steady_clock::now() < deadline) {
+    reap();
+    if (running_count() > 0) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  kill(-pgid_, SIGKILL);
+  // Reap every member of the group: nodes, the anchor, re-parented grandchildren.
+  for (;;) {
+    int status = 0;
+    const pid_t r = waitpid(-pgid_, &status, 0);
+    if (r > 0) continue;
+    if (r < 0 && errno == EINTR) continue;
+    break;  // ECHILD: nothing of the group is left
+  }
+  for (auto& p : pids_) p.reset();
+  pgid_ = 0;
+}
+
+}  // namespace wallsync::master

@@ -1,0 +1,91 @@
+// Starts and supervises the node processes of one run.
+//
+// Every child lives in the run's own process group, anchored by a small
+// placeholder child that does nothing but wait, so the group survives any node
+// exiting and restarted nodes can join it again. Every child gets
+// PR_SET_PDEATHSIG(SIGKILL): if the launcher dies, however it dies, the kernel
+// kills its children. stop_all() signals the whole group and reaps it, so no
+// process of the run outlives the Launcher (the destructor calls stop_all).
+// Local hosts (127.0.0.1, localhost, ::1) run the node executable directly;
+// other hosts run the config's launch_command template through /bin/sh -c
+// with {host}, {command} and {node} substituted. Each node's stdout and
+// stderr go to <log_dir>/<node>.log; its pid is also written to
+// <log_dir>/<node>.pid so a supervisor or a test can signal it.
+// Thread safety: one thread; create children from the thread that lives as
+// long as the run (PDEATHSIG follows the creating thread).
+#pragma once
+
+#include <sys/types.h>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "config/config.h"
+#include "config/result.h"
+#include "sync/time.h"
+
+namespace wallsync::master {
+
+struct LaunchOptions {
+  std::string config_path;   // absolute; passed to every node
+  std::string node_exe;      // the wallsync-node executable
+  std::string log_dir;       // created if missing
+  std::vector<std::string> extra_node_args;  // appended to every node's command line
+};
+
+// True for the hosts that are started as local child processes.
+bool is_local_host(const std::string& host);
+
+// `sh`-safe single-quoted form of `s`.
+std::string shell_quote(const std::string& s);
+
+// The launch_command template with {host}, {command}, {node} replaced.
+std::string expand_launch_command(const std::string& tmpl, const std::string& host,
+                                  const std::string& command, const std::string& node);
+
+// The folder of the running executable (/proc/self/exe), for finding wallsync-node.
+Result<std::string> executable_dir();
+
+struct ChildExit {
+  config::NodeId node;
+  pid_t pid = 0;
+  int status = 0;  // as from waitpid
+  std::string describe() const;  // "exited with status 2", "killed by signal 9"
+};
+
+class Launcher {
+ public:
+  Launcher(const config::Config& config, LaunchOptions options);
+  ~Launcher();
+  Launcher(const Launcher&) = delete;
+  Launcher& operator=(const Launcher&) = delete;
+
+  // Starts every node of the config. Stops at the first failure to start one.
+  Status start_all();
+  // Starts (or restarts, once the previous one has exited) one node.
+  Status start_node(config::NodeId node);
+
+  // Children that have exited since the last call (non-blocking).
+  std::vector<ChildExit> reap();
+
+  std::optional<pid_t> pid_of(config::NodeId node) const;
+  bool running(config::NodeId node) const { return pid_of(node).has_value(); }
+  std::size_t running_count() const;
+  pid_t process_group() const { return pgid_; }
+
+  // SIGTERM to the group, up to `grace` for the nodes to exit, then SIGKILL to
+  // the group; reaps every child. Idempotent.
+  void stop_all(sync::Duration grace);
+
+ private:
+  Status ensure_group();
+  std::vector<std::string> node_argv(config::NodeId node) const;
+
+  const config::Config* config_;
+  LaunchOptions options_;
+  pid_t pgid_ = 0;  // the anchor's pid; 0 until the first start
+  std::vector<std::optional<pid_t>> pids_;  // per NodeId
+};
+
+}  // namespace wallsync::master
