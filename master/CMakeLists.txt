@@ -1,5 +1,9 @@
 # The master library: report writing, and (later) the TCP server and launcher.
 set(MASTER_SOURCES
+  handshake.cpp
+  launcher.cpp
+  progress.cpp
+  server.cpp
 )
 # The `wallsync` executable: one file per subcommand.
 set(MASTER_CLI_SOURCES
@@ -15,4 +19,13 @@ target_include_directories(wallsync PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(wallsync PRIVATE wallsync_config CLI11::CLI11)
 if(TARGET wallsync_master)
   target_link_libraries(wallsync PRIVATE wallsync_master)
+endif()
+
+# Processes over TCP: standalone Asio (header-only), libsodium for the join HMAC.
+find_path(ASIO_INCLUDE_DIR asio.hpp REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+if(TARGET wallsync_master)
+  target_include_directories(wallsync_master SYSTEM PUBLIC ${ASIO_INCLUDE_DIR})
+  target_compile_definitions(wallsync_master PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
+  target_link_libraries(wallsync_master PUBLIC wallsync_sync PkgConfig::SODIUM Threads::Threads)
 endif()
