@@ -1,1 +1,278 @@
+// TOML → Config: byte checks, toml++ parsing, the section readers, then the
+// rules that span sections (tiles on nodes, eye placement, authentication).
 #include "config/config_loader.h"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <map>
+
+#include <glm/geometric.hpp>
+
+#include "config/key_suggest.h"
+#include "config/section_readers.h"
+#include "config/toml_reader.h"
+#include "config/wall_geometry.h"
+
+namespace wallsync::config {
+
+namespace {
+
+// Config files are small; anything bigger is the wrong file.
+constexpr std::size_t kMaxConfigBytes = 16u << 20;
+
+// Length of the UTF-8 sequence starting at text[i], or 0 when it is invalid
+// (overlong forms, surrogates and code points past U+10FFFF included).
+std::size_t utf8_sequence(std::string_view text, std::size_t i) {
+  const auto byte = [&](std::size_t k) { return static_cast<unsigned char>(text[k]); };
+  const unsigned char b0 = byte(i);
+  if (b0 < 0x80) return 1;
+  std::size_t n = 0;
+  std::uint32_t cp = 0;
+  if ((b0 & 0xE0) == 0xC0) { n = 2; cp = b0 & 0x1Fu; }
+  else if ((b0 & 0xF0) == 0xE0) { n = 3; cp = b0 & 0x0Fu; }
+  else if ((b0 & 0xF8) == 0xF0) { n = 4; cp = b0 & 0x07u; }
+  else return 0;
+  if (i + n > text.size()) return 0;
+  for (std::size_t k = 1; k < n; ++k) {
+    if ((byte(i + k) & 0xC0) != 0x80) return 0;
+    cp = (cp << 6) | (byte(i + k) & 0x3Fu);
+  }
+  static constexpr std::uint32_t kMin[] = {0, 0, 0x80, 0x800, 0x10000};
+  if (cp < kMin[n] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return 0;
+  return n;
+}
+
+// Rejects what is not text before toml++ sees it, naming the first bad byte.
+std::optional<Error> check_text(std::string_view text, const std::string& source) {
+  if (text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
+    return make_error(ErrorCode::kInvalidInput,
+                      "the file is empty, expected a TOML cluster config", {source, 1, 1});
+  }
+  int line = 1, column = 1;
+  for (std::size_t i = 0; i < text.size();) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    if (c == 0) {
+      return make_error(ErrorCode::kInvalidInput,
+                        "the file contains a NUL byte (binary data?), expected UTF-8 text",
+                        {source, line, column});
+    }
+    const std::size_t n = utf8_sequence(text, i);
+    if (n == 0) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%02x", static_cast<unsigned>(c));
+      return make_error(ErrorCode::kInvalidInput,
+                        std::string("invalid UTF-8 byte ") + hex + ", expected UTF-8 text",
+                        {source, line, column});
+    }
+    if (c == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+    i += n;
+  }
+  return std::nullopt;
+}
+
+bool is_loopback(const std::string& host) {
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+void assign_tiles(TableReader& root, Config& cfg, const NameRefs& refs) {
+  Diagnostics& diag = root.diag();
+  std::vector<std::string_view> tile_names;
+  for (const TileConfig& tile : cfg.wall.tiles) tile_names.push_back(tile.name);
+  std::vector<int> owner(cfg.wall.tiles.size(), -1);
+  std::map<std::string, std::size_t> node_index;
+  for (std::size_t n = 0; n < cfg.nodes.size(); ++n) {
+    NodeConfig& node = cfg.nodes[n];
+    const auto [it, fresh] = node_index.emplace(node.name, n);
+    if (!fresh) {
+      diag.add(node.where, "node name '" + node.name + "' is already used by node[" +
+                               std::to_string(it->second) + "] at line " +
+                               std::to_string(cfg.nodes[it->second].where.line) +
+                               ", expected unique node names");
+    }
+    for (const LocatedString& name : refs.node_tiles[n]) {
+      const auto id = cfg.find_tile(name.text);
+      if (!id) {
+        std::string message = "node[" + std::to_string(n) + "].tiles names '" + name.text +
+                              "', which is not a tile of the wall";
+        if (auto best = closest_match(name.text, tile_names)) {
+          message += " (did you mean '" + *best + "'?)";
+        }
+        diag.add(name.where, message + ", expected one of " + join_names(tile_names));
+        continue;
+      }
+      int& who = owner[id->value];
+      if (who == static_cast<int>(n)) {
+        diag.add(name.where, "tile '" + name.text + "' is listed twice for node '" + node.name +
+                                 "', expected each tile once");
+      } else if (who >= 0) {
+        diag.add(name.where, "tile '" + name.text + "' is already driven by node '" +
+                                 cfg.nodes[static_cast<std::size_t>(who)].name +
+                                 "', expected each tile on exactly one node");
+      } else {
+        who = static_cast<int>(n);
+        node.tiles.push_back(*id);
+      }
+    }
+  }
+  for (std::size_t t = 0; t < owner.size(); ++t) {
+    if (owner[t] < 0 && diag.empty()) {
+      const TileConfig& tile = cfg.wall.tiles[t];
+      diag.add(tile.where, "tile '" + tile.name +
+                               "' is not driven by any node, expected it in the tiles of a [[node]]");
+    }
+  }
+  for (std::size_t f = 0; f < refs.fault_nodes.size(); ++f) {
+    const LocatedString& name = refs.fault_nodes[f];
+    const auto id = cfg.find_node(name.text);
+    if (id) {
+      cfg.simulation.faults[f].node = *id;
+    } else {
+      diag.add(name.where, "simulation.fault[" + std::to_string(f) + "].node = \"" + name.text +
+                               "\" is not a node, expected the name of a [[node]]");
+    }
+  }
+}
+
+// Kooima's frusta need every eye strictly in front of every screen.
+void check_eye(TableReader& root, const Config& cfg) {
+  const glm::dvec3 half = cfg.viewer.right * (cfg.display.eye_separation_m * 0.5);
+  std::vector<glm::dvec3> eyes{cfg.viewer.eye_m};
+  if (cfg.display.stereo == StereoMode::kQuad) {
+    eyes.push_back(cfg.viewer.eye_m - half);
+    eyes.push_back(cfg.viewer.eye_m + half);
+  }
+  SourceLocation where = root.diag().start();
+  if (const toml::table* viewer = root.table("viewer")) {
+    where = root.diag().at(viewer->source());
+    if (const toml::node* eye = viewer->get("eye_m")) where = root.diag().at(eye->source());
+  }
+  for (const TileConfig& tile : cfg.wall.tiles) {
+    const glm::dvec3 normal = glm::normalize(glm::cross(tile.pb - tile.pa, tile.pc - tile.pa));
+    for (const glm::dvec3& eye : eyes) {
+      const double distance = glm::dot(eye - tile.pa, normal);
+      if (!(distance > 1e-9)) {
+        root.diag().add(where, "viewer.eye_m is behind or in the plane of tile '" + tile.name +
+                                   "' (" + format_number(distance) +
+                                   " m from it), expected every eye in front of every tile");
+        return;
+      }
+    }
+  }
+}
+
+Result<Config> build_config(const toml::table& table, const std::string& source) {
+  Diagnostics diag(source);
+  TableReader root(table, "", diag,
+                   {"cluster", "display", "wall", "viewer", "sync", "node", "scene", "render",
+                    "report", "simulation"});
+  Config cfg;
+  cfg.source_path = source;
+  NameRefs refs;
+  read_cluster(root, cfg.cluster);
+  read_display(root, cfg.display);
+  read_wall(root, cfg.display, cfg.wall);
+  read_viewer(root, cfg.viewer);
+  read_sync(root, cfg.sync);
+  read_nodes(root, cfg.nodes, refs);
+  read_scene(root, source, cfg.scene);
+  read_render(root, cfg.render);
+  read_report(root, cfg.report);
+  read_simulation(root, cfg.simulation, refs);
+  if (!diag.empty()) return diag.first();
+
+  if (cfg.wall.is_grid) {
+    layout_grid(cfg.wall, cfg.display);
+    for (TileConfig& tile : cfg.wall.tiles) tile.where = root.where("wall");
+  } else {
+    layout_canvas(cfg.wall, cfg.display);
+  }
+  assign_tiles(root, cfg, refs);
+  check_eye(root, cfg);
+  if (diag.empty()) {
+    // The geometry's own preconditions, as a backstop for what the checks above miss.
+    if (Status views = validate_views(cfg); !views.ok()) return views.error();
+  }
+  if (!is_loopback(cfg.cluster.master_host) && cfg.cluster.token.empty()) {
+    diag.add(root.diag().at(table.at_path("cluster.master_host").node()->source()),
+             "cluster.master_host = \"" + cfg.cluster.master_host +
+                 "\" is reachable from the network but cluster.token is empty, expected a "
+                 "token (or a loopback master_host)");
+  }
+  if (!diag.empty()) return diag.first();
+  return cfg;
+}
+
+}  // namespace
+
+Result<Config> parse_config(std::string_view text, const std::string& source_name) {
+  // Nothing may escape this boundary: toml++ throws, and so can allocation.
+  try {
+    if (auto bad = check_text(text, source_name)) return *bad;
+    toml::table table;
+    try {
+      table = toml::parse(text, source_name);
+    } catch (const toml::parse_error& e) {
+      Diagnostics diag(source_name);
+      std::string what(e.description());
+      if (what.find("expected") == std::string::npos) what += ", expected valid TOML";
+      diag.add(diag.at(e.source()), "invalid TOML: " + what);
+      return diag.first();
+    }
+    return build_config(table, source_name);
+  } catch (const std::exception& e) {
+    return make_error(ErrorCode::kInvalidInput,
+                      std::string("cannot read config (") + e.what() + "), expected a valid config",
+                      {source_name, 0, 0});
+  } catch (...) {
+    return make_error(ErrorCode::kInvalidInput, "cannot read config, expected a valid config",
+                      {source_name, 0, 0});
+  }
+}
+
+Result<Config> load_config(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    return make_error(ErrorCode::kInvalidInput,
+                      "is a directory, expected a TOML config file", {path, 0, 0});
+  }
+  std::FILE* file = std::fopen(path.c_str(), "rb");
+  if (!file) {
+    return make_error(ErrorCode::kInvalidInput,
+                      std::string("cannot open config: ") + std::strerror(errno) +
+                          ", expected a readable TOML file",
+                      {path, 0, 0});
+  }
+  std::string text;
+  char buf[65536];
+  std::size_t got = 0;
+  bool too_big = false;
+  while ((got = std::fread(buf, 1, sizeof buf, file)) > 0) {
+    text.append(buf, got);
+    if (text.size() > kMaxConfigBytes) {
+      too_big = true;
+      break;
+    }
+  }
+  const bool failed = std::ferror(file) != 0;
+  std::fclose(file);
+  if (too_big) {
+    return make_error(ErrorCode::kInvalidInput,
+                      "the file is larger than 16 MiB, expected a TOML cluster config",
+                      {path, 0, 0});
+  }
+  if (failed) {
+    return make_error(ErrorCode::kInvalidInput,
+                      "cannot read config, expected a readable TOML file", {path, 0, 0});
+  }
+  return parse_config(text, path);
+}
+
+}  // namespace wallsync::config

@@ -1,4 +1,7 @@
 // `wallsync`: validate configs, run the master, launch or simulate a cluster, write reports.
+#include <exception>
+#include <iostream>
+
 #include <CLI/CLI.hpp>
 
 #include "master/commands.h"
@@ -11,9 +14,14 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    // --help is a "successful" parse error; everything else is bad usage (exit 2).
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
+    // --help and --version are "successful" parse errors: print and exit 0.
+    if (e.get_exit_code() == 0) return app.exit(e);
+    // Bad usage is one line on stderr and exit status 2 (DESIGN.md, command-line contract).
+    std::cerr << "wallsync: error: " << e.what() << " (see wallsync --help)\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "wallsync: error: " << e.what() << "\n";
+    return 1;
   }
   return exit_code;
 }

@@ -1,1 +1,509 @@
+// Config loading: a valid file fills every section; every kind of bad input
+// is one error line naming file:line:col, what is wrong and what was expected.
+#include "config/config_loader.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
 #include <gtest/gtest.h>
+
+namespace wallsync::config {
+namespace {
+
+// Line numbers below refer to this text: replace_line keeps them stable.
+constexpr const char* kBase = R"([cluster]
+name = "t"
+
+[display]
+refresh_hz = 60.0
+resolution = [480, 270]
+
+[wall]
+rows = 1
+columns = 2
+
+[[node]]
+name = "a"
+tiles = ["r0c0"]
+
+[[node]]
+name = "b"
+tiles = ["r0c1"]
+)";
+
+// kBase with line `n` (1-based) replaced by `text` (which may hold several lines
+// only when it is the last line changed in a test).
+std::string replace_line(std::string base, int n, const std::string& text) {
+  std::size_t begin = 0;
+  for (int i = 1; i < n; ++i) begin = base.find('\n', begin) + 1;
+  const std::size_t end = base.find('\n', begin);
+  return base.replace(begin, end - begin, text);
+}
+
+std::string error_of(const std::string& text) {
+  const Result<Config> cfg = parse_config(text, "t.toml");
+  if (cfg.ok()) return "(no error)";
+  return cfg.error().to_string();
+}
+
+TEST(ConfigLoaderTest, MinimalConfigLoadsWithDefaults) {
+  const Result<Config> cfg = parse_config(kBase, "t.toml");
+  ASSERT_TRUE(cfg.ok()) << cfg.error().to_string();
+  EXPECT_EQ(cfg->source_path, "t.toml");
+  EXPECT_EQ(cfg->cluster.name, "t");
+  EXPECT_EQ(cfg->cluster.master_port, 7400);
+  EXPECT_EQ(cfg->display.width_px, 480u);
+  EXPECT_EQ(cfg->display.height_px, 270u);
+  EXPECT_TRUE(cfg->wall.is_grid);
+  ASSERT_EQ(cfg->wall.tiles.size(), 2u);
+  EXPECT_EQ(cfg->wall.tiles[1].name, "r0c1");
+  ASSERT_EQ(cfg->nodes.size(), 2u);
+  ASSERT_EQ(cfg->nodes[1].tiles.size(), 1u);
+  EXPECT_EQ(cfg->nodes[1].tiles[0], TileId{1});
+  EXPECT_EQ(cfg->nodes[0].where.line, 13);
+  EXPECT_TRUE(cfg->sync.swaplock);
+  EXPECT_EQ(cfg->sync.late_policy, LatePolicy::kDrop);
+  EXPECT_EQ(cfg->render.backend, RenderBackend::kNull);
+}
+
+TEST(ConfigLoaderTest, EverySectionIsRead) {
+  const std::string text = std::string(kBase) + R"(
+[viewer]
+eye_m = [0.5, 1.7, 3.0]
+right = [2.0, 0.0, 0.0]
+near_m = 0.1
+far_m = 50.0
+
+[sync]
+swaplock = false
+genlock = false
+barrier_timeout_ms = 40
+late_policy = "stop"
+swap_margin_us = 1500
+clock_sync_interval_ms = 100
+genlock_max_slew_ppm = 500.0
+
+[scene]
+model = "models/room.obj"
+scale = 2.5
+mirror_depth = 3
+
+[[scene.light]]
+kind = "directional"
+direction = [0.0, 0.0, -4.0]
+color = [0.5, 0.5, 1.0]
+intensity = 2.0
+casts_shadows = false
+
+[[scene.mirror]]
+center_m = [1.0, 1.0, -1.0]
+normal = [0.0, 0.0, 2.0]
+up = [0.0, 1.0, 0.0]
+size_m = [2.0, 1.0]
+
+[render]
+backend = "gl"
+context = "window"
+save_every_frames = 10
+
+[report]
+out_dir = "out/x"
+flush_interval_ms = 250
+
+[simulation]
+link_latency_us = 80.0
+link_jitter_us = 5.0
+spike_probability = 0.01
+spike_ms = 3.0
+seed = 42
+
+[[simulation.fault]]
+kind = "stall"
+node = "b"
+at_s = 2.0
+duration_s = 0.5
+)";
+  const Result<Config> cfg = parse_config(text, "configs/t.toml");
+  ASSERT_TRUE(cfg.ok()) << cfg.error().to_string();
+  EXPECT_EQ(cfg->viewer.eye_m, glm::dvec3(0.5, 1.7, 3.0));
+  EXPECT_EQ(cfg->viewer.right, glm::dvec3(1.0, 0.0, 0.0));  // normalised
+  EXPECT_FALSE(cfg->sync.genlock);
+  EXPECT_EQ(cfg->sync.late_policy, LatePolicy::kStop);
+  EXPECT_EQ(cfg->sync.swap_margin_us, 1500);
+  EXPECT_EQ(cfg->scene.model_path, "configs/models/room.obj");  // relative to the config
+  EXPECT_EQ(cfg->scene.mirror_depth, 3);
+  ASSERT_EQ(cfg->scene.lights.size(), 1u);
+  EXPECT_EQ(cfg->scene.lights[0].kind, LightKind::kDirectional);
+  EXPECT_EQ(cfg->scene.lights[0].direction, glm::dvec3(0.0, 0.0, -1.0));
+  EXPECT_FALSE(cfg->scene.lights[0].casts_shadows);
+  ASSERT_EQ(cfg->scene.mirrors.size(), 1u);
+  EXPECT_EQ(cfg->scene.mirrors[0].width_m, 2.0);
+  EXPECT_EQ(cfg->render.context, ContextKind::kWindow);
+  EXPECT_EQ(cfg->report.flush_interval_ms, 250);
+  EXPECT_EQ(cfg->simulation.seed, 42u);
+  ASSERT_EQ(cfg->simulation.faults.size(), 1u);
+  EXPECT_EQ(cfg->simulation.faults[0].kind, FaultKind::kStall);
+  EXPECT_EQ(cfg->simulation.faults[0].node, NodeId{1});
+}
+
+TEST(ConfigLoaderTest, ExplicitTilesKeepTheirCornersAndCanvasPlaces) {
+  const std::string text = replace_line(replace_line(kBase, 9, ""), 10, R"(
+[[wall.tile]]
+name = "r0c0"
+lower_left = [-1.0, 0.0, -1.0]
+lower_right = [1.0, 0.0, -1.0]
+upper_left = [-1.0, 2.0, -1.0]
+
+[[wall.tile]]
+name = "r0c1"
+lower_left = [1.0, 0.0, -1.0]
+lower_right = [1.0, 0.0, 1.0]
+upper_left = [1.0, 2.0, -1.0]
+canvas_px = [480, 10])");
+  const Result<Config> cfg = parse_config(text, "t.toml");
+  ASSERT_TRUE(cfg.ok()) << cfg.error().to_string();
+  EXPECT_FALSE(cfg->wall.is_grid);
+  ASSERT_EQ(cfg->wall.tiles.size(), 2u);
+  EXPECT_EQ(cfg->wall.tiles[1].pb, glm::dvec3(1.0, 0.0, 1.0));
+  EXPECT_EQ(cfg->wall.tiles[1].canvas_y_px, 10);
+  EXPECT_EQ(cfg->wall.tiles[0].row, -1);
+}
+
+TEST(ConfigLoaderTest, EveryExampleConfigLoads) {
+  for (const char* name : {"local-2x2.toml", "local-3x2-bezels-stereo.toml", "cave-3wall.toml",
+                           "one-node-two-tiles.toml"}) {
+    const Result<Config> cfg =
+        load_config(std::string(WALLSYNC_SOURCE_DIR) + "/config/examples/" + name);
+    EXPECT_TRUE(cfg.ok()) << name << ": " << cfg.error().to_string();
+  }
+}
+
+// --- bytes that are not a config ---
+
+TEST(ConfigLoaderTest, EmptyFileIsAnErrorAtTheStart) {
+  EXPECT_EQ(error_of(""), "t.toml:1:1: error: the file is empty, expected a TOML cluster config");
+  EXPECT_EQ(error_of(" \n\t\n"),
+            "t.toml:1:1: error: the file is empty, expected a TOML cluster config");
+}
+
+TEST(ConfigLoaderTest, NulByteIsReportedWhereItIs) {
+  EXPECT_EQ(error_of(std::string("[cluster]\nna\0me = 1\n", 19)),
+            "t.toml:2:3: error: the file contains a NUL byte (binary data?), expected UTF-8 text");
+}
+
+TEST(ConfigLoaderTest, InvalidUtf8IsReportedWhereItIs) {
+  EXPECT_EQ(error_of("[cluster]\nname = \"\xc3\xa9t\xff\"\n"),
+            "t.toml:2:11: error: invalid UTF-8 byte 0xff, expected UTF-8 text");
+  // An overlong encoding of '/' is not UTF-8 either.
+  EXPECT_EQ(error_of("# \xc0\xaf\n"),
+            "t.toml:1:3: error: invalid UTF-8 byte 0xc0, expected UTF-8 text");
+}
+
+TEST(ConfigLoaderTest, BinaryFileIsNotText) {
+  const std::string png("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16);
+  EXPECT_EQ(error_of(png), "t.toml:1:1: error: invalid UTF-8 byte 0x89, expected UTF-8 text");
+}
+
+TEST(ConfigLoaderTest, SyntaxErrorUsesTheParserPosition) {
+  EXPECT_EQ(error_of(replace_line(kBase, 5, "refresh_hz = = 60")),
+            "t.toml:5:14: error: invalid TOML: Error while parsing value: could not determine "
+            "value type, expected valid TOML");
+  EXPECT_EQ(error_of(replace_line(kBase, 4, "[display")),
+            "t.toml:4:9: error: invalid TOML: Error while parsing table header: expected ']', "
+            "saw '\\n'");
+}
+
+TEST(ConfigLoaderTest, DuplicateKeyIsASyntaxError) {
+  EXPECT_EQ(error_of(replace_line(kBase, 3, "name = \"u\"")),
+            "t.toml:3:8: error: invalid TOML: Error while parsing key-value pair: cannot "
+            "redefine existing string 'name', expected valid TOML");
+}
+
+TEST(ConfigLoaderTest, NonexistentFileNamesThePath) {
+  const Result<Config> cfg = load_config("/nonexistent/wall.toml");
+  ASSERT_FALSE(cfg.ok());
+  EXPECT_EQ(cfg.error().to_string(),
+            "/nonexistent/wall.toml: error: cannot open config: No such file or directory, "
+            "expected a readable TOML file");
+}
+
+TEST(ConfigLoaderTest, DirectoryIsNotAConfigFile) {
+  const Result<Config> cfg = load_config("/");
+  ASSERT_FALSE(cfg.ok());
+  EXPECT_EQ(cfg.error().to_string(), "/: error: is a directory, expected a TOML config file");
+}
+
+TEST(ConfigLoaderTest, LoadConfigReportsLocationsWithThePath) {
+  const std::string path = testing::TempDir() + "/wallsync_bad_refresh.toml";
+  std::ofstream(path) << replace_line(kBase, 5, "refresh_hz = 0");
+  const Result<Config> cfg = load_config(path);
+  ASSERT_FALSE(cfg.ok());
+  EXPECT_EQ(cfg.error().to_string(),
+            path + ":5:14: error: display.refresh_hz = 0 is out of range, expected a number in "
+                   "(0, 1000] Hz");
+  std::remove(path.c_str());
+}
+
+// --- missing keys and wrong types ---
+
+TEST(ConfigLoaderTest, MissingKeyIsReportedAtItsTable) {
+  EXPECT_EQ(error_of(replace_line(kBase, 5, "")),
+            "t.toml:4:1: error: missing required key 'display.refresh_hz', expected a number in "
+            "(0, 1000] Hz");
+  EXPECT_EQ(error_of(replace_line(kBase, 2, "")),
+            "t.toml:1:1: error: missing required key 'cluster.name', expected a non-empty string");
+  EXPECT_EQ(error_of(replace_line(kBase, 14, "")),
+            "t.toml:12:1: error: missing required key 'node[0].tiles', expected an array of "
+            "strings");
+}
+
+TEST(ConfigLoaderTest, MissingSectionIsReportedAtTheStart) {
+  EXPECT_EQ(error_of(replace_line(replace_line(replace_line(kBase, 8, ""), 9, ""), 10, "")),
+            "t.toml:1:1: error: missing required key 'wall', expected a table");
+  EXPECT_EQ(error_of("# a comment only\n"),
+            "t.toml:1:1: error: missing required key 'cluster', expected a table");
+}
+
+TEST(ConfigLoaderTest, GridWallNeedsRowsAndColumns) {
+  EXPECT_EQ(error_of(replace_line(kBase, 10, "")),
+            "t.toml:8:1: error: missing required key 'wall.columns', expected an integer in "
+            "[1, 256]");
+}
+
+TEST(ConfigLoaderTest, WrongTypeNamesBothTypes) {
+  EXPECT_EQ(error_of(replace_line(kBase, 5, "refresh_hz = \"60\"")),
+            "t.toml:5:14: error: display.refresh_hz has type string, expected a number in "
+            "(0, 1000] Hz");
+  EXPECT_EQ(error_of(replace_line(kBase, 9, "rows = 1.0")),
+            "t.toml:9:8: error: wall.rows has type float, expected an integer in [1, 256]");
+  EXPECT_EQ(error_of(replace_line(kBase, 14, "tiles = \"r0c0\"")),
+            "t.toml:14:9: error: node[0].tiles has type string, expected an array of strings");
+  EXPECT_EQ(error_of(replace_line(kBase, 14, "tiles = [\"r0c0\", 3]")),
+            "t.toml:14:18: error: node[0].tiles[1] has type integer, expected a string");
+  EXPECT_EQ(error_of(replace_line(kBase, 1, "cluster = 1")),
+            "t.toml:1:11: error: cluster has type integer, expected a table");
+}
+
+TEST(ConfigLoaderTest, ArrayOfWrongLengthIsAnError) {
+  EXPECT_EQ(error_of(replace_line(kBase, 6, "resolution = [480]")),
+            "t.toml:6:14: error: display.resolution has 1 elements, expected [a, b], each an "
+            "integer in [1, 16384] px");
+}
+
+TEST(ConfigLoaderTest, UnknownChoiceListsTheChoices) {
+  EXPECT_EQ(error_of(replace_line(kBase, 6, "resolution = [480, 270]\nstereo = \"quads\"")),
+            "t.toml:7:10: error: display.stereo = \"quads\" is not a known value (did you mean "
+            "'quad'?), expected one of \"mono\", \"quad\"");
+}
+
+// --- values out of range ---
+
+TEST(ConfigLoaderTest, RefreshRateMustBePositiveAndSane) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"0", "0"}, {"-60.0", "-60"}, {"1000.5", "1000.5"}, {"1e9", "1000000000"}};
+  for (const auto& [written, shown] : cases) {
+    EXPECT_EQ(error_of(replace_line(kBase, 5, std::string("refresh_hz = ") + written)),
+              std::string("t.toml:5:14: error: display.refresh_hz = ") + shown +
+                  " is out of range, expected a number in (0, 1000] Hz")
+        << written;
+  }
+}
+
+TEST(ConfigLoaderTest, NanAndInfinityAreNotNumbers) {
+  EXPECT_EQ(error_of(replace_line(kBase, 5, "refresh_hz = nan")),
+            "t.toml:5:14: error: display.refresh_hz = nan is not a finite number, expected a "
+            "number in (0, 1000] Hz");
+  EXPECT_EQ(error_of(replace_line(kBase, 5, "refresh_hz = -inf")),
+            "t.toml:5:14: error: display.refresh_hz = -inf is not a finite number, expected a "
+            "number in (0, 1000] Hz");
+  EXPECT_EQ(error_of(std::string(kBase) + "[viewer]\neye_m = [0.0, inf, 2.0]\n"),
+            "t.toml:20:15: error: viewer.eye_m[1] = inf is not a finite number, expected a "
+            "number in [-1000000, 1000000] m");
+}
+
+TEST(ConfigLoaderTest, ResolutionMustBeOneTo16384Pixels) {
+  EXPECT_EQ(error_of(replace_line(kBase, 6, "resolution = [0, 270]")),
+            "t.toml:6:15: error: display.resolution[0] = 0 is out of range, expected an integer "
+            "in [1, 16384] px");
+  EXPECT_EQ(error_of(replace_line(kBase, 6, "resolution = [480, 16385]")),
+            "t.toml:6:20: error: display.resolution[1] = 16385 is out of range, expected an "
+            "integer in [1, 16384] px");
+}
+
+TEST(ConfigLoaderTest, PortMustBeOneTo65535) {
+  EXPECT_EQ(error_of(replace_line(kBase, 2, "name = \"t\"\nmaster_port = 0")),
+            "t.toml:3:15: error: cluster.master_port = 0 is out of range, expected an integer in "
+            "[1, 65535]");
+  EXPECT_EQ(error_of(replace_line(kBase, 2, "name = \"t\"\nmaster_port = 65536")),
+            "t.toml:3:15: error: cluster.master_port = 65536 is out of range, expected an "
+            "integer in [1, 65535]");
+}
+
+TEST(ConfigLoaderTest, AbsurdGridIsOutOfRange) {
+  EXPECT_EQ(error_of(replace_line(kBase, 9, "rows = 100000")),
+            "t.toml:9:8: error: wall.rows = 100000 is out of range, expected an integer in "
+            "[1, 256]");
+  EXPECT_EQ(error_of(replace_line(kBase, 10, "columns = 2\ntile_size_m = [0.0, 1.0]")),
+            "t.toml:11:16: error: wall.tile_size_m[0] = 0 is out of range, expected a number in "
+            "(0, 10000] m");
+}
+
+TEST(ConfigLoaderTest, FarPlaneMustLieBeyondNearPlane) {
+  EXPECT_EQ(error_of(std::string(kBase) + "[viewer]\nnear_m = 2.0\nfar_m = 1.0\n"),
+            "t.toml:21:9: error: viewer.far_m = 1 is not beyond viewer.near_m = 2, expected "
+            "far_m > near_m");
+}
+
+// --- unknown keys, at every level ---
+
+TEST(ConfigLoaderTest, UnknownTopLevelKeySuggestsTheSection) {
+  EXPECT_EQ(error_of(replace_line(kBase, 4, "[dispaly]")),
+            "t.toml:4:2: error: unknown key 'dispaly' (did you mean 'display'?), expected one of "
+            "cluster, display, wall, viewer, sync, node, scene, render, report, simulation");
+}
+
+TEST(ConfigLoaderTest, UnknownKeyInATableSuggestsTheKey) {
+  EXPECT_EQ(error_of(replace_line(kBase, 5, "refrsh_hz = 60")),
+            "t.toml:5:1: error: unknown key 'display.refrsh_hz' (did you mean 'refresh_hz'?), "
+            "expected one of refresh_hz, resolution, stereo, eye_separation_m");
+}
+
+TEST(ConfigLoaderTest, UnknownKeyWithoutNearMatchHasNoSuggestion) {
+  EXPECT_EQ(error_of(replace_line(kBase, 2, "name = \"t\"\nflavour = 1")),
+            "t.toml:3:1: error: unknown key 'cluster.flavour', expected one of name, "
+            "master_host, master_port, token, launch_command, handshake_timeout_ms");
+}
+
+TEST(ConfigLoaderTest, UnknownKeyInAnArrayOfTablesNamesTheEntry) {
+  EXPECT_EQ(error_of(replace_line(kBase, 17, "name = \"b\"\nrender_jiter_ms = 1.0")),
+            "t.toml:18:1: error: unknown key 'node[1].render_jiter_ms' (did you mean "
+            "'render_jitter_ms'?), expected one of name, host, tiles, clock_offset_ms, "
+            "clock_drift_ppm, display_drift_ppm, display_phase_ms, render_ms, render_jitter_ms");
+}
+
+TEST(ConfigLoaderTest, UnknownKeyInNestedTablesIsFound) {
+  EXPECT_EQ(error_of(std::string(kBase) + "[scene]\n[[scene.light]]\nkind = \"point\"\n"
+                                          "colour = [1.0, 1.0, 1.0]\n"),
+            "t.toml:22:1: error: unknown key 'scene.light[0].colour' (did you mean 'color'?), "
+            "expected one of kind, position_m, direction, color, intensity, casts_shadows");
+  EXPECT_EQ(error_of(std::string(kBase) + "[[simulation.fault]]\nkind = \"crash\"\nnode = \"a\"\n"
+                                          "at_s = 1.0\nat_ms = 5\n"),
+            "t.toml:23:1: error: unknown key 'simulation.fault[0].at_ms' (did you mean 'at_s'?), "
+            "expected one of kind, node, at_s, duration_s, step_ms");
+  EXPECT_EQ(error_of(replace_line(replace_line(kBase, 9, ""), 10,
+                                  "[[wall.tile]]\nname = \"x\"\nlower_lef = [0.0, 0.0, 0.0]")),
+            "t.toml:12:1: error: unknown key 'wall.tile[0].lower_lef' (did you mean "
+            "'lower_left'?), expected one of name, lower_left, lower_right, upper_left, "
+            "canvas_px");
+}
+
+// --- nodes and tiles ---
+
+TEST(ConfigLoaderTest, DuplicateNodeNameIsAnError) {
+  EXPECT_EQ(error_of(replace_line(kBase, 17, "name = \"a\"")),
+            "t.toml:17:8: error: node name 'a' is already used by node[0] at line 13, expected "
+            "unique node names");
+}
+
+TEST(ConfigLoaderTest, TileOnTwoNodesIsAnError) {
+  EXPECT_EQ(error_of(replace_line(kBase, 18, "tiles = [\"r0c1\", \"r0c0\"]")),
+            "t.toml:18:18: error: tile 'r0c0' is already driven by node 'a', expected each tile "
+            "on exactly one node");
+}
+
+TEST(ConfigLoaderTest, TileOnNoNodeIsAnError) {
+  EXPECT_EQ(error_of(replace_line(kBase, 10, "columns = 3")),
+            "t.toml:8:1: error: tile 'r0c2' is not driven by any node, expected it in the tiles "
+            "of a [[node]]");
+}
+
+TEST(ConfigLoaderTest, TileOutsideTheWallIsAnError) {
+  EXPECT_EQ(error_of(replace_line(kBase, 18, "tiles = [\"r1c1\"]")),
+            "t.toml:18:10: error: node[1].tiles names 'r1c1', which is not a tile of the wall "
+            "(did you mean 'r0c1'?), expected one of r0c0, r0c1");
+}
+
+TEST(ConfigLoaderTest, NodeWithNoTilesIsAnError) {
+  EXPECT_EQ(error_of(replace_line(kBase, 18, "tiles = []")),
+            "t.toml:18:9: error: node[1].tiles is empty, expected at least one tile name");
+}
+
+TEST(ConfigLoaderTest, NodeNameMustBeUsableInFilesAndCommands) {
+  EXPECT_EQ(error_of(replace_line(kBase, 17, "name = \"b; rm -rf /\"")),
+            "t.toml:17:8: error: node[1].name = \"b; rm -rf /\" is not a valid name, expected "
+            "1-64 of letters, digits, _ . -");
+}
+
+TEST(ConfigLoaderTest, FaultMustNameANode) {
+  EXPECT_EQ(error_of(std::string(kBase) +
+                     "[[simulation.fault]]\nkind = \"crash\"\nnode = \"zz\"\nat_s = 1.0\n"),
+            "t.toml:21:8: error: simulation.fault[0].node = \"zz\" is not a node, expected the "
+            "name of a [[node]]");
+}
+
+TEST(ConfigLoaderTest, StallFaultNeedsADuration) {
+  EXPECT_EQ(error_of(std::string(kBase) +
+                     "[[simulation.fault]]\nkind = \"stall\"\nnode = \"a\"\nat_s = 1.0\n"),
+            "t.toml:19:1: error: missing required key 'simulation.fault[0].duration_s', expected "
+            "a number in (0, 10000000] s");
+}
+
+// --- geometry and security rules ---
+
+TEST(ConfigLoaderTest, CollinearCornersAreAnError) {
+  EXPECT_EQ(error_of(replace_line(replace_line(kBase, 9, ""), 10, R"([[wall.tile]]
+name = "r0c0"
+lower_left = [0.0, 0.0, 0.0]
+lower_right = [1.0, 0.0, 0.0]
+upper_left = [2.0, 0.0, 0.0])")),
+            "t.toml:12:14: error: wall.tile[0] corners are collinear or coincide, expected "
+            "lower_left, lower_right and upper_left spanning a screen");
+}
+
+TEST(ConfigLoaderTest, GridKeysAndExplicitTilesDoNotMix) {
+  EXPECT_EQ(error_of(replace_line(kBase, 10, "[[wall.tile]]\nname = \"x\"")),
+            "t.toml:9:8: error: wall.rows is a grid key but the wall lists [[wall.tile]] "
+            "corners, expected either the grid keys or explicit tiles");
+}
+
+TEST(ConfigLoaderTest, EyeBehindTheWallIsAnError) {
+  EXPECT_EQ(error_of(std::string(kBase) + "[viewer]\neye_m = [0.0, 1.5, -2.0]\n"),
+            "t.toml:20:9: error: viewer.eye_m is behind or in the plane of tile 'r0c0' (-2 m "
+            "from it), expected every eye in front of every tile");
+}
+
+TEST(ConfigLoaderTest, NetworkMasterWithoutTokenIsRefused) {
+  EXPECT_EQ(error_of(replace_line(kBase, 2, "name = \"t\"\nmaster_host = \"10.0.0.5\"")),
+            "t.toml:3:15: error: cluster.master_host = \"10.0.0.5\" is reachable from the network "
+            "but cluster.token is empty, expected a token (or a loopback master_host)");
+  EXPECT_TRUE(
+      parse_config(replace_line(kBase, 2, "name = \"t\"\nmaster_host = \"10.0.0.5\"\ntoken = \"s3cret\""),
+                   "t.toml")
+          .ok());
+  EXPECT_TRUE(parse_config(replace_line(kBase, 2, "name = \"t\"\nmaster_host = \"localhost\""),
+                           "t.toml")
+                  .ok());
+}
+
+TEST(ConfigLoaderTest, LaunchCommandMustRunTheCommand) {
+  EXPECT_EQ(error_of(replace_line(kBase, 2, "name = \"t\"\nlaunch_command = \"ssh {host}\"")),
+            "t.toml:3:18: error: cluster.launch_command has no {command}, expected a template "
+            "that runs {command}");
+  EXPECT_EQ(error_of(replace_line(kBase, 2,
+                                  "name = \"t\"\nlaunch_command = \"ssh {hots} {command}\"")),
+            "t.toml:3:18: error: cluster.launch_command has unknown placeholder '{hots}', "
+            "expected only {host}, {command} and {node}");
+}
+
+TEST(ConfigLoaderTest, ControlCharactersInKeysStayOnOneLine) {
+  const std::string message = error_of(replace_line(kBase, 2, "name = \"t\"\n\"a\\nb\" = 1"));
+  EXPECT_EQ(message.find('\n'), std::string::npos);
+  EXPECT_EQ(message, "t.toml:3:1: error: unknown key 'cluster.a\\x0ab', expected one of name, "
+                     "master_host, master_port, token, launch_command, handshake_timeout_ms");
+}
+
+}  // namespace
+}  // namespace wallsync::config

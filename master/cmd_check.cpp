@@ -1,0 +1,134 @@
+// `wallsync check CONFIG`: validate and print the wall layout.
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include <glm/geometric.hpp>
+
+#include "config/config_loader.h"
+#include "config/wall_geometry.h"
+#include "master/commands.h"
+
+namespace wallsync::master {
+
+namespace {
+
+using config::Config;
+
+template <typename... Args>
+std::string format(const char* fmt, Args... args) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, fmt, args...);
+  return buf;
+}
+
+const char* on_off(bool v) { return v ? "on" : "off"; }
+
+const char* policy_name(config::LatePolicy p) {
+  switch (p) {
+    case config::LatePolicy::kDrop: return "drop";
+    case config::LatePolicy::kWait: return "wait";
+    case config::LatePolicy::kStop: return "stop";
+  }
+  return "?";
+}
+
+// A plain text table: columns padded to their widest cell.
+void print_table(std::ostream& out, const std::vector<std::vector<std::string>>& rows) {
+  std::vector<std::size_t> width;
+  for (const auto& row : rows) {
+    width.resize(std::max(width.size(), row.size()), 0);
+    for (std::size_t c = 0; c < row.size(); ++c) width[c] = std::max(width[c], row[c].size());
+  }
+  for (const auto& row : rows) {
+    std::string line;
+    for (std::size_t c = 0; c < row.size(); ++c) {
+      line += row[c];
+      if (c + 1 < row.size()) line += std::string(width[c] - row[c].size() + 2, ' ');
+    }
+    out << line << '\n';
+  }
+}
+
+void print_summary(std::ostream& out, const Config& cfg) {
+  const auto& c = cfg.cluster;
+  const auto& d = cfg.display;
+  const auto& w = cfg.wall;
+  const auto& s = cfg.sync;
+  out << "config " << cfg.source_path << ": ok\n";
+  out << format("cluster   %s: %zu node%s, %zu tile%s, master %s:%u, token %s\n", c.name.c_str(),
+                cfg.nodes.size(), cfg.nodes.size() == 1 ? "" : "s", w.tiles.size(),
+                w.tiles.size() == 1 ? "" : "s", c.master_host.c_str(),
+                static_cast<unsigned>(c.master_port), c.token.empty() ? "none" : "set");
+  out << format("display   %ux%u px per tile at %g Hz, %s", d.width_px, d.height_px, d.refresh_hz,
+                d.stereo == config::StereoMode::kQuad ? "quad-buffered stereo" : "mono");
+  if (d.stereo == config::StereoMode::kQuad) out << format(", eye separation %g m", d.eye_separation_m);
+  out << '\n';
+  if (w.is_grid) {
+    out << format("wall      grid %d x %d, tiles %g x %g m, bezels %g x %g m, canvas %lld x %lld px\n",
+                  w.rows, w.columns, w.tile_width_m, w.tile_height_m, w.bezel_x_m, w.bezel_y_m,
+                  static_cast<long long>(w.canvas_width_px),
+                  static_cast<long long>(w.canvas_height_px));
+  } else {
+    out << format("wall      %zu explicit tiles, canvas %lld x %lld px\n", w.tiles.size(),
+                  static_cast<long long>(w.canvas_width_px),
+                  static_cast<long long>(w.canvas_height_px));
+  }
+  const auto& v = cfg.viewer;
+  out << format("viewer    eye (%g, %g, %g) m, near %g m, far %g m\n", v.eye_m.x, v.eye_m.y,
+                v.eye_m.z, v.near_m, v.far_m);
+  out << format("sync      swaplock %s, genlock %s, barrier timeout %lld ms, late policy %s, "
+                "swap margin %lld us\n",
+                on_off(s.swaplock), on_off(s.genlock), static_cast<long long>(s.barrier_timeout_ms),
+                policy_name(s.late_policy), static_cast<long long>(s.swap_margin_us));
+  out << '\n';
+}
+
+void print_layout(std::ostream& out, const Config& cfg) {
+  std::vector<std::vector<std::string>> rows;
+  rows.push_back({"node", "host", "tile", "pixels (x, y, w x h)", "size (m)",
+                  "frustum at near, centre eye (left, right, bottom, top) m"});
+  for (std::uint32_t n = 0; n < cfg.nodes.size(); ++n) {
+    const config::NodeConfig& node = cfg.nodes[n];
+    for (const config::TileId id : node.tiles) {
+      const config::TileConfig& tile = cfg.tile(id);
+      const config::PixelRect rect = config::tile_pixel_rect(cfg, id);
+      const config::FrustumExtents e = config::tile_view(cfg, id).extents;
+      const double width_m = glm::length(tile.pb - tile.pa);
+      const double height_m = glm::length(tile.pc - tile.pa);
+      rows.push_back({node.name, node.host, tile.name,
+                      format("%lld, %lld, %lld x %lld", static_cast<long long>(rect.x),
+                             static_cast<long long>(rect.y), static_cast<long long>(rect.width),
+                             static_cast<long long>(rect.height)),
+                      format("%.4g x %.4g", width_m, height_m),
+                      format("%+.5f, %+.5f, %+.5f, %+.5f", e.left, e.right, e.bottom, e.top)});
+    }
+  }
+  print_table(out, rows);
+}
+
+}  // namespace
+
+int run_check(const std::string& config_path, std::ostream& out, std::ostream& err) {
+  const Result<Config> cfg = config::load_config(config_path);
+  if (!cfg.ok()) {
+    err << cfg.error().to_string() << '\n';
+    return 2;
+  }
+  print_summary(out, *cfg);
+  print_layout(out, *cfg);
+  return 0;
+}
+
+void add_check_command(CLI::App& app, int& exit_code) {
+  CLI::App* cmd = app.add_subcommand("check", "Validate a config and print the wall layout");
+  auto path = std::make_shared<std::string>();
+  cmd->add_option("CONFIG", *path, "cluster config file (TOML)")->required();
+  cmd->callback([path, &exit_code] { exit_code = run_check(*path, std::cout, std::cerr); });
+}
+
+}  // namespace wallsync::master
