@@ -7,6 +7,7 @@ set(MASTER_SOURCES
 )
 # The `wallsync` executable: one file per subcommand.
 set(MASTER_CLI_SOURCES
+  cmd_check.cpp
   main.cpp
 )
 if(MASTER_SOURCES)
