@@ -3,6 +3,9 @@ set(SYNC_CLOCK_SOURCES
 )
 # Wire protocol, swap barrier, frame statistics.
 set(SYNC_WIRE_SOURCES
+  frame_record.cpp
+  percentiles.cpp
+  protocol.cpp
 )
 # Master/node frame state machines and the deterministic simulator (sim/).
 set(SYNC_CORE_SOURCES

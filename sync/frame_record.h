@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "config/config.h"
+#include "sync/genlock_state.h"
 #include "sync/time.h"
 
 namespace wallsync::sync {
@@ -70,7 +71,7 @@ struct TimingRecord {
   double t_s = 0.0;                    // run time, seconds
   double clock_offset_error_us = 0.0;  // estimated minus true offset to master time
   double genlock_phase_error_us = 0.0; // node retrace minus house retrace, true time
-  std::string genlock_state;           // "UNLOCKED", "LOCKING" or "LOCKED"
+  GenlockState genlock_state = GenlockState::kUnlocked;
 
   friend bool operator==(const TimingRecord&, const TimingRecord&) = default;
 };

@@ -1,16 +1,19 @@
 // Streaming percentiles with bounded memory: p50/p95/p99/max/mean of a metric.
 //
 // Percentiles use the nearest-rank definition: the p-quantile of n values is
-// the ceil(p·n)-th smallest (the smallest for p·n <= 1). Up to kExactCapacity
+// the ceil(p·n)-th smallest (the smallest for p·n <= 1; p·n is taken with a
+// relative tolerance of 1e-12 so that 0.95·100 is 95, not 95.000000000000014). Up to kExactCapacity
 // values are kept and the answer is exact. Past that, values go into a
 // log-bucketed histogram (in the manner of DDSketch): bucket i holds
 // |x| in (γ^(i-1), γ^i] with γ = (1+α)/(1−α), α = kRelativeError, one set of
 // buckets per sign, and |x| < kZeroThreshold counts as zero. A reported
 // percentile q̂ of the exact nearest-rank value q then satisfies
 // |q̂ − q| <= α·|q| (or |q| < kZeroThreshold). min, max, mean and count are
-// always exact (mean up to double rounding). Memory is bounded by the
-// number of distinct buckets, at most ~2·log_γ(max|x|/kZeroThreshold) + the
-// exact buffer. Non-finite values are not counted (skipped() says how many).
+// always exact (mean up to double rounding). The bound holds up to the
+// rounding of one log() at bucket edges (relative 1e-12). Memory: the exact
+// buffer, then one counter per bucket index between the smallest and the
+// largest |x| seen per sign: a few hundred for metrics spanning 1e-3..1e3,
+// never more than ~2·log_γ(DBL_MAX/kZeroThreshold) ≈ 150 000. Non-finite values are not counted (skipped() says how many).
 // merge() is exact-equivalent: merging A and B answers within the same bound
 // as one StreamingStats fed A's and B's values. Results depend only on the
 // values and the order of add/merge calls: deterministic.
@@ -50,6 +53,10 @@ class StreamingStats {
   std::uint64_t count() const { return count_; }
   std::uint64_t skipped() const { return skipped_; }
   bool exact() const { return !histogram_; }
+  // Values and counters held (the memory bound above, in 8-byte units).
+  std::size_t footprint() const {
+    return exact_.size() + positive_.counts.size() + negative_.counts.size();
+  }
 
  private:
   // Dense counts for bucket indices [first_, first_ + counts_.size()).

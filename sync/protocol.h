@@ -125,7 +125,7 @@ struct TimeResponse {
 struct GenlockReport {
   std::int64_t t_local_ns = 0;
   std::int64_t phase_error_ns = 0;
-  std::uint8_t state = 0;  // the servo's state as its integer value (0 unlocked, 1 locking, 2 locked)
+  std::uint8_t state = 0;  // a GenlockState as its integer value; decode rejects others
   std::int64_t clock_offset_estimate_ns = 0;  // master minus local, as estimated
   std::int64_t clock_error_bound_ns = 0;
   friend bool operator==(const GenlockReport&, const GenlockReport&) = default;

@@ -1,6 +1,9 @@
 set(SYNC_CLOCK_TESTS
 )
 set(SYNC_WIRE_TESTS
+  frame_record_test.cpp
+  percentiles_test.cpp
+  protocol_test.cpp
 )
 set(SYNC_CORE_TESTS
 )
