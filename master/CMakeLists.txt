@@ -3,6 +3,7 @@ set(MASTER_SOURCES
   handshake.cpp
   launcher.cpp
   progress.cpp
+  report_writer.cpp
   server.cpp
 )
 # The `wallsync` executable: one file per subcommand.
@@ -14,6 +15,7 @@ if(MASTER_SOURCES)
   add_library(wallsync_master ${MASTER_SOURCES})
   target_include_directories(wallsync_master PUBLIC ${PROJECT_SOURCE_DIR})
   target_link_libraries(wallsync_master PUBLIC wallsync_config)
+  target_link_libraries(wallsync_master PUBLIC nlohmann_json::nlohmann_json)  # report_writer
 endif()
 add_executable(wallsync ${MASTER_CLI_SOURCES})
 target_include_directories(wallsync PRIVATE ${PROJECT_SOURCE_DIR})

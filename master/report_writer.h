@@ -57,7 +57,6 @@ class RunStats {
  public:
   explicit RunStats(std::vector<std::string> node_names);
 
-  // Requires (all): record.node < number of node names.
   void add(const sync::NodeFrameRecord& record);
   void add(const sync::ClusterFrameRecord& record);
   void add(const sync::Event& event);
@@ -82,8 +81,8 @@ class RunStats {
   std::vector<sync::Event> events_;
 };
 
-// The header line and one row of each CSV file (no trailing newline in rows' text
-// but a '\n' at the end of each returned string).
+// The header line and one row of each CSV file, each ending in '\n'. A node id
+// without a name prints as "node<id>"; RunStats ignores such records.
 std::string frames_csv_header();
 std::string cluster_csv_header();
 std::string timing_csv_header();

@@ -1,0 +1,385 @@
+#include "master/report_writer.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <system_error>
+
+#include <nlohmann/json.hpp>
+
+namespace wallsync::master {
+namespace {
+
+// Fixed-point, locale-independent; NaN (a metric that does not apply) is empty.
+void put_fixed(std::string& out, double v, int decimals) {
+  if (std::isnan(v)) return;
+  char buf[64];
+  auto res = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
+  std::string_view text(buf, static_cast<std::size_t>(res.ptr - buf));
+  // "-0.000" reads as a sign where there is none.
+  if (text.front() == '-' && text.find_first_not_of("-0.") == std::string_view::npos)
+    text.remove_prefix(1);
+  out += text;
+}
+
+void put_int(std::string& out, std::int64_t v) { out += std::to_string(v); }
+
+// RFC 4180: quote a cell only when it holds a separator, a quote or a line break.
+void put_text(std::string& out, std::string_view s) {
+  if (s.find_first_of(",\"\r\n") == std::string_view::npos) {
+    out += s;
+    return;
+  }
+  out += '"';
+  for (char c : s) {
+    if (c == '"') out += '"';
+    out += c;
+  }
+  out += '"';
+}
+
+std::string node_name(config::NodeId id, const std::vector<std::string>& names) {
+  if (id.value < names.size()) return names[id.value];
+  return "node" + std::to_string(id.value);
+}
+
+// Four decimals are below every metric's resolution and keep the JSON readable
+// and byte-stable.
+double rounded(double v) {
+  const double r = std::round(v * 1e4) / 1e4;
+  return r == 0.0 ? 0.0 : r;
+}
+
+nlohmann::ordered_json stats_json(const sync::StatsSummary& s) {
+  nlohmann::ordered_json j;
+  j["p50"] = rounded(s.p50);
+  j["p95"] = rounded(s.p95);
+  j["p99"] = rounded(s.p99);
+  j["max"] = rounded(s.max);
+  j["mean"] = rounded(s.mean);
+  j["min"] = rounded(s.min);
+  j["count"] = s.count;
+  return j;
+}
+
+std::string format_line(const char* fmt, auto... args) {
+  char buf[512];
+  const int n = std::snprintf(buf, sizeof buf, fmt, args...);
+  if (n < 0) return {};
+  return std::string(buf, std::min(static_cast<std::size_t>(n), sizeof buf - 1));
+}
+
+}  // namespace
+
+// ---- RunStats ---------------------------------------------------------------
+
+RunStats::RunStats(std::vector<std::string> node_names)
+    : names_(std::move(node_names)), nodes_(names_.size()) {}
+
+void RunStats::add(const sync::NodeFrameRecord& r) {
+  if (r.node.value >= nodes_.size()) return;  // unknown node: nothing to attribute it to
+  NodeStats& n = nodes_[r.node.value];
+  ++n.frames_presented;
+  n.missed_retraces += r.missed_retraces;
+  n.ms_render.add(r.ms_render);
+  n.ms_gpu.add(r.ms_gpu);
+  n.ms_barrier_wait.add(r.ms_barrier_wait);
+  n.ms_vsync_wait.add(r.ms_vsync_wait);
+  n.ms_between_presents.add(r.ms_between_presents);
+  n.ms_until_displayed.add(r.ms_until_displayed);
+  n.wake_error_us.add(r.wake_error_us);
+}
+
+void RunStats::add(const sync::ClusterFrameRecord& r) {
+  ++frames_;
+  if (r.split) ++split_swaps_;
+  swap_skew_us_.add(r.swap_skew_us);
+  if (r.barrier_latency_us) barrier_latency_us_.add(*r.barrier_latency_us);
+}
+
+void RunStats::add(const sync::Event& e) { events_.push_back(e); }
+
+void RunStats::set_status(config::NodeId node, std::string status) {
+  if (node.value < nodes_.size()) nodes_[node.value].status = std::move(status);
+}
+
+RunSummary RunStats::summary() const {
+  RunSummary s;
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    const NodeStats& n = nodes_[i];
+    NodeSummary out;
+    out.name = names_[i];
+    out.status = n.status;
+    out.frames_presented = n.frames_presented;
+    out.missed_retraces = n.missed_retraces;
+    out.ms_render = n.ms_render.summary();
+    out.ms_gpu = n.ms_gpu.summary();
+    out.ms_barrier_wait = n.ms_barrier_wait.summary();
+    out.ms_vsync_wait = n.ms_vsync_wait.summary();
+    out.ms_between_presents = n.ms_between_presents.summary();
+    out.ms_until_displayed = n.ms_until_displayed.summary();
+    out.wake_error_us = n.wake_error_us.summary();
+    s.nodes.push_back(std::move(out));
+  }
+  s.cluster.frames = frames_;
+  s.cluster.swap_skew_us = swap_skew_us_.summary();
+  s.cluster.barrier_latency_us = barrier_latency_us_.summary();
+  s.cluster.split_swaps = split_swaps_;
+  s.cluster.events = events_;
+  return s;
+}
+
+// ---- CSV rows -----------------------------------------------------------------
+
+std::string frames_csv_header() {
+  return "node,frame,retrace,t_present_ns,ms_render,ms_gpu,ms_barrier_wait,ms_vsync_wait,"
+         "ms_between_presents,ms_until_displayed,missed_retraces\n";
+}
+std::string cluster_csv_header() {
+  return "frame,swap_skew_us,split,barrier_latency_us,nodes_in_barrier,late_nodes\n";
+}
+std::string timing_csv_header() {
+  return "node,t_s,clock_offset_error_us,genlock_phase_error_us,genlock_state\n";
+}
+std::string events_csv_header() { return "frame,node,kind,detail\n"; }
+
+std::string frames_csv_row(const sync::NodeFrameRecord& r, const std::vector<std::string>& names) {
+  std::string out;
+  put_text(out, node_name(r.node, names));
+  out += ',';
+  put_int(out, r.frame.value);
+  out += ',';
+  put_int(out, r.retrace);
+  out += ',';
+  put_int(out, r.t_present_ns);
+  for (double ms : {r.ms_render, r.ms_gpu, r.ms_barrier_wait, r.ms_vsync_wait,
+                    r.ms_between_presents, r.ms_until_displayed}) {
+    out += ',';
+    put_fixed(out, ms, 4);
+  }
+  out += ',';
+  put_int(out, r.missed_retraces);
+  out += '\n';
+  return out;
+}
+
+std::string cluster_csv_row(const sync::ClusterFrameRecord& r,
+                            const std::vector<std::string>& names) {
+  std::string out;
+  put_int(out, r.frame.value);
+  out += ',';
+  put_fixed(out, r.swap_skew_us, 3);
+  out += r.split ? ",1," : ",0,";
+  if (r.barrier_latency_us) put_fixed(out, *r.barrier_latency_us, 3);
+  out += ',';
+  put_int(out, r.nodes_in_barrier);
+  out += ',';
+  std::string late;
+  for (std::size_t i = 0; i < r.late_nodes.size(); ++i) {
+    if (i > 0) late += ';';
+    late += node_name(r.late_nodes[i], names);
+  }
+  put_text(out, late);
+  out += '\n';
+  return out;
+}
+
+std::string timing_csv_row(const sync::TimingRecord& r, const std::vector<std::string>& names) {
+  std::string out;
+  put_text(out, node_name(r.node, names));
+  out += ',';
+  put_fixed(out, r.t_s, 3);
+  out += ',';
+  put_fixed(out, r.clock_offset_error_us, 3);
+  out += ',';
+  put_fixed(out, r.genlock_phase_error_us, 3);
+  out += ',';
+  out += sync::to_string(r.genlock_state);
+  out += '\n';
+  return out;
+}
+
+std::string events_csv_row(const sync::Event& e, const std::vector<std::string>& names) {
+  std::string out;
+  put_int(out, e.frame.value);
+  out += ',';
+  if (e.node) put_text(out, node_name(*e.node, names));
+  out += ',';
+  put_text(out, e.kind);
+  out += ',';
+  put_text(out, e.detail);
+  out += '\n';
+  return out;
+}
+
+// ---- summary ------------------------------------------------------------------
+
+std::string summary_json(const RunSummary& summary) {
+  std::vector<std::string> names;
+  for (const auto& n : summary.nodes) names.push_back(n.name);
+
+  nlohmann::ordered_json j;
+  j["schema"] = "wallsync.summary/1";
+  nlohmann::ordered_json nodes = nlohmann::ordered_json::object();
+  for (const auto& n : summary.nodes) {
+    nlohmann::ordered_json o;
+    o["status"] = n.status;
+    o["frames_presented"] = n.frames_presented;
+    o["missed_retraces"] = n.missed_retraces;
+    o["ms_render"] = stats_json(n.ms_render);
+    o["ms_gpu"] = stats_json(n.ms_gpu);
+    o["ms_barrier_wait"] = stats_json(n.ms_barrier_wait);
+    o["ms_vsync_wait"] = stats_json(n.ms_vsync_wait);
+    o["ms_between_presents"] = stats_json(n.ms_between_presents);
+    o["ms_until_displayed"] = stats_json(n.ms_until_displayed);
+    o["wake_error_us"] = stats_json(n.wake_error_us);
+    nodes[n.name] = std::move(o);
+  }
+  j["nodes"] = std::move(nodes);
+
+  const ClusterSummary& c = summary.cluster;
+  nlohmann::ordered_json cluster;
+  cluster["frames"] = c.frames;
+  cluster["swap_skew_us"] = stats_json(c.swap_skew_us);
+  cluster["barrier_latency_us"] = stats_json(c.barrier_latency_us);
+  cluster["split_swaps"] = c.split_swaps;
+  nlohmann::ordered_json events = nlohmann::ordered_json::array();
+  for (const auto& e : c.events) {
+    nlohmann::ordered_json o;
+    o["frame"] = e.frame.value;
+    o["node"] = e.node ? nlohmann::ordered_json(node_name(*e.node, names)) : nullptr;
+    o["kind"] = e.kind;
+    o["detail"] = e.detail;
+    events.push_back(std::move(o));
+  }
+  cluster["events"] = std::move(events);
+  j["cluster"] = std::move(cluster);
+  // Replace invalid UTF-8 (names come from files and peers) instead of throwing.
+  return j.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n";
+}
+
+std::string format_summary_table(const RunSummary& summary) {
+  std::string out;
+  out += format_line("%-16s %-8s %8s %7s %17s %17s %17s\n", "node", "status", "frames", "missed",
+                     "interval p50/p99", "barrier p50/p99", "vsync p50/p99");
+  for (const auto& n : summary.nodes) {
+    out += format_line("%-16s %-8s %8llu %7lld %8.2f/%-8.2f %8.2f/%-8.2f %8.2f/%-8.2f\n",
+                       n.name.c_str(), n.status.c_str(),
+                       static_cast<unsigned long long>(n.frames_presented),
+                       static_cast<long long>(n.missed_retraces), n.ms_between_presents.p50,
+                       n.ms_between_presents.p99, n.ms_barrier_wait.p50, n.ms_barrier_wait.p99,
+                       n.ms_vsync_wait.p50, n.ms_vsync_wait.p99);
+  }
+  out += "(times in ms)\n";
+  const ClusterSummary& c = summary.cluster;
+  out += format_line("cluster: %llu frames, swap skew p50 %.1f us, p99 %.1f us, max %.1f us\n",
+                     static_cast<unsigned long long>(c.frames), c.swap_skew_us.p50,
+                     c.swap_skew_us.p99, c.swap_skew_us.max);
+  out += format_line("         split swaps %llu, barrier latency p50 %.1f us, p99 %.1f us\n",
+                     static_cast<unsigned long long>(c.split_swaps), c.barrier_latency_us.p50,
+                     c.barrier_latency_us.p99);
+  constexpr std::size_t kShownEvents = 20;
+  out += format_line("events: %zu\n", c.events.size());
+  std::vector<std::string> names;
+  for (const auto& n : summary.nodes) names.push_back(n.name);
+  for (std::size_t i = 0; i < c.events.size() && i < kShownEvents; ++i) {
+    const auto& e = c.events[i];
+    out += format_line("  frame %lld %s %s%s%s\n", static_cast<long long>(e.frame.value),
+                       e.node ? node_name(*e.node, names).c_str() : "-", e.kind.c_str(),
+                       e.detail.empty() ? "" : ": ", e.detail.c_str());
+  }
+  if (c.events.size() > kShownEvents)
+    out += format_line("  ... %zu more in events.csv\n", c.events.size() - kShownEvents);
+  return out;
+}
+
+// ---- ReportWriter -----------------------------------------------------------
+
+ReportWriter::ReportWriter(std::filesystem::path out_dir, std::vector<std::string> node_names)
+    : out_dir_(std::move(out_dir)), stats_(std::move(node_names)) {}
+
+ReportWriter::~ReportWriter() { (void)flush(); }
+
+Result<ReportWriter> ReportWriter::open(const std::filesystem::path& out_dir,
+                                        std::vector<std::string> node_names) {
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec)
+    return make_error(ErrorCode::kIo, "cannot create report folder " + out_dir.string() + ": " +
+                                          ec.message());
+  ReportWriter w(out_dir, std::move(node_names));
+  const std::pair<File*, std::string> files[] = {{&w.frames_, frames_csv_header()},
+                                                 {&w.cluster_, cluster_csv_header()},
+                                                 {&w.timing_, timing_csv_header()},
+                                                 {&w.events_, events_csv_header()}};
+  const char* names[] = {"frames.csv", "cluster.csv", "timing.csv", "events.csv"};
+  for (std::size_t i = 0; i < 4; ++i) {
+    File& f = *files[i].first;
+    f.path = out_dir / names[i];
+    f.handle.reset(std::fopen(f.path.c_str(), "wb"));
+    if (!f.handle) {
+      return make_error(ErrorCode::kIo, "cannot open " + f.path.string() + " for writing: " +
+                                            std::error_code(errno, std::generic_category()).message());
+    }
+    f.pending = files[i].second;
+  }
+  if (Status s = w.flush(); !s) return s.error();
+  return w;
+}
+
+void ReportWriter::append(const sync::NodeFrameRecord& record) {
+  frames_.pending += frames_csv_row(record, stats_.node_names());
+  stats_.add(record);
+}
+void ReportWriter::append(const sync::ClusterFrameRecord& record) {
+  cluster_.pending += cluster_csv_row(record, stats_.node_names());
+  stats_.add(record);
+}
+void ReportWriter::append(const sync::TimingRecord& record) {
+  timing_.pending += timing_csv_row(record, stats_.node_names());
+}
+void ReportWriter::append(const sync::Event& event) {
+  events_.pending += events_csv_row(event, stats_.node_names());
+  stats_.add(event);
+}
+
+Status ReportWriter::flush_file(File& file) {
+  if (!file.handle) return {};  // moved from
+  if (!file.pending.empty() &&
+      std::fwrite(file.pending.data(), 1, file.pending.size(), file.handle.get()) != file.pending.size())
+    return make_error(ErrorCode::kIo, "cannot write " + file.path.string());
+  file.pending.clear();
+  if (std::fflush(file.handle.get()) != 0)
+    return make_error(ErrorCode::kIo, "cannot write " + file.path.string());
+  return {};
+}
+
+Status ReportWriter::flush() {
+  Status first;
+  for (File* f : {&frames_, &cluster_, &timing_, &events_}) {
+    Status s = flush_file(*f);
+    if (!s && first) first = s;
+  }
+  return first;
+}
+
+Status ReportWriter::write_summary() {
+  if (Status s = flush(); !s) return s;
+  const std::filesystem::path path = out_dir_ / "summary.json";
+  const std::filesystem::path tmp = out_dir_ / "summary.json.tmp";
+  const std::string text = summary_json(stats_.summary());
+  std::unique_ptr<std::FILE, FileCloser> f(std::fopen(tmp.c_str(), "wb"));
+  if (!f) return make_error(ErrorCode::kIo, "cannot open " + tmp.string() + " for writing");
+  if (std::fwrite(text.data(), 1, text.size(), f.get()) != text.size() || std::fflush(f.get()) != 0)
+    return make_error(ErrorCode::kIo, "cannot write " + tmp.string());
+  f.reset();
+  // Rename so a reader never sees half a summary.
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return make_error(ErrorCode::kIo, "cannot write " + path.string() + ": " + ec.message());
+  return {};
+}
+
+}  // namespace wallsync::master

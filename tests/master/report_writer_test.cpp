@@ -1,0 +1,268 @@
+#include "master/report_writer.h"
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace wallsync::master {
+namespace {
+
+namespace fs = std::filesystem;
+using config::NodeId;
+using sync::FrameNumber;
+
+const std::vector<std::string> kNames = {"left", "right"};
+
+sync::NodeFrameRecord frame_record(std::uint32_t node, std::int64_t frame, double vsync_wait_ms) {
+  sync::NodeFrameRecord r;
+  r.node = NodeId{node};
+  r.frame = FrameNumber{frame};
+  r.retrace = 2 * frame;
+  r.t_present_ns = 33'333'333 * frame + node;
+  r.t_present_true_ns = 33'333'333 * frame + 1000 * node;
+  r.ms_render = 22.0;
+  r.ms_gpu = 0.0;
+  r.ms_barrier_wait = 0.5 + node;
+  r.ms_vsync_wait = vsync_wait_ms;
+  r.ms_between_presents = frame == 1 ? std::numeric_limits<double>::quiet_NaN() : 33.333333;
+  r.ms_until_displayed = 33.25;
+  r.missed_retraces = frame == 3 ? 1 : 0;
+  r.wake_error_us = 12.5;
+  r.t_swap_received_true_ns = 33'333'333 * frame - 11'000'000;
+  return r;
+}
+
+sync::ClusterFrameRecord cluster_record(std::int64_t frame, bool split, double latency_us) {
+  sync::ClusterFrameRecord c;
+  c.frame = FrameNumber{frame};
+  c.swap_skew_us = 1.0 * static_cast<double>(frame);
+  c.split = split;
+  c.barrier_latency_us = latency_us;
+  c.nodes_in_barrier = 2;
+  c.nodes_presented = 2;
+  if (split) c.late_nodes = {NodeId{0}, NodeId{1}};
+  return c;
+}
+
+// A small run: two nodes, three frames, one second of timing, two events.
+void write_run(ReportWriter& w) {
+  for (std::int64_t f = 1; f <= 3; ++f) {
+    for (std::uint32_t n = 0; n < 2; ++n) w.append(frame_record(n, f, 11.0 + static_cast<double>(f)));
+    w.append(cluster_record(f, f == 2, 100.0 * static_cast<double>(f)));
+  }
+  w.append(sync::TimingRecord{NodeId{0}, 1.0, 0.25, -3.125, sync::GenlockState::kLocked});
+  w.append(sync::TimingRecord{NodeId{1}, 1.0, -0.5, 40.0, sync::GenlockState::kLocking});
+  w.append(sync::Event{FrameNumber{2}, NodeId{1}, "late", "missed the barrier, by 3 ms"});
+  w.append(sync::Event{FrameNumber{3}, std::nullopt, "stopped", "frame limit"});
+  w.set_status(NodeId{1}, "dropped");
+}
+
+fs::path fresh_dir(const std::string& name) {
+  fs::path dir = fs::path(testing::TempDir()) / ("wallsync_report_" + name);
+  fs::remove_all(dir);
+  return dir;
+}
+
+std::string read_text(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  for (std::string line; std::getline(ss, line);) out.push_back(line);
+  return out;
+}
+
+std::size_t field_count(const std::string& line) {
+  std::size_t n = 1;
+  bool quoted = false;
+  for (char c : line) {
+    if (c == '"') quoted = !quoted;
+    if (c == ',' && !quoted) ++n;
+  }
+  return n;
+}
+
+TEST(ReportWriterTest, CsvFilesHaveExactlyTheContractColumns) {
+  const auto dir = fresh_dir("columns");
+  {
+    auto w = ReportWriter::open(dir, kNames);
+    ASSERT_TRUE(w.ok()) << w.error().message;
+    write_run(*w);
+    ASSERT_TRUE(w->flush().ok());
+  }
+  const std::pair<const char*, const char*> expected[] = {
+      {"frames.csv",
+       "node,frame,retrace,t_present_ns,ms_render,ms_gpu,ms_barrier_wait,ms_vsync_wait,"
+       "ms_between_presents,ms_until_displayed,missed_retraces"},
+      {"cluster.csv", "frame,swap_skew_us,split,barrier_latency_us,nodes_in_barrier,late_nodes"},
+      {"timing.csv", "node,t_s,clock_offset_error_us,genlock_phase_error_us,genlock_state"},
+      {"events.csv", "frame,node,kind,detail"},
+  };
+  const std::size_t rows[] = {6, 3, 2, 2};
+  for (std::size_t i = 0; i < 4; ++i) {
+    SCOPED_TRACE(expected[i].first);
+    const auto lines = lines_of(read_text(dir / expected[i].first));
+    ASSERT_EQ(lines.size(), rows[i] + 1);
+    EXPECT_EQ(lines[0], expected[i].second);
+    for (const auto& line : lines) EXPECT_EQ(field_count(line), field_count(lines[0])) << line;
+  }
+}
+
+TEST(ReportWriterTest, RowsUseFixedNumberFormats) {
+  EXPECT_EQ(frames_csv_row(frame_record(0, 2, 11.333333), kNames),
+            "left,2,4,66666666,22.0000,0.0000,0.5000,11.3333,33.3333,33.2500,0\n");
+  EXPECT_EQ(cluster_csv_row(cluster_record(2, true, 87.6543), kNames), "2,2.000,1,87.654,2,left;right\n");
+  EXPECT_EQ(timing_csv_row(sync::TimingRecord{NodeId{1}, 12.0, -0.0001, 3.14159,
+                                              sync::GenlockState::kUnlocked},
+                           kNames),
+            "right,12.000,0.000,3.142,UNLOCKED\n");
+}
+
+TEST(ReportWriterTest, MetricThatDoesNotApplyIsAnEmptyCell) {
+  const auto row = frames_csv_row(frame_record(1, 1, 5.0), kNames);
+  EXPECT_EQ(row, "right,1,2,33333334,22.0000,0.0000,1.5000,5.0000,,33.2500,0\n");
+  auto c = cluster_record(4, false, 0.0);
+  c.barrier_latency_us.reset();
+  EXPECT_EQ(cluster_csv_row(c, kNames), "4,4.000,0,,2,\n");
+}
+
+TEST(ReportWriterTest, TextWithSeparatorsIsQuoted) {
+  const auto row = events_csv_row(sync::Event{FrameNumber{7}, NodeId{0}, "late", "said \"hi\", then slept"}, kNames);
+  EXPECT_EQ(row, "7,left,late,\"said \"\"hi\"\", then slept\"\n");
+  EXPECT_EQ(events_csv_row(sync::Event{FrameNumber{8}, std::nullopt, "stopped", ""}, kNames), "8,,stopped,\n");
+}
+
+TEST(ReportWriterTest, UnknownNodeIdIsNamedByNumberAndNotCounted) {
+  EXPECT_EQ(frames_csv_row(frame_record(7, 2, 1.0), kNames).rfind("node7,", 0), 0u);
+  RunStats stats(kNames);
+  stats.add(frame_record(7, 2, 1.0));
+  const auto s = stats.summary();
+  EXPECT_EQ(s.nodes[0].frames_presented + s.nodes[1].frames_presented, 0u);
+}
+
+TEST(ReportWriterTest, SummaryJsonParsesWithTheContractKeys) {
+  const auto dir = fresh_dir("summary");
+  {
+    auto w = ReportWriter::open(dir, kNames);
+    ASSERT_TRUE(w.ok()) << w.error().message;
+    write_run(*w);
+    ASSERT_TRUE(w->write_summary().ok());
+  }
+  const auto j = nlohmann::json::parse(read_text(dir / "summary.json"));
+  EXPECT_EQ(j.at("schema"), "wallsync.summary/1");
+  ASSERT_EQ(j.at("nodes").size(), 2u);
+  for (const char* name : {"left", "right"}) {
+    SCOPED_TRACE(name);
+    const auto& n = j.at("nodes").at(name);
+    EXPECT_EQ(n.at("frames_presented"), 3);
+    EXPECT_EQ(n.at("missed_retraces"), 1);
+    for (const char* metric : {"ms_render", "ms_gpu", "ms_barrier_wait", "ms_vsync_wait",
+                               "ms_between_presents", "ms_until_displayed"}) {
+      for (const char* key : {"p50", "p95", "p99", "max", "mean"})
+        EXPECT_TRUE(n.at(metric).at(key).is_number()) << metric << "." << key;
+    }
+  }
+  EXPECT_EQ(j["nodes"]["left"]["status"], "ok");
+  EXPECT_EQ(j["nodes"]["right"]["status"], "dropped");
+  // vsync waits 12, 13, 14: nearest-rank p50 is 13, mean 13.
+  EXPECT_EQ(j["nodes"]["left"]["ms_vsync_wait"]["p50"], 13.0);
+  EXPECT_EQ(j["nodes"]["left"]["ms_vsync_wait"]["max"], 14.0);
+  EXPECT_EQ(j["nodes"]["left"]["ms_vsync_wait"]["mean"], 13.0);
+  // The first frame's interval does not apply: two values counted.
+  EXPECT_EQ(j["nodes"]["left"]["ms_between_presents"]["count"], 2);
+  EXPECT_EQ(j["nodes"]["left"]["ms_between_presents"]["p50"], 33.3333);
+
+  const auto& c = j.at("cluster");
+  EXPECT_EQ(c.at("split_swaps"), 1);
+  EXPECT_EQ(c.at("swap_skew_us").at("max"), 3.0);
+  EXPECT_EQ(c.at("swap_skew_us").at("p50"), 2.0);
+  EXPECT_EQ(c.at("barrier_latency_us").at("mean"), 200.0);
+  for (const char* key : {"p50", "p95", "p99", "max", "mean"}) {
+    EXPECT_TRUE(c.at("swap_skew_us").at(key).is_number());
+    EXPECT_TRUE(c.at("barrier_latency_us").at(key).is_number());
+  }
+  ASSERT_EQ(c.at("events").size(), 2u);
+  EXPECT_EQ(c["events"][0]["frame"], 2);
+  EXPECT_EQ(c["events"][0]["node"], "right");
+  EXPECT_EQ(c["events"][0]["kind"], "late");
+  EXPECT_TRUE(c["events"][1]["node"].is_null());
+  EXPECT_EQ(c["events"][1]["kind"], "stopped");
+}
+
+TEST(ReportWriterTest, IdenticalRecordsGiveByteIdenticalFiles) {
+  const auto a = fresh_dir("same_a");
+  const auto b = fresh_dir("same_b");
+  for (const auto& dir : {a, b}) {
+    auto w = ReportWriter::open(dir, kNames);
+    ASSERT_TRUE(w.ok());
+    write_run(*w);
+    ASSERT_TRUE(w->write_summary().ok());
+  }
+  for (const char* file : {"frames.csv", "cluster.csv", "timing.csv", "events.csv", "summary.json"}) {
+    const auto text = read_text(a / file);
+    EXPECT_FALSE(text.empty()) << file;
+    EXPECT_EQ(text, read_text(b / file)) << file;
+  }
+}
+
+TEST(ReportWriterTest, RowsReachTheFileOnFlushWhileTheWriterIsOpen) {
+  const auto dir = fresh_dir("flush");
+  auto w = ReportWriter::open(dir, kNames);
+  ASSERT_TRUE(w.ok());
+  EXPECT_EQ(lines_of(read_text(dir / "frames.csv")).size(), 1u);  // the header is there at once
+  w->append(frame_record(0, 1, 2.0));
+  EXPECT_EQ(lines_of(read_text(dir / "frames.csv")).size(), 1u);
+  ASSERT_TRUE(w->flush().ok());
+  const auto lines = lines_of(read_text(dir / "frames.csv"));
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_EQ(lines[1].rfind("left,1,", 0), 0u);
+}
+
+TEST(ReportWriterTest, OpeningUnderAFileFailsWithAnErrorNamingThePath) {
+  const auto dir = fresh_dir("blocked");
+  fs::create_directories(dir);
+  std::ofstream(dir / "file") << "x";
+  auto w = ReportWriter::open(dir / "file" / "run", kNames);
+  ASSERT_FALSE(w.ok());
+  EXPECT_EQ(w.error().code, ErrorCode::kIo);
+  EXPECT_NE(w.error().message.find((dir / "file" / "run").string()), std::string::npos)
+      << w.error().message;
+}
+
+TEST(ReportWriterTest, SummaryTableNamesEveryNodeAndTheClusterFigures) {
+  RunStats stats(kNames);
+  for (std::int64_t f = 1; f <= 3; ++f) {
+    stats.add(frame_record(0, f, 11.3));
+    stats.add(frame_record(1, f, 11.3));
+    stats.add(cluster_record(f, f == 2, 50.0));
+  }
+  stats.add(sync::Event{FrameNumber{2}, NodeId{1}, "dropped", "barrier timeout"});
+  stats.set_status(NodeId{1}, "dropped");
+  const auto table = format_summary_table(stats.summary());
+  EXPECT_NE(table.find("left"), std::string::npos);
+  EXPECT_NE(table.find("dropped"), std::string::npos) << table;
+  EXPECT_NE(table.find("11.30/11.30"), std::string::npos) << table;
+  EXPECT_NE(table.find("split swaps 1"), std::string::npos) << table;
+  EXPECT_NE(table.find("frame 2 right dropped: barrier timeout"), std::string::npos) << table;
+}
+
+TEST(ReportWriterTest, SummaryOfAnEmptyRunStillHasEveryKey) {
+  RunStats stats(kNames);
+  const auto j = nlohmann::json::parse(summary_json(stats.summary()));
+  EXPECT_EQ(j["nodes"]["left"]["frames_presented"], 0);
+  EXPECT_EQ(j["nodes"]["left"]["ms_render"]["p99"], 0.0);
+  EXPECT_EQ(j["cluster"]["split_swaps"], 0);
+  EXPECT_TRUE(j["cluster"]["events"].is_array());
+}
+
+}  // namespace
+}  // namespace wallsync::master
