@@ -1,0 +1,32 @@
+#include "config/key_suggest.h"
+
+#include <gtest/gtest.h>
+
+namespace wallsync::config {
+namespace {
+
+TEST(KeySuggestTest, EditDistanceCountsInsertionsDeletionsAndSubstitutions) {
+  EXPECT_EQ(edit_distance("", ""), 0u);
+  EXPECT_EQ(edit_distance("abc", ""), 3u);
+  EXPECT_EQ(edit_distance("refresh_hz", "refrsh_hz"), 1u);
+  EXPECT_EQ(edit_distance("kitten", "sitting"), 3u);
+}
+
+TEST(KeySuggestTest, SuggestsTheNearestCloseCandidate) {
+  const std::vector<std::string_view> keys = {"refresh_hz", "resolution", "stereo"};
+  EXPECT_EQ(closest_match("refrsh_hz", keys), "refresh_hz");
+  EXPECT_EQ(closest_match("steroe", keys), "stereo");
+}
+
+TEST(KeySuggestTest, FarWordsGetNoSuggestion) {
+  EXPECT_EQ(closest_match("colour_depth", {"refresh_hz", "stereo"}), std::nullopt);
+  EXPECT_EQ(closest_match("x", {"abc"}), std::nullopt);
+}
+
+TEST(KeySuggestTest, JoinStopsAtTheLimit) {
+  EXPECT_EQ(join_names({"a", "b", "c"}), "a, b, c");
+  EXPECT_EQ(join_names({"a", "b", "c"}, 2), "a, b, …");
+}
+
+}  // namespace
+}  // namespace wallsync::config

@@ -1,0 +1,126 @@
+// `wallsync check` as a user runs it: the built executable, its exit status,
+// stdout and stderr.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace {
+
+struct Outcome {
+  int status = -1;
+  std::string out;
+  std::string err;
+};
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+// Runs `wallsync ARGS` through the shell; ARGS are trusted test strings.
+Outcome wallsync(const std::string& args) {
+  const std::string dir = testing::TempDir();
+  const std::string out = dir + "/wallsync_check_out.txt";
+  const std::string err = dir + "/wallsync_check_err.txt";
+  const std::string command =
+      std::string("'") + WALLSYNC_EXE + "' " + args + " >'" + out + "' 2>'" + err + "'";
+  Outcome run;
+  const int raw = std::system(command.c_str());
+  run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  run.out = slurp(out);
+  run.err = slurp(err);
+  return run;
+}
+
+std::string example(const char* name) {
+  return std::string("'") + WALLSYNC_SOURCE_DIR + "/config/examples/" + name + "'";
+}
+
+std::size_t count_lines(const std::string& text) {
+  std::size_t n = 0;
+  for (char c : text) n += c == '\n';
+  return n;
+}
+
+TEST(CheckCommandTest, EveryExampleConfigPasses) {
+  for (const char* name : {"local-2x2.toml", "local-3x2-bezels-stereo.toml", "cave-3wall.toml",
+                           "one-node-two-tiles.toml"}) {
+    const Outcome run = wallsync("check " + example(name));
+    EXPECT_EQ(run.status, 0) << name << ": " << run.err;
+    EXPECT_EQ(run.err, "") << name;
+    EXPECT_NE(run.out.find(": ok\n"), std::string::npos) << name;
+  }
+}
+
+TEST(CheckCommandTest, PrintsOneRowPerTileWithPixelsAndFrustum) {
+  const Outcome run = wallsync("check " + example("local-2x2.toml"));
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.out.find("canvas 960 x 540 px"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("swaplock on, genlock on"), std::string::npos) << run.out;
+  // n3 drives the lower-right tile: its rectangle starts at (480, 270) and its
+  // frustum lies right of and below the eye, which faces the wall's centre.
+  EXPECT_NE(run.out.find("n3    127.0.0.1  r1c1  480, 270, 480 x 270"), std::string::npos)
+      << run.out;
+  EXPECT_NE(run.out.find("+0.00000, +0.02500, -0.01406, +0.00000"), std::string::npos) << run.out;
+}
+
+TEST(CheckCommandTest, OneNodeDrivingTwoTilesListsBoth) {
+  const Outcome run = wallsync("check " + example("one-node-two-tiles.toml"));
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.out.find("desk  127.0.0.1  r0c0"), std::string::npos) << run.out;
+  EXPECT_NE(run.out.find("desk  127.0.0.1  r0c1"), std::string::npos) << run.out;
+}
+
+TEST(CheckCommandTest, BrokenConfigIsOneErrorLineAndExitTwo) {
+  const std::string path = testing::TempDir() + "/wallsync_broken.toml";
+  std::ofstream(path) << "[cluster]\nname = \"x\"\n\n[display]\nrefresh_hz = 0\n";
+  const Outcome run = wallsync("check '" + path + "'");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(run.out, "");
+  EXPECT_EQ(run.err, path + ":5:14: error: display.refresh_hz = 0 is out of range, expected a "
+                            "number in (0, 1000] Hz\n");
+  std::remove(path.c_str());
+}
+
+TEST(CheckCommandTest, MissingFileIsOneErrorLineAndExitTwo) {
+  const Outcome run = wallsync("check /nonexistent/wall.toml");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(run.err,
+            "/nonexistent/wall.toml: error: cannot open config: No such file or directory, "
+            "expected a readable TOML file\n");
+}
+
+TEST(CheckCommandTest, HelpExitsZero) {
+  const Outcome top = wallsync("--help");
+  EXPECT_EQ(top.status, 0);
+  EXPECT_NE(top.out.find("check"), std::string::npos) << top.out;
+  const Outcome sub = wallsync("check --help");
+  EXPECT_EQ(sub.status, 0);
+  EXPECT_NE(sub.out.find("CONFIG"), std::string::npos) << sub.out;
+}
+
+TEST(CheckCommandTest, BadUsageIsOneLineAndExitTwo) {
+  for (const char* args : {"", "check", "check a.toml b.toml", "--frobnicate"}) {
+    const Outcome run = wallsync(args);
+    EXPECT_EQ(run.status, 2) << args;
+    EXPECT_EQ(count_lines(run.err), 1u) << args << ": " << run.err;
+    EXPECT_EQ(run.err.rfind("wallsync: error: ", 0), 0u) << args << ": " << run.err;
+  }
+}
+
+TEST(CheckCommandTest, MisspeltCommandGetsASuggestion) {
+  const Outcome run = wallsync("chek x.toml");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(run.err.rfind("wallsync: error: unknown command 'chek' (did you mean 'check'?)", 0),
+            0u)
+      << run.err;
+}
+
+}  // namespace
