@@ -2,15 +2,42 @@
 #include <exception>
 #include <iostream>
 
+#include <string>
+#include <string_view>
+#include <vector>
+
 #include <CLI/CLI.hpp>
 
+#include "config/key_suggest.h"
 #include "master/commands.h"
+
+namespace {
+
+// CLI11 would say only "A subcommand is required" for a misspelt command.
+bool reject_unknown_command(CLI::App& app, int argc, char** argv) {
+  if (argc < 2 || argv[1][0] == '-') return false;
+  const std::string_view word = argv[1];
+  std::vector<std::string_view> names;
+  for (const CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+    if (sub->get_name() == word) return false;
+    names.push_back(sub->get_name());
+  }
+  std::cerr << "wallsync: error: unknown command '" << word << "'";
+  if (auto best = wallsync::config::closest_match(word, names)) {
+    std::cerr << " (did you mean '" << *best << "'?)";
+  }
+  std::cerr << ", expected one of " << wallsync::config::join_names(names) << "\n";
+  return true;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"wallsync: drive a tiled display wall from a cluster of PCs", "wallsync"};
   app.require_subcommand(1);
   int exit_code = 0;
   wallsync::master::add_check_command(app, exit_code);
+  if (reject_unknown_command(app, argc, argv)) return 2;
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
