@@ -92,6 +92,17 @@ TEST(KooimaTest, CaveWallsGiveTheHandComputedFrusta) {
   const TileView rv = tile_view(c, TileId{2});
   expect_extents(rv.extents, -1.9 * n / 1.2, 1.1 * n / 1.2, -1.7 * n / 1.2, 1.3 * n / 1.2);
   expect_mat_near(rv.view, view_from_rows({0, 0, 1}, {0, 1, 0}, {-1, 0, 0}, eye), kTol);
+  // The front wall's glFrustum entries by hand: the screen is 3 m wide and
+  // high at d = 1.9, so 2n / (r - l) = 2 * 1.9 / 3; the eye sits 0.3 m right of
+  // and 0.2 m above the centre, so (r + l) / (r - l) = -0.6 / 3, (t + b) / (t - b) = -0.4 / 3.
+  EXPECT_NEAR(fv.projection[0][0], 3.8 / 3.0, kTol);
+  EXPECT_NEAR(fv.projection[1][1], 3.8 / 3.0, kTol);
+  EXPECT_NEAR(fv.projection[2][0], -0.2, kTol);
+  EXPECT_NEAR(fv.projection[2][1], -0.4 / 3.0, kTol);
+  EXPECT_NEAR(fv.projection[2][2], -100.1 / 99.9, kTol);
+  EXPECT_NEAR(fv.projection[3][2], -20.0 / 99.9, kTol);
+  EXPECT_EQ(fv.projection[2][3], -1.0);
+  EXPECT_EQ(fv.projection[3][3], 0.0);
   // Projections equal GLM's own glFrustum (OpenGL clip space, right-handed).
   for (const TileView* v : {&lv, &fv, &rv}) {
     const FrustumExtents& e = v->extents;
