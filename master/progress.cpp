@@ -59,4 +59,12 @@ void ProgressLine::finish() {
   }
 }
 
+void ProgressLine::clear() {
+  if (tty_ && drawn_) {
+    std::fputs("\r\x1b[K", out_);
+    std::fflush(out_);
+    drawn_ = false;
+  }
+}
+
 }  // namespace wallsync::master

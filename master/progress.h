@@ -40,6 +40,8 @@ class ProgressLine {
   void update(const ProgressSnapshot& s, sync::TimePoint now);
   // Ends the line on a TTY so what follows starts on a fresh one.
   void finish();
+  // Erases the drawn line (TTY) so a log line can be printed; the next update redraws.
+  void clear();
 
   static bool stream_is_tty(std::FILE* f);
 

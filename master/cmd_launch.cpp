@@ -1,0 +1,88 @@
+// `wallsync launch CONFIG [--frames N | --seconds S] [--out DIR]`: the master
+// plus every node process, local or through the launch command template.
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+
+#include "master/commands.h"
+#include "master/launcher.h"
+#include "master/master_process.h"
+#include "master/run_command.h"
+
+namespace wallsync::master {
+
+namespace {
+
+// wallsync-node next to wallsync; in a CMake build tree it sits in ../node/.
+// WALLSYNC_NODE overrides both.
+Result<std::string> find_node_exe() {
+  if (const char* env = std::getenv("WALLSYNC_NODE"); env && *env) return std::string(env);
+  auto dir = executable_dir();
+  if (!dir) return dir.error();
+  for (const std::string& candidate : {*dir + "/wallsync-node", *dir + "/../node/wallsync-node"}) {
+    if (access(candidate.c_str(), X_OK) == 0) {
+      return std::filesystem::weakly_canonical(candidate).string();
+    }
+  }
+  return make_error(ErrorCode::kIo, "cannot find the wallsync-node executable next to " + *dir +
+                                        " (set WALLSYNC_NODE to its path)");
+}
+
+int run_launch(const RunArgs& args) {
+  const auto config = load_run_config(args);
+  if (!config) return 2;
+  const auto node_exe = find_node_exe();
+  if (!node_exe) return report_start_error(node_exe.error());
+
+  MasterRunOptions options = make_run_options(*config, args);
+  LaunchOptions lo;
+  lo.config_path = std::filesystem::absolute(args.config_path).string();
+  lo.node_exe = *node_exe;
+  lo.log_dir = options.out_dir + "/logs";
+  Launcher launcher(*config, lo);
+
+  MasterProcess* master_ptr = nullptr;
+  options.on_poll = [&]() -> std::optional<std::string> {
+    for (const ChildExit& e : launcher.reap()) {
+      std::fprintf(stderr, "launch: node '%s' (pid %d) %s; log: %s/%s.log\n",
+                   config->nodes[e.node.value].name.c_str(), static_cast<int>(e.pid),
+                   e.describe().c_str(), lo.log_dir.c_str(), config->nodes[e.node.value].name.c_str());
+    }
+    if (launcher.running_count() == 0 && master_ptr && master_ptr->connected_count() == 0) {
+      return std::string("every node process has exited");
+    }
+    return std::nullopt;
+  };
+  MasterProcess master(*config, options);
+  master_ptr = &master;
+  if (Status s = master.start(); !s) return report_start_error(s.error());
+  if (Status s = launcher.start_all(); !s) {
+    std::fprintf(stderr, "launch: %s\n", s.error().to_string().c_str());
+    launcher.stop_all(std::chrono::milliseconds(500));
+    return 1;
+  }
+  std::fprintf(stderr, "launch: cluster '%s': master on %s:%u, %zu node processes, logs in %s\n",
+               config->cluster.name.c_str(), config->cluster.master_host.c_str(),
+               static_cast<unsigned>(master.port()), config->nodes.size(), lo.log_dir.c_str());
+  const int rc = master.run();
+  // The nodes got Quit; give them a moment to exit by themselves.
+  launcher.stop_all(std::chrono::seconds(2));
+  std::fputs(format_summary_table(master.summary()).c_str(), stdout);
+  std::printf("report: %s\n", options.out_dir.c_str());
+  std::fflush(stdout);
+  return rc;
+}
+
+}  // namespace
+
+void add_launch_command(CLI::App& app, int& exit_code) {
+  CLI::App* cmd = app.add_subcommand("launch", "Run the master and start every node process");
+  auto args = std::make_shared<RunArgs>();
+  add_run_options(cmd, *args, /*with_port=*/false);
+  cmd->callback([args, &exit_code] { exit_code = run_launch(*args); });
+}
+
+}  // namespace wallsync::master
