@@ -1,5 +1,10 @@
 # Clocks, retrace, clock sync, genlock.
 set(SYNC_CLOCK_SOURCES
+  clock_sync.cpp
+  genlock_servo.cpp
+  retrace_clock.cpp
+  sim_clock.cpp
+  sim/genlock_harness.cpp
 )
 # Wire protocol, swap barrier, frame statistics.
 set(SYNC_WIRE_SOURCES
@@ -9,6 +14,10 @@ set(SYNC_WIRE_SOURCES
 )
 # Master/node frame state machines and the deterministic simulator (sim/).
 set(SYNC_CORE_SOURCES
+  house_sync.cpp
+  master_core.cpp
+  node_core.cpp
+  swap_barrier.cpp
 )
 add_library(wallsync_sync ${SYNC_CLOCK_SOURCES} ${SYNC_WIRE_SOURCES} ${SYNC_CORE_SOURCES})
 target_include_directories(wallsync_sync PUBLIC ${PROJECT_SOURCE_DIR})

@@ -2,7 +2,8 @@
 //
 // Retrace k is at epoch + k·period exactly, the period held in femtoseconds
 // and every product done in __int128, so index 10^11 (30 days at 1000 Hz, or
-// far beyond) is still exact to the nanosecond (times round to nearest ns).
+// far beyond) is still exact to the nanosecond (a time is the floor of the exact femtosecond
+// time, as in RetraceClock).
 // Master and nodes compute it from the same two numbers (Welcome carries them),
 // so both sides agree on every index. No drift: master time is the reference.
 // Thread safety: a plain value.

@@ -1,4 +1,9 @@
 set(SYNC_CLOCK_TESTS
+  clock_sync_test.cpp
+  genlock_servo_test.cpp
+  sim/genlock_harness_test.cpp
+  retrace_clock_test.cpp
+  sim_clock_test.cpp
 )
 set(SYNC_WIRE_TESTS
   frame_record_test.cpp
@@ -6,6 +11,7 @@ set(SYNC_WIRE_TESTS
   protocol_test.cpp
 )
 set(SYNC_CORE_TESTS
+  swap_barrier_test.cpp
 )
 add_executable(sync_test ${SYNC_CLOCK_TESTS} ${SYNC_WIRE_TESTS} ${SYNC_CORE_TESTS})
 target_link_libraries(sync_test PRIVATE wallsync_sync GTest::gmock GTest::gtest_main)

@@ -1,0 +1,499 @@
+#include "sync/master_core.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <deque>
+#include <limits>
+#include <map>
+
+#include "sync/genlock_state.h"
+#include "sync/swap_barrier.h"
+
+namespace wallsync::sync {
+namespace {
+
+void require(bool cond, const char* what) {
+  if (!cond) {
+    std::fprintf(stderr, "wallsync: bug: MasterCore: %s\n", what);
+    std::abort();
+  }
+}
+
+constexpr std::size_t kLatencySamples = 8;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct NodeSlot {
+  MasterNodeState state = MasterNodeState::kAbsent;
+  bool ever_active = false;
+  std::optional<std::int64_t> offset_estimate_ns;  // master − local, from its reports
+  std::deque<Duration> latency_samples;
+  Duration latency = MasterCore::kDefaultLatency;
+  std::int64_t next_frame = 0;  // swaplock off: the frame it renders next
+  std::optional<std::int64_t> drain_frame;  // swaplock off: its last FrameStart
+  bool done = false;            // swaplock off: drained
+};
+
+// A frame whose nodes' records are still on their way (they ride in Ready f+1).
+struct PendingFrame {
+  std::vector<config::NodeId> expected;  // ascending
+  std::vector<NodeFrameRecord> records;
+  BarrierFacts facts;
+};
+
+}  // namespace
+
+struct MasterCore::Impl {
+  Impl(const config::Config& cfg, MasterOptions opts)
+      : config(cfg),
+        options(std::move(opts)),
+        house(HouseSync::from_refresh(cfg.display.refresh_hz, options.run_start)),
+        barrier(cfg.sync.late_policy, std::chrono::milliseconds(std::max<std::int64_t>(1, cfg.sync.barrier_timeout_ms))),
+        slots(cfg.nodes.size()) {}
+
+  const config::Config config;  // a copy: the core outlives no one's config
+  MasterOptions options;
+  HouseSync house;
+  SwapBarrier barrier;
+  std::vector<NodeSlot> slots;
+  bool started = false;
+  bool finished = false;
+  bool time_up = false;
+  std::optional<TimePoint> first_join;
+  std::optional<TimePoint> first_frame_at;
+  std::int64_t next_frame = 0;  // swaplock on: the next frame to open
+  std::int64_t frames_released = 0;
+  std::optional<std::int64_t> drain_frame;  // its Ready ends the run
+  std::map<std::int64_t, PendingFrame> pending;
+  bool diverged_reported = false;
+
+  const std::string& name(config::NodeId n) const { return config.nodes[n.value].name; }
+  bool connected(config::NodeId n) const { return slots[n.value].state != MasterNodeState::kAbsent; }
+
+  Event event(std::optional<config::NodeId> node, std::string kind, std::string detail) const {
+    return Event{FrameNumber{next_frame}, node, std::move(kind), std::move(detail)};
+  }
+
+  Duration max_latency(const std::vector<config::NodeId>& nodes) const {
+    Duration m = kMinLatency;
+    for (const auto n : nodes) m = std::max(m, slots[n.value].latency);
+    return m;
+  }
+
+  msg::FrameStart frame_start(std::int64_t frame) const {
+    msg::FrameStart fs;
+    fs.frame = FrameNumber{frame};
+    // Scene time advances one nominal refresh per frame: animation stays smooth
+    // whatever the presentation rate.
+    fs.scene_time_ns = to_ns(house.time_of(frame) - house.time_of(0));
+    return fs;
+  }
+
+  bool all_admitted() const {
+    for (const auto& s : slots)
+      if (s.state != MasterNodeState::kAdmitted && s.state != MasterNodeState::kActive) return false;
+    return !slots.empty();
+  }
+
+  bool end_reached(std::int64_t frame, TimePoint now) {
+    if (options.frame_limit && frame >= *options.frame_limit) return true;
+    if (options.run_duration && first_frame_at && now - *first_frame_at >= *options.run_duration) time_up = true;
+    return time_up;
+  }
+
+  // --- swaplock on ---------------------------------------------------------
+
+  void open_next(TimePoint now, MasterOutput& out) {
+    if (finished || barrier.is_open()) return;
+    // Admissions become members at this boundary.
+    bool any = false;
+    for (std::uint32_t i = 0; i < slots.size(); ++i) {
+      auto& s = slots[i];
+      if (s.state == MasterNodeState::kAdmitted) {
+        s.state = MasterNodeState::kActive;
+        if (s.ever_active) {
+          out.events.push_back(event(config::NodeId{i}, "rejoined", "back in the barrier"));
+          out.status.emplace_back(config::NodeId{i}, "ok");
+        }
+        s.ever_active = true;
+      }
+      any = any || s.state == MasterNodeState::kActive;
+    }
+    if (!any) return;  // idle until someone is admitted
+    if (!first_frame_at) first_frame_at = now;
+    if (!drain_frame && end_reached(next_frame, now)) drain_frame = next_frame;
+    barrier.open(FrameNumber{next_frame}, now);
+    const msg::FrameStart fs = frame_start(next_frame);
+    for (const auto n : barrier.members()) out.send.push_back({n, fs});
+  }
+
+  void on_step(const BarrierStep& step, TimePoint now, MasterOutput& out) {
+    switch (step.kind) {
+      case BarrierStep::Kind::kPending:
+        return;
+      case BarrierStep::Kind::kLate:
+        for (const auto n : step.late)
+          out.events.push_back(event(n, "late", "missed the barrier timeout; waiting (late policy wait)"));
+        return;
+      case BarrierStep::Kind::kStopped: {
+        std::string names;
+        for (const auto n : step.late) names += (names.empty() ? "" : ", ") + name(n);
+        for (const auto n : step.late) out.events.push_back(event(n, "late", "missed the barrier timeout"));
+        out.events.push_back(event(std::nullopt, "stopped",
+                                   "late policy stop: " + names + " missed the barrier timeout"));
+        for (const auto n : step.late) out.status.emplace_back(n, "late");
+        end_run(now, "stopped: a node missed the barrier timeout", out);
+        return;
+      }
+      case BarrierStep::Kind::kReleased:
+        break;
+    }
+    for (const auto n : step.late) {
+      slots[n.value].state = MasterNodeState::kDropped;
+      out.events.push_back(event(n, "late", "missed the barrier timeout"));
+      out.events.push_back(event(n, "dropped", "late policy drop"));
+      out.status.emplace_back(n, "dropped");
+    }
+    const std::int64_t frame = step.frame.value;
+    if (drain_frame && frame >= *drain_frame) {
+      end_run(now, "run complete", out);
+      return;
+    }
+    if (!step.arrived.empty()) {
+      const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
+      const msg::Swap swap{step.frame, house.index_at_or_after(now + max_latency(step.arrived) + margin),
+                           to_ns(now)};
+      for (const auto n : step.arrived) out.send.push_back({n, swap});
+      PendingFrame p;
+      p.expected = step.arrived;
+      if (step.last_arrival) p.facts.last_ready_true_ns = to_ns(*step.last_arrival);
+      p.facts.nodes_in_barrier = step.nodes_in_barrier;
+      p.facts.late_nodes = step.late;
+      pending.emplace(frame, std::move(p));
+      ++frames_released;
+    }
+    ++next_frame;
+    open_next(now, out);
+  }
+
+  // --- swaplock off --------------------------------------------------------
+
+  void start_free(config::NodeId n, TimePoint now, MasterOutput& out) {
+    auto& s = slots[n.value];
+    if (s.done || s.drain_frame) return;
+    if (!first_frame_at) first_frame_at = now;
+    const std::int64_t f = s.next_frame;
+    if (end_reached(f, now)) {
+      // One more FrameStart whose Ready brings this node's last records.
+      s.drain_frame = f;
+    } else {
+      auto& p = pending[f];
+      p.expected.push_back(n);
+      std::sort(p.expected.begin(), p.expected.end());
+      frames_released = std::max(frames_released, f + 1);
+    }
+    out.send.push_back({n, frame_start(f)});
+    next_frame = std::max(next_frame, f + 1);
+  }
+
+  void activate_free(TimePoint now, MasterOutput& out) {
+    for (std::uint32_t i = 0; i < slots.size(); ++i) {
+      auto& s = slots[i];
+      if (s.state != MasterNodeState::kAdmitted) continue;
+      s.state = MasterNodeState::kActive;
+      if (s.ever_active) out.events.push_back(event(config::NodeId{i}, "rejoined", "presenting again"));
+      s.ever_active = true;
+      s.next_frame = std::max(s.next_frame, next_frame);
+      start_free(config::NodeId{i}, now, out);
+    }
+  }
+
+  bool free_run_over() const {
+    for (const auto& s : slots)
+      if (s.state == MasterNodeState::kActive && !s.done) return false;
+    return true;
+  }
+
+  // --- both ----------------------------------------------------------------
+
+  void start(TimePoint now, MasterOutput& out) {
+    started = true;
+    if (!config.sync.swaplock) {
+      out.events.push_back(event(std::nullopt, "swaplock_off",
+                                 "no swap barrier: each node presents as soon as it has rendered, "
+                                 "so nodes show different frames on one retrace"));
+      activate_free(now, out);
+    } else {
+      open_next(now, out);
+    }
+  }
+
+  void admit(config::NodeId n, TimePoint now, MasterOutput& out) {
+    slots[n.value].state = MasterNodeState::kAdmitted;
+    barrier.admit(n);
+    if (!started) {
+      if (all_admitted()) start(now, out);
+      return;
+    }
+    if (config.sync.swaplock) {
+      if (!barrier.is_open()) open_next(now, out);
+    } else {
+      activate_free(now, out);
+    }
+  }
+
+  void take_records(const std::vector<NodeFrameRecord>& records, config::NodeId from, MasterOutput& out) {
+    for (auto r : records) {
+      r.node = from;  // a node speaks only for itself
+      out.frames.push_back(r);
+      auto it = pending.find(r.frame.value);
+      if (it == pending.end()) continue;
+      auto& p = it->second;
+      if (!std::binary_search(p.expected.begin(), p.expected.end(), from)) continue;
+      const bool dup = std::any_of(p.records.begin(), p.records.end(),
+                                   [&](const NodeFrameRecord& x) { return x.node == from; });
+      if (!dup) p.records.push_back(r);
+    }
+  }
+
+  bool complete(const PendingFrame& p) const {
+    for (const auto n : p.expected) {
+      const bool have = std::any_of(p.records.begin(), p.records.end(),
+                                    [&](const NodeFrameRecord& x) { return x.node == n; });
+      // A node that left (or was dropped) will not send it.
+      if (!have && slots[n.value].state == MasterNodeState::kActive) return false;
+    }
+    return true;
+  }
+
+  void emit(std::int64_t frame, PendingFrame& p, MasterOutput& out) {
+    std::sort(p.records.begin(), p.records.end(),
+              [](const NodeFrameRecord& a, const NodeFrameRecord& b) { return a.node < b.node; });
+    out.cluster.push_back(compute_cluster_record(FrameNumber{frame}, p.records, p.facts));
+    if (!config.sync.swaplock && out.cluster.back().split && !diverged_reported) {
+      diverged_reported = true;
+      out.events.push_back(Event{FrameNumber{frame}, std::nullopt, "frames_diverged",
+                                 "frame " + std::to_string(frame) +
+                                     " was presented on different retraces by different nodes"});
+    }
+  }
+
+  void emit_complete(MasterOutput& out, bool all) {
+    while (!pending.empty()) {
+      auto it = pending.begin();
+      if (!all && !complete(it->second)) break;
+      if (!it->second.expected.empty()) emit(it->first, it->second, out);
+      pending.erase(it);
+    }
+  }
+
+  void end_run(TimePoint now, const std::string& reason, MasterOutput& out) {
+    (void)now;
+    if (finished) return;
+    finished = true;
+    for (std::uint32_t i = 0; i < slots.size(); ++i) {
+      if (!connected(config::NodeId{i})) continue;
+      out.send.push_back({config::NodeId{i}, msg::Quit{reason}});
+      out.disconnect.push_back(config::NodeId{i});
+    }
+    emit_complete(out, true);
+    out.finished = true;
+  }
+
+  void on_ready(config::NodeId n, const msg::Ready& ready, TimePoint now, MasterOutput& out) {
+    take_records(ready.records, n, out);
+    auto& s = slots[n.value];
+    if (config.sync.swaplock) {
+      if (s.state == MasterNodeState::kActive) {
+        on_step(barrier.arrive(n, ready.frame, now), now, out);
+      } else if (s.state == MasterNodeState::kDropped) {
+        // Late but alive: let it present that frame now, then take it back at the next boundary.
+        const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
+        out.send.push_back({n, msg::Swap{ready.frame, house.index_at_or_after(now + s.latency + margin), to_ns(now)}});
+        admit(n, now, out);
+      }
+    } else if (s.state == MasterNodeState::kActive) {
+      if (s.drain_frame && ready.frame.value >= *s.drain_frame) {
+        s.done = true;
+      } else {
+        s.next_frame = ready.frame.value + 1;
+        start_free(n, now, out);
+      }
+      if (free_run_over()) {
+        emit_complete(out, false);
+        end_run(now, "run complete", out);
+        return;
+      }
+    }
+    emit_complete(out, false);
+  }
+
+  void on_report(config::NodeId n, const msg::GenlockReport& r, TimePoint now, MasterOutput& out) {
+    auto& s = slots[n.value];
+    s.offset_estimate_ns = r.clock_offset_estimate_ns;
+    TimingRecord t;
+    t.node = n;
+    const auto state = genlock_state_from_wire(r.state).value_or(GenlockState::kUnlocked);
+    t.genlock_state = state;
+    if (options.local_to_true) {
+      const TimePoint t_true = options.local_to_true(n, from_ns(r.t_local_ns));
+      t.t_s = static_cast<double>(to_ns(t_true - options.run_start)) * 1e-9;
+      t.clock_offset_error_us =
+          static_cast<double>(r.t_local_ns + r.clock_offset_estimate_ns - to_ns(t_true)) * 1e-3;
+      t.genlock_phase_error_us = to_us(house.phase_of(t_true));
+    } else {
+      t.t_s = static_cast<double>(to_ns(now - options.run_start)) * 1e-9;
+      t.clock_offset_error_us = kNaN;
+      t.genlock_phase_error_us = kNaN;
+    }
+    out.timing.push_back(std::move(t));
+    if (s.state == MasterNodeState::kJoining && (!config.sync.genlock || state == GenlockState::kLocked))
+      admit(n, now, out);
+  }
+
+  void on_time_request(config::NodeId n, const msg::TimeRequest& r, TimePoint now, MasterOutput& out) {
+    auto& s = slots[n.value];
+    out.send.push_back({n, msg::TimeResponse{r.t1_ns, to_ns(now), to_ns(now)}});
+    if (!s.offset_estimate_ns) return;
+    // One-way delay node → master as seen through the node's offset estimate.
+    const Duration sample(to_ns(now) - (r.t1_ns + *s.offset_estimate_ns));
+    s.latency_samples.push_back(sample);
+    if (s.latency_samples.size() > kLatencySamples) s.latency_samples.pop_front();
+    const Duration m = *std::max_element(s.latency_samples.begin(), s.latency_samples.end());
+    s.latency = std::clamp(m, kMinLatency, kMaxLatency);
+  }
+
+  void remove(config::NodeId n, TimePoint now, const std::string& why, MasterOutput& out) {
+    auto& s = slots[n.value];
+    if (s.state == MasterNodeState::kAbsent) return;
+    const bool was_in = s.state == MasterNodeState::kActive;
+    NodeSlot fresh;
+    fresh.ever_active = s.ever_active;
+    fresh.next_frame = s.next_frame;
+    s = fresh;
+    out.events.push_back(event(n, "dropped", why));
+    out.status.emplace_back(n, "disconnected");
+    if (config.sync.swaplock) {
+      const BarrierStep step = barrier.remove(n, now);
+      if (was_in) on_step(step, now, out);
+    } else if (started && free_run_over()) {
+      emit_complete(out, false);
+      end_run(now, "run complete", out);
+      return;
+    }
+    emit_complete(out, false);
+  }
+
+  void set_wake(MasterOutput& out) const {
+    if (finished) return;
+    std::optional<TimePoint> wake;
+    if (const auto d = barrier.deadline()) wake = *d;
+    if (!started && first_join) {
+      const TimePoint t = *first_join + options.start_timeout;
+      if (!wake || t < *wake) wake = t;
+    }
+    out.wake_at = wake;
+  }
+};
+
+MasterCore::MasterCore(const config::Config& config, MasterOptions options)
+    : impl_(std::make_unique<Impl>(config, std::move(options))) {}
+MasterCore::~MasterCore() = default;
+MasterCore::MasterCore(MasterCore&&) noexcept = default;
+MasterCore& MasterCore::operator=(MasterCore&&) noexcept = default;
+
+Result<config::NodeId> MasterCore::check_hello(const msg::Hello& hello) const {
+  const auto& c = impl_->config;
+  auto refuse = [](std::string why) { return make_error(ErrorCode::kRefused, std::move(why)); };
+  if (hello.protocol_version != kProtocolVersion)
+    return refuse("protocol version " + std::to_string(hello.protocol_version) + " is not supported (master speaks " +
+                  std::to_string(kProtocolVersion) + ")");
+  if (hello.cluster != c.cluster.name)
+    return refuse("cluster '" + hello.cluster + "' is not this cluster ('" + c.cluster.name + "')");
+  const auto id = c.find_node(hello.node_name);
+  if (!id) return refuse("unknown node '" + hello.node_name + "'");
+  if (impl_->connected(*id)) return refuse("node '" + hello.node_name + "' is already connected");
+  std::vector<std::string> want;
+  for (const auto t : c.node(*id).tiles) want.push_back(c.tile(t).name);
+  if (hello.tiles != want) {
+    std::string list;
+    for (const auto& t : want) list += (list.empty() ? "" : ",") + t;
+    return refuse("node '" + hello.node_name + "' must drive tiles [" + list + "]");
+  }
+  return *id;
+}
+
+MasterOutput MasterCore::on_joined(config::NodeId node, TimePoint now) {
+  Impl& s = *impl_;
+  require(node.value < s.slots.size() && !s.connected(node), "on_joined() for a connected or unknown node");
+  MasterOutput out;
+  if (s.finished) return out;
+  s.slots[node.value].state = MasterNodeState::kJoining;
+  if (!s.first_join) s.first_join = now;
+  msg::Welcome w;
+  w.node_id = node;
+  w.house_epoch_ns = s.house.epoch_ns;
+  w.house_period_fs = s.house.period_fs;
+  w.join_frame = FrameNumber{s.next_frame + 1};
+  out.send.push_back({node, w});
+  s.set_wake(out);
+  return out;
+}
+
+MasterOutput MasterCore::on_message(config::NodeId from, const Message& message, TimePoint now) {
+  Impl& s = *impl_;
+  MasterOutput out;
+  if (s.finished || from.value >= s.slots.size() || !s.connected(from)) return out;
+  if (const auto* r = std::get_if<msg::Ready>(&message)) {
+    s.on_ready(from, *r, now, out);
+  } else if (const auto* t = std::get_if<msg::TimeRequest>(&message)) {
+    s.on_time_request(from, *t, now, out);
+  } else if (const auto* g = std::get_if<msg::GenlockReport>(&message)) {
+    s.on_report(from, *g, now, out);
+  } else if (const auto* q = std::get_if<msg::Quit>(&message)) {
+    s.remove(from, now, "left: " + q->reason, out);
+    out.disconnect.push_back(from);
+  }
+  s.set_wake(out);
+  return out;
+}
+
+MasterOutput MasterCore::on_disconnected(config::NodeId node, TimePoint now) {
+  MasterOutput out;
+  if (impl_->finished || node.value >= impl_->slots.size()) return out;
+  impl_->remove(node, now, "disconnected", out);
+  impl_->set_wake(out);
+  return out;
+}
+
+MasterOutput MasterCore::on_tick(TimePoint now) {
+  Impl& s = *impl_;
+  MasterOutput out;
+  if (s.finished) return out;
+  if (!s.started && s.first_join && now >= *s.first_join + s.options.start_timeout) {
+    bool any = false;
+    for (const auto& slot : s.slots) any = any || slot.state == MasterNodeState::kAdmitted;
+    if (any) s.start(now, out);
+  }
+  if (s.config.sync.swaplock && s.barrier.is_open()) s.on_step(s.barrier.poll(now), now, out);
+  s.set_wake(out);
+  return out;
+}
+
+MasterOutput MasterCore::finish(TimePoint now, const std::string& reason) {
+  MasterOutput out;
+  impl_->end_run(now, reason, out);
+  return out;
+}
+
+const HouseSync& MasterCore::house() const { return impl_->house; }
+MasterNodeState MasterCore::node_state(config::NodeId node) const { return impl_->slots.at(node.value).state; }
+bool MasterCore::started() const { return impl_->started; }
+bool MasterCore::finished() const { return impl_->finished; }
+std::int64_t MasterCore::frames_released() const { return impl_->frames_released; }
+FrameNumber MasterCore::open_frame() const { return FrameNumber{impl_->next_frame}; }
+std::size_t MasterCore::node_count() const { return impl_->slots.size(); }
+Duration MasterCore::latency_estimate(config::NodeId node) const { return impl_->slots.at(node.value).latency; }
+
+}  // namespace wallsync::sync
