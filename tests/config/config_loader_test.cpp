@@ -181,6 +181,24 @@ TEST(ConfigLoaderTest, EveryExampleConfigLoads) {
   }
 }
 
+TEST(ConfigLoaderTest, FullExampleInTheReferenceLoads) {
+  // docs/CONFIG.md's first ```toml block sets every key; keep it valid.
+  std::ifstream in(std::string(WALLSYNC_SOURCE_DIR) + "/docs/CONFIG.md");
+  std::ostringstream doc;
+  doc << in.rdbuf();
+  const std::string text = doc.str();
+  const std::size_t begin = text.find("```toml\n");
+  ASSERT_NE(begin, std::string::npos);
+  const std::size_t end = text.find("```\n", begin + 8);
+  ASSERT_NE(end, std::string::npos);
+  const Result<Config> cfg = parse_config(text.substr(begin + 8, end - begin - 8), "CONFIG.md");
+  ASSERT_TRUE(cfg.ok()) << cfg.error().to_string();
+  EXPECT_EQ(cfg->cluster.token, "change-me-to-a-long-random-string");
+  EXPECT_EQ(cfg->nodes.size(), 2u);
+  EXPECT_EQ(cfg->simulation.faults.size(), 2u);
+  EXPECT_EQ(cfg->simulation.faults[1].kind, FaultKind::kClockStep);
+}
+
 // --- bytes that are not a config ---
 
 TEST(ConfigLoaderTest, EmptyFileIsAnErrorAtTheStart) {
