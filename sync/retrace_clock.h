@@ -11,8 +11,10 @@
 // (set_frequency_adjust_ppm, clamped to ±max_slew_ppm) and steps the phase
 // (step_phase). Both re-anchor at the first retrace at or after `now`, so
 // retraces that already happened keep their times and the next one moves
-// only by what was asked. History is not kept: retrace_time(k) for k before
-// the latest anchor is extrapolated with the current period.
+// only by what was asked. The segment before the latest anchor is kept, so
+// queries about the recent past stay exact; older retraces are extrapolated
+// with that previous segment's period. A backward step of more than the gap
+// to the previous retrace skips that retrace.
 // Thread safety: none; a value owned by one component.
 // Invariants: period_fs() > 0; |frequency_adjust_ppm()| <= max_slew_ppm().
 #pragma once
@@ -75,8 +77,14 @@ class RetraceClock {
   std::int64_t period_fs_;
   double max_slew_ppm_;
   double adjust_ppm_ = 0.0;
+  void reanchor(std::int64_t index);
+
   std::int64_t anchor_index_ = 0;
   Int128 anchor_fs_ = 0;  // exact time of retrace anchor_index_, in fs
+  // The segment before the anchor (indices < anchor_index_).
+  std::int64_t prev_index_ = 0;
+  Int128 prev_fs_ = 0;
+  std::int64_t prev_period_fs_;
 };
 
 }  // namespace wallsync::sync

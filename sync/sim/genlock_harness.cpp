@@ -1,0 +1,122 @@
+#include "sync/sim/genlock_harness.h"
+
+#include <cstdlib>
+#include <random>
+
+#include "sync/clock_sync.h"
+#include "sync/genlock_servo.h"
+#include "sync/retrace_clock.h"
+#include "sync/sim_clock.h"
+
+namespace wallsync::sync::sim {
+namespace {
+
+// Uniform [0, 1) from raw bits: std:: distributions differ between
+// standard libraries, the engine does not.
+class Rng {
+ public:
+  explicit Rng(std::uint64_t seed) : engine_(seed) {}
+  double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
+  Duration scaled(Duration max) {
+    return Duration(static_cast<std::int64_t>(uniform() * static_cast<double>(max.count())));
+  }
+
+ private:
+  std::mt19937_64 engine_;
+};
+
+Duration abs(Duration d) { return d < Duration(0) ? -d : d; }
+
+}  // namespace
+
+GenlockRun run_genlock_case(const GenlockCase& c) {
+  FakeClock true_clock;
+  SimulatedPcClock pc(true_clock, c.clock_offset, c.clock_drift_ppm);
+  const bool has_step = c.clock_step != Duration(0);
+  const TimePoint step_at = TimePoint{} + c.clock_step_at;
+  // The PC clock as read at true time t, including the step fault.
+  auto local_at = [&](TimePoint t) {
+    TimePoint l = pc.to_local(t);
+    if (has_step && t >= step_at) l += c.clock_step;
+    return l;
+  };
+
+  RetraceClock house = RetraceClock::for_display(c.refresh_hz, 0.0, Duration(0));
+  RetraceClock display = RetraceClock::for_display(c.refresh_hz, c.display_drift_ppm,
+                                                   c.initial_phase, c.max_slew_ppm);
+  ClockSync sync;
+  GenlockServoParams sp;
+  sp.max_slew_ppm = c.max_slew_ppm;
+  sp.period_fs = house.period_fs();
+  GenlockServo servo(sp);
+  Rng rng(c.seed);
+  auto one_way = [&]() {
+    Duration d = c.link_latency + rng.scaled(c.link_jitter);
+    if (c.spike_probability > 0.0 && rng.uniform() < c.spike_probability)
+      d += c.spike / 2 + rng.scaled(c.spike / 2);
+    return d;
+  };
+  constexpr Duration kMasterTurnaround = std::chrono::microseconds(20);
+
+  GenlockRun run;
+  GenlockState previous = GenlockState::kUnlocked;
+  TimePoint settled_after = TimePoint::max();  // LOCKED and not within a step's recovery
+  const TimePoint end = TimePoint{} + c.run_time;
+  for (TimePoint t = TimePoint{}; t < end; t += c.sync_interval) {
+    true_clock.set(t);
+    TimeSample s;
+    s.t1_local = local_at(t);
+    s.t2_master = t + one_way();
+    s.t3_master = s.t2_master + kMasterTurnaround;
+    const TimePoint arrival = s.t3_master + one_way();
+    s.t4_local = local_at(arrival);
+    sync.add_sample(s);
+
+    GenlockSample g;
+    g.t_true = arrival;
+    const TimePoint local_now = local_at(arrival);
+    g.clock_error = sync.to_master(local_now) - arrival;
+    g.clock_bound = sync.error_bound(local_now);
+    // The step is invisible to any estimator until a sample spans it.
+    const bool blind = has_step && s.t1_local < local_at(step_at) && arrival >= step_at;
+    const bool in_step_window = has_step && arrival >= step_at && t < step_at + 2 * c.sync_interval;
+    if (!blind && !in_step_window) {
+      run.max_clock_error = std::max(run.max_clock_error, abs(g.clock_error));
+      run.max_clock_bound = std::max(run.max_clock_bound, g.clock_bound);
+      if (abs(g.clock_error) > g.clock_bound) ++run.bound_violations;
+    }
+
+    const TimePoint r_true = display.retrace_time(display.index_of(arrival));
+    g.true_phase_error = house.phase_error_of(r_true);
+    if (sync.synchronized()) {
+      g.measured_phase_error = house.phase_error_of(sync.to_master(local_at(r_true)));
+      const GenlockCorrection corr = servo.update(g.measured_phase_error, local_now);
+      if (corr.phase_step != Duration(0)) display.step_phase(corr.phase_step, arrival);
+      display.set_frequency_adjust_ppm(corr.frequency_adjust_ppm, arrival);
+      g.state = corr.state;
+      g.frequency_adjust_ppm = corr.frequency_adjust_ppm;
+    } else {
+      g.state = servo.state();
+      g.frequency_adjust_ppm = servo.frequency_adjust_ppm();
+    }
+
+    const Duration since_start = arrival - TimePoint{};
+    if (g.state == GenlockState::kLocked) {
+      if (!run.lock_time) run.lock_time = since_start;
+      if (has_step && arrival >= step_at && !run.relock_time) run.relock_time = arrival - step_at;
+      if (settled_after == TimePoint::max()) settled_after = arrival;
+    }
+    if (previous == GenlockState::kLocked && g.state != GenlockState::kLocked) ++run.unlocks;
+    previous = g.state;
+    if (has_step && arrival >= step_at && !run.relock_time) settled_after = TimePoint::max();
+    if (arrival >= settled_after && g.state == GenlockState::kLocked)
+      run.max_phase_error_locked = std::max(run.max_phase_error_locked, abs(g.true_phase_error));
+    run.samples.push_back(g);
+  }
+  run.servo_resets = servo.resets();
+  run.spikes_rejected = sync.spikes_rejected();
+  run.steps_detected = sync.steps_detected();
+  return run;
+}
+
+}  // namespace wallsync::sync::sim
