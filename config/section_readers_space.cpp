@@ -34,8 +34,9 @@ void read_grid(TableReader& t, WallConfig& wall) {
   // More than 256 rows or columns of monitors is no wall anyone builds.
   t.read_int_as("rows", wall.rows, 1, 256, "", Need::kRequired);
   t.read_int_as("columns", wall.columns, 1, 256, "", Need::kRequired);
+  // From a micrometre (tiny LED modules are still > 1e-4 m) to ten kilometres.
   t.read_pair("tile_size_m", wall.tile_width_m, wall.tile_height_m,
-              Range{0.0, 1e4, true, false, "m"});
+              Range{1e-6, 1e4, false, false, "m"});
   t.read_pair("bezel_m", wall.bezel_x_m, wall.bezel_y_m, Range{0.0, 1e3, false, false, "m"});
   t.read_vec3("center_m", wall.center_m, kPosition);
   t.read_double("yaw_deg", wall.yaw_deg, Range{-360.0, 360.0, false, false, "deg"});
@@ -126,7 +127,8 @@ void read_viewer(TableReader& root, ViewerConfig& viewer) {
   TableReader t(*table, "viewer", root.diag(), {"eye_m", "right", "near_m", "far_m"});
   t.read_vec3("eye_m", viewer.eye_m, kPosition);
   read_direction(t, "right", viewer.right);
-  t.read_double("near_m", viewer.near_m, Range{0.0, 1e3, true, false, "m"});
+  // A near plane under a micrometre leaves no depth precision at all.
+  t.read_double("near_m", viewer.near_m, Range{1e-6, 1e3, false, false, "m"});
   if (t.read_double("far_m", viewer.far_m, Range{0.0, 1e9, true, false, "m"}) &&
       !(viewer.far_m > viewer.near_m)) {
     t.fail("far_m", "viewer.far_m = " + format_number(viewer.far_m) +

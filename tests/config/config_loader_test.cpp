@@ -366,7 +366,7 @@ TEST(ConfigLoaderTest, AbsurdGridIsOutOfRange) {
             "[1, 256]");
   EXPECT_EQ(error_of(replace_line(kBase, 10, "columns = 2\ntile_size_m = [0.0, 1.0]")),
             "t.toml:11:16: error: wall.tile_size_m[0] = 0 is out of range, expected a number in "
-            "(0, 10000] m");
+            "[1e-06, 10000] m");
 }
 
 TEST(ConfigLoaderTest, FarPlaneMustLieBeyondNearPlane) {
@@ -416,6 +416,30 @@ TEST(ConfigLoaderTest, UnknownKeyInNestedTablesIsFound) {
             "t.toml:12:1: error: unknown key 'wall.tile[0].lower_lef' (did you mean "
             "'lower_left'?), expected one of name, lower_left, lower_right, upper_left, "
             "canvas_px");
+}
+
+TEST(ConfigLoaderTest, UnknownKeyIsFoundInEveryTable) {
+  // Each appended section starts at line 20 and holds the unknown key on line 21.
+  const std::pair<const char*, const char*> sections[] = {
+      {"[viewer]", "viewer"},
+      {"[sync]", "sync"},
+      {"[scene]", "scene"},
+      {"[[scene.mirror]]", "scene.mirror[0]"},
+      {"[render]", "render"},
+      {"[report]", "report"},
+      {"[simulation]", "simulation"},
+  };
+  for (const auto& [header, path] : sections) {
+    const std::string message =
+        error_of(std::string(kBase) + "\n" + header + "\nbogus_key = 1\n");
+    const std::string prefix =
+        std::string("t.toml:21:1: error: unknown key '") + path + ".bogus_key', expected one of ";
+    EXPECT_EQ(message.rfind(prefix, 0), 0u) << message;
+  }
+  const std::string wall = error_of(replace_line(kBase, 10, "columns = 2\nbogus_key = 1"));
+  EXPECT_EQ(wall.rfind("t.toml:11:1: error: unknown key 'wall.bogus_key', expected one of ", 0),
+            0u)
+      << wall;
 }
 
 // --- nodes and tiles ---
