@@ -1,6 +1,7 @@
 add_executable(config_test
   config_loader_test.cpp
   config_loader_fuzz_test.cpp
+  config_loader_rules_test.cpp
   key_suggest_test.cpp
   wall_geometry_test.cpp
   wall_geometry_stitch_test.cpp
