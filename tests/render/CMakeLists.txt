@@ -1,4 +1,15 @@
 set(RENDER_GL_TESTS
+  egl_context_test.cpp
+  framebuffer_test.cpp
+  image_test.cpp
+  stitch_test.cpp
+  obj_loader_test.cpp
+  culling_test.cpp
+  wall_renderer_test.cpp
+  stitching_proof_test.cpp
+  stereo_test.cpp
+  window_context_test.cpp
+  test_configs.cpp
 )
 set(RENDER_CPU_TESTS
 )
@@ -6,5 +17,9 @@ add_executable(render_test ${RENDER_GL_TESTS} ${RENDER_CPU_TESTS})
 target_link_libraries(render_test PRIVATE wallsync_render GTest::gtest_main)
 target_compile_definitions(render_test PRIVATE WALLSYNC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # Suites whose names start with "Gl" need a GL context (llvmpipe): label them gl.
-gtest_discover_tests(render_test TEST_FILTER "Gl*" PROPERTIES LABELS gl)
+# GlWindow* needs an X display: it runs below under xvfb-run instead.
+gtest_discover_tests(render_test TEST_FILTER "Gl*-GlWindow*" PROPERTIES LABELS gl)
 gtest_discover_tests(render_test TEST_FILTER "-Gl*")
+add_test(NAME render_test.GlWindow
+  COMMAND xvfb-run -a -s "-screen 0 1280x1024x24" $<TARGET_FILE:render_test> --gtest_filter=GlWindow*)
+set_tests_properties(render_test.GlWindow PROPERTIES LABELS gl)

@@ -1,0 +1,39 @@
+// RGBA8 images on the CPU: read-backs, PNG files, stitched wall canvases.
+//
+// Rows are stored top row first (PNG and canvas order; GL read-backs are
+// flipped on the way in). Pixel (x, y) is at rgba[4 * (y * width + x)].
+// PNG errors are values naming the file. Thread safety: plain values.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "config/result.h"
+
+namespace wallsync::render {
+
+struct Rgba8 {
+  std::uint8_t r = 0, g = 0, b = 0, a = 255;
+  friend bool operator==(Rgba8, Rgba8) = default;
+};
+
+struct Image {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> rgba;  // 4 * width * height
+
+  Image() = default;
+  Image(int w, int h, Rgba8 fill = {});
+  Rgba8 at(int x, int y) const;
+  void set(int x, int y, Rgba8 c);
+  bool empty() const { return width == 0 || height == 0; }
+};
+
+// Largest per-channel absolute difference (RGB; alpha ignored) at one pixel.
+int channel_difference(Rgba8 a, Rgba8 b);
+
+Status write_png(const Image& image, const std::string& path);
+Result<Image> read_png(const std::string& path);
+
+}  // namespace wallsync::render

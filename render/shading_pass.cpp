@@ -1,0 +1,144 @@
+#include "render/shading_pass.h"
+
+#include <algorithm>
+
+#include <glm/gtc/matrix_inverse.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+
+namespace wallsync::render {
+namespace {
+
+constexpr int kMaxLights = 8;
+const Material kMirrorMaterial{glm::vec3(0.35f, 0.4f, 0.45f), glm::vec3(0.9f), 128.0f};
+
+void set_lights(const ShaderProgram& p, const Scene& scene) {
+  const int n = std::min<int>(kMaxLights, static_cast<int>(scene.lights.size()));
+  glm::vec4 positions[kMaxLights];
+  glm::vec3 colors[kMaxLights];
+  for (int i = 0; i < n; ++i) {
+    const Light& l = scene.lights[i];
+    positions[i] = l.kind == config::LightKind::kDirectional ? glm::vec4(l.direction, 0.0f)
+                                                              : glm::vec4(l.position, 1.0f);
+    colors[i] = l.color * l.intensity;
+  }
+  p.set("u_light_count", n);
+  if (n > 0) {
+    glUniform4fv(glGetUniformLocation(p.id(), "u_light_position"), n, &positions[0].x);
+    glUniform3fv(glGetUniformLocation(p.id(), "u_light_color"), n, &colors[0].x);
+  }
+  p.set("u_ambient", scene.ambient);
+}
+
+void set_material(const ShaderProgram& p, const Material& m) {
+  p.set("u_diffuse", m.diffuse);
+  p.set("u_specular", m.specular);
+  p.set("u_shininess", m.shininess);
+}
+
+void draw(const ShaderProgram& p, const GpuMesh& mesh, const glm::mat4& model) {
+  p.set("u_model", model);
+  p.set("u_normal_matrix", glm::mat4(glm::inverseTranspose(glm::mat3(model))));
+  glBindVertexArray(mesh.vao);
+  glDrawElements(GL_TRIANGLES, mesh.index_count, GL_UNSIGNED_INT, nullptr);
+}
+
+}  // namespace
+
+void set_base_state(const PassContext& ctx) {
+  ctx.target.bind();
+  const glm::ivec4 vp = ctx.view.setup.viewport;
+  glViewport(vp.x, vp.y, vp.z, vp.w);
+  glEnable(GL_SCISSOR_TEST);
+  glScissor(vp.x, vp.y, vp.z, vp.w);
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glDepthMask(GL_TRUE);
+  glEnable(GL_CULL_FACE);
+  glCullFace(GL_BACK);
+  glFrontFace(GL_CCW);
+  glDisable(GL_BLEND);
+  glDisable(GL_STENCIL_TEST);
+  glDisable(GL_DEPTH_CLAMP);
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  glStencilMask(0xFF);
+}
+
+void run_clear_pass(const PassContext& ctx) {
+  set_base_state(ctx);
+  const glm::vec3 c = ctx.frame.scene->clear_color;
+  const GLfloat color[4] = {c.r, c.g, c.b, 1.0f};
+  glClearBufferfv(GL_COLOR, 0, color);
+  if (ctx.target.has_ids()) {
+    const GLuint none[4] = {0, 0, 0, 0};
+    glClearBufferuiv(GL_COLOR, 1, none);
+  }
+  glClearBufferfi(GL_DEPTH_STENCIL, 0, 1.0f, 0);
+}
+
+void run_surface_pass(const PassContext& ctx) {
+  set_base_state(ctx);
+  const Scene& scene = *ctx.frame.scene;
+  const ShaderProgram& p = ctx.gpu.surface_program();
+  p.use();
+  p.set("u_view_projection", ctx.view.view_projection);
+  p.set("u_eye", ctx.view.setup.eye_m);
+  set_lights(p, scene);
+  for (std::size_t i = 0; i < scene.instances.size(); ++i) {
+    if (!ctx.view.instance_visible[i]) continue;
+    const MeshInstance& inst = scene.instances[i];
+    set_material(p, inst.material);
+    p.set("u_first_id", inst.first_primitive_id);
+    draw(p, ctx.gpu.mesh(inst.mesh), ctx.frame.models[i]);
+  }
+  glBindVertexArray(0);
+}
+
+void run_mirror_surface_pass(const PassContext& ctx) {
+  set_base_state(ctx);
+  glDisable(GL_CULL_FACE);  // a mirror's back is drawn too (plain surface)
+  const Scene& scene = *ctx.frame.scene;
+  const ShaderProgram& p = ctx.gpu.surface_program();
+  p.use();
+  p.set("u_view_projection", ctx.view.view_projection);
+  p.set("u_eye", ctx.view.setup.eye_m);
+  set_lights(p, scene);
+  set_material(p, kMirrorMaterial);
+  for (std::size_t k = 0; k < scene.mirrors.size(); ++k) {
+    if (!ctx.view.mirror_visible[k]) continue;
+    p.set("u_first_id", mirror_first_primitive_id(scene, k));
+    draw(p, ctx.gpu.mirror_quad(), mirror_model(scene.mirrors[k]));
+  }
+  glBindVertexArray(0);
+}
+
+glm::mat4 mirror_model(const Mirror& m) {
+  const glm::vec3 n = glm::normalize(m.normal);
+  const glm::vec3 right = glm::normalize(glm::cross(m.up, n));
+  const glm::vec3 up = glm::cross(n, right);
+  glm::mat4 model(1.0f);
+  model[0] = glm::vec4(right * m.width, 0.0f);
+  model[1] = glm::vec4(up * m.height, 0.0f);
+  model[2] = glm::vec4(n, 0.0f);
+  model[3] = glm::vec4(m.center, 1.0f);
+  return model;
+}
+
+std::uint32_t mirror_first_primitive_id(const Scene& scene, std::size_t k) {
+  std::uint32_t next = 1;
+  for (const MeshInstance& inst : scene.instances) {
+    next = std::max(next, inst.first_primitive_id +
+                              static_cast<std::uint32_t>(scene.meshes.at(inst.mesh).indices.size() / 3));
+  }
+  return next + static_cast<std::uint32_t>(2 * k);
+}
+
+PassGraph make_default_pass_graph() {
+  PassGraph g;
+  g.add({"clear", 0, kColor | kDepth | kStencil | kIds, {}, run_clear_pass});
+  g.add({"surface", kDepth, kColor | kDepth | kIds, {}, run_surface_pass});
+  g.add({"mirror_surface", kDepth, kColor | kDepth | kIds,
+         [](const PassContext& ctx) { return ctx.view.mirrors_visible > 0; }, run_mirror_surface_pass});
+  return g;
+}
+
+}  // namespace wallsync::render

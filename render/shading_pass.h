@@ -1,0 +1,39 @@
+// The passes of the base pipeline and the default pass graph.
+//
+//   clear          writes colour, depth, stencil, ids   (scissored to the view)
+//   surface        writes colour, depth, ids            Blinn-Phong, every light, no shadows
+//   mirror_surface reads depth; writes colour, depth, ids   needed only when a mirror is in the frustum
+//
+// Each function sets all the GL state it relies on (see pass_graph.h). The
+// stencil passes (shadow volumes, mirror reflections) insert themselves
+// between these by name into the graph that make_default_pass_graph builds.
+// Requires: a current GL context; ctx.target bound is not assumed.
+// Thread safety: none.
+#pragma once
+
+#include <cstdint>
+
+#include <glm/mat4x4.hpp>
+
+#include "render/pass_graph.h"
+
+namespace wallsync::render {
+
+// Sets the state every base pass starts from: target bound, viewport and
+// scissor to the view, depth test LESS with writes, back-face culling (CCW
+// front), no blending, no stencil, all colour channels written.
+void set_base_state(const PassContext& ctx);
+
+void run_clear_pass(const PassContext& ctx);
+void run_surface_pass(const PassContext& ctx);
+void run_mirror_surface_pass(const PassContext& ctx);
+
+// Model matrix taking the unit quad (z = 0, facing +z) onto the mirror.
+glm::mat4 mirror_model(const Mirror& mirror);
+// Primitive ids of mirror k's two triangles start here (after every instance's).
+std::uint32_t mirror_first_primitive_id(const Scene& scene, std::size_t k);
+
+// clear → surface → mirror_surface.
+PassGraph make_default_pass_graph();
+
+}  // namespace wallsync::render

@@ -1,0 +1,94 @@
+#include "tests/render/test_configs.h"
+
+#include <cstdio>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "config/config_loader.h"
+#include "config/wall_geometry.h"
+
+namespace wallsync::render::testing {
+
+config::Config load_example(const std::string& name, std::uint32_t width, std::uint32_t height) {
+  const std::string path = std::string(WALLSYNC_SOURCE_DIR) + "/config/examples/" + name;
+  Result<config::Config> loaded = config::load_config(path);
+  if (!loaded) {
+    ADD_FAILURE() << loaded.error().to_string();
+    std::abort();
+  }
+  config::Config c = std::move(loaded).value();
+  const double sx = double(width) / c.display.width_px, sy = double(height) / c.display.height_px;
+  c.display.width_px = width;
+  c.display.height_px = height;
+  if (c.wall.is_grid) {
+    config::layout_grid(c.wall, c.display);
+  } else {
+    for (config::TileConfig& t : c.wall.tiles) {
+      t.canvas_x_px = static_cast<std::int64_t>(std::llround(double(t.canvas_x_px) * sx));
+      t.canvas_y_px = static_cast<std::int64_t>(std::llround(double(t.canvas_y_px) * sy));
+    }
+    config::layout_canvas(c.wall, c.display);
+  }
+  return c;
+}
+
+config::Config one_tile_config(const glm::dvec3& pa, const glm::dvec3& pb, const glm::dvec3& pc,
+                               const glm::dvec3& eye, std::uint32_t width, std::uint32_t height) {
+  config::Config c;
+  c.display.width_px = width;
+  c.display.height_px = height;
+  c.wall.is_grid = false;
+  config::TileConfig t;
+  t.name = "t";
+  t.pa = pa;
+  t.pb = pb;
+  t.pc = pc;
+  c.wall.tiles.push_back(t);
+  config::layout_canvas(c.wall, c.display);
+  c.viewer.eye_m = eye;
+  return c;
+}
+
+Comparison compare_away_from_edges(const config::Config& config, const Image& a, const Image& b,
+                                   const std::vector<std::uint32_t>& ids_a,
+                                   const std::vector<std::uint32_t>& ids_b, int tolerance) {
+  Comparison out;
+  const int w = a.width, h = a.height;
+  const auto near_edge = [&](const std::vector<std::uint32_t>& ids, int x, int y) {
+    const std::uint32_t id = ids[std::size_t(y) * w + x];
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int nx = x + dx, ny = y + dy;
+        if (nx < 0 || ny < 0 || nx >= w || ny >= h) continue;
+        if (ids[std::size_t(ny) * w + nx] != id) return true;
+      }
+    return false;
+  };
+  for (std::uint32_t i = 0; i < config.wall.tiles.size(); ++i) {
+    const config::PixelRect r = config::tile_pixel_rect(config, config::TileId{i});
+    for (int y = int(r.y); y < int(r.y + r.height); ++y)
+      for (int x = int(r.x); x < int(r.x + r.width); ++x) {
+        if (near_edge(ids_a, x, y) || near_edge(ids_b, x, y)) {
+          ++out.near_edge;
+          continue;
+        }
+        ++out.compared;
+        const int d = channel_difference(a.at(x, y), b.at(x, y));
+        if (d > out.max_difference) out.max_difference = d;
+        if (d > tolerance) ++out.mismatched;
+      }
+  }
+  return out;
+}
+
+std::string temp_dir() {
+  std::string tmpl = (std::filesystem::temp_directory_path() / "wallsync-render-XXXXXX").string();
+  if (mkdtemp(tmpl.data()) == nullptr) std::abort();
+  return tmpl;
+}
+
+}  // namespace wallsync::render::testing
