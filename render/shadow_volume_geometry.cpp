@@ -1,0 +1,193 @@
+#include "render/shadow_volume_geometry.h"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
+
+#include "render/convex_separation.h"
+
+namespace wallsync::render {
+namespace {
+
+void require(bool cond, const char* what) {
+  if (!cond) {
+    std::fprintf(stderr, "wallsync: bug: shadow volume: %s\n", what);
+    std::abort();
+  }
+}
+
+glm::dvec3 transform_point(const glm::dmat4& m, const glm::dvec3& p) {
+  const glm::dvec4 h = m * glm::dvec4(p, 1.0);
+  return glm::dvec3(h) / h.w;
+}
+
+std::vector<glm::dvec3> world_positions(const MeshTopology& topology, const glm::dmat4& model) {
+  std::vector<glm::dvec3> out;
+  out.reserve(topology.positions.size());
+  for (const auto& p : topology.positions) out.push_back(transform_point(model, p));
+  return out;
+}
+
+std::vector<std::uint8_t> lit_faces(const MeshTopology& topology, const std::vector<glm::dvec3>& world,
+                                    double orientation, const glm::dvec4& lh) {
+  std::vector<std::uint8_t> lit(topology.triangles.size(), 0);
+  for (std::size_t t = 0; t < topology.triangles.size(); ++t) {
+    if (topology.zero_area[t]) continue;
+    const auto& c = topology.triangles[t];
+    const glm::dvec3 a = world[c[0]];
+    const glm::dvec3 n = orientation * glm::cross(world[c[1]] - a, world[c[2]] - a);
+    lit[t] = glm::dot(n, glm::dvec3(lh)) - lh.w * glm::dot(n, a) > 0.0 ? 1 : 0;
+  }
+  return lit;
+}
+
+// Unprojects NDC through inverse(projection * view).
+glm::dvec3 unproject(const glm::dmat4& inverse_vp, const glm::dvec3& ndc) {
+  const glm::dvec4 h = inverse_vp * glm::dvec4(ndc, 1.0);
+  return glm::dvec3(h) / h.w;
+}
+
+}  // namespace
+
+glm::dvec4 ShadowLight::homogeneous() const {
+  return kind == Kind::kPoint ? glm::dvec4(position, 1.0) : glm::dvec4(-direction, 0.0);
+}
+
+std::vector<std::uint8_t> faces_lit(const MeshTopology& topology, const glm::dmat4& model,
+                                    const ShadowLight& light) {
+  const double orientation = glm::determinant(glm::dmat3(model)) < 0.0 ? -1.0 : 1.0;
+  return lit_faces(topology, world_positions(topology, model), orientation, light.homogeneous());
+}
+
+ShadowVolume build_shadow_volume(const MeshTopology& topology, const glm::dmat4& model,
+                                 const ShadowLight& light) {
+  require(check_closed_manifold(topology).closed, "caster is not a closed 2-manifold");
+  const glm::dvec4 lh = light.homogeneous();
+  require(lh.w != 0.0 || glm::length(glm::dvec3(lh)) > 0.0, "directional light without direction");
+  const bool mirrored = glm::determinant(glm::dmat3(model)) < 0.0;
+  const std::vector<glm::dvec3> world = world_positions(topology, model);
+  const auto n = static_cast<std::uint32_t>(world.size());
+
+  ShadowVolume v;
+  v.lit = lit_faces(topology, world, mirrored ? -1.0 : 1.0, lh);
+  v.vertices.reserve(2 * n);
+  for (const auto& p : world) v.vertices.emplace_back(p, 1.0);
+  for (const auto& p : world) v.vertices.emplace_back(p * lh.w - glm::dvec3(lh), 0.0);
+
+  // Emits a triangle counter-clockwise from outside; a mirroring model matrix
+  // turned the mesh's windings clockwise in world space, so swap two corners.
+  auto emit = [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+    v.indices.insert(v.indices.end(), {a, mirrored ? c : b, mirrored ? b : c});
+  };
+  for (std::size_t t = 0; t < topology.triangles.size(); ++t) {
+    if (topology.collapsed[t] || !v.lit[t]) continue;
+    const auto& c = topology.triangles[t];
+    emit(c[0], c[1], c[2]);  // light cap: the lit faces themselves, facing the light
+    ++v.light_cap_triangles;
+  }
+  for (std::size_t t = 0; t < topology.triangles.size(); ++t) {
+    if (topology.collapsed[t] || v.lit[t]) continue;
+    const auto& c = topology.triangles[t];
+    emit(c[0] + n, c[1] + n, c[2] + n);  // dark cap: unlit faces at infinity, facing away
+    ++v.dark_cap_triangles;
+  }
+  for (const TopologyEdge& e : topology.edges) {
+    const bool lit0 = v.lit[e.face[0]] != 0, lit1 = v.lit[e.face[1]] != 0;
+    if (lit0 == lit1) continue;
+    // (a, b) as the lit face runs it; the side quad runs b -> a so it pairs with
+    // the light cap, and a -> a_inf, b_inf -> b along the extrusion.
+    const bool forward = lit0 ? e.forward[0] : e.forward[1];
+    const std::uint32_t a = forward ? e.v0 : e.v1, b = forward ? e.v1 : e.v0;
+    v.silhouette.push_back({a, b});
+    emit(b, a, a + n);
+    emit(b, a + n, b + n);
+    v.side_triangles += 2;
+  }
+  return v;
+}
+
+std::vector<glm::vec4> to_float_vertices(const ShadowVolume& volume) {
+  std::vector<glm::vec4> out;
+  out.reserve(volume.vertices.size());
+  for (const auto& p : volume.vertices) out.emplace_back(p);
+  return out;
+}
+
+std::array<glm::dvec3, 8> CasterBounds::corners() const {
+  std::array<glm::dvec3, 8> c;
+  for (int i = 0; i < 8; ++i)
+    c[static_cast<std::size_t>(i)] = {(i & 1) ? hi.x : lo.x, (i & 2) ? hi.y : lo.y, (i & 4) ? hi.z : lo.z};
+  return c;
+}
+
+CasterBounds world_bounds(const Mesh& mesh, const glm::dmat4& model) {
+  CasterBounds box;
+  bool first = true;
+  for (const auto& p : mesh.positions) {
+    const glm::dvec3 w = transform_point(model, glm::dvec3(p));
+    box.lo = first ? w : glm::min(box.lo, w);
+    box.hi = first ? w : glm::max(box.hi, w);
+    first = false;
+  }
+  return box;
+}
+
+std::array<glm::dvec3, 4> near_plane_corners(const glm::dmat4& view, const glm::dmat4& projection) {
+  const glm::dmat4 inv = glm::inverse(projection * view);
+  return {unproject(inv, {-1, -1, -1}), unproject(inv, {1, -1, -1}), unproject(inv, {1, 1, -1}),
+          unproject(inv, {-1, 1, -1})};
+}
+
+bool z_pass_safe(const std::array<glm::dvec3, 4>& near_corners, const ShadowLight& light,
+                 const std::vector<CasterBounds>& caster_bounds) {
+  // Every eye ray starts on the near rectangle; its start lies in a shadow volume
+  // only if the segment from it to the light meets a caster, so the hull of the
+  // light and the rectangle (or the prism swept to a directional light) must
+  // miss every caster's bounds.
+  ConvexSet reach;
+  reach.points.assign(near_corners.begin(), near_corners.end());
+  if (light.kind == ShadowLight::Kind::kPoint) reach.points.push_back(light.position);
+  else reach.directions.push_back(-light.direction);
+  for (const CasterBounds& box : caster_bounds) {
+    const auto corners = box.corners();
+    const ConvexSet caster{{corners.begin(), corners.end()}, {}};
+    if (!convex_sets_disjoint(reach, caster)) return false;
+  }
+  return true;
+}
+
+bool shadows_may_touch_frustum(const glm::dmat4& view, const glm::dmat4& projection,
+                               const ShadowLight& light, const std::vector<CasterBounds>& caster_bounds) {
+  const glm::dmat4 inv = glm::inverse(projection * view);
+  const glm::dvec3 eye = glm::dvec3(glm::inverse(view)[3]);
+  ConvexSet frustum;
+  for (double x : {-1.0, 1.0})
+    for (double y : {-1.0, 1.0}) {
+      const glm::dvec3 near = unproject(inv, {x, y, -1.0});
+      frustum.points.push_back(near);
+      const glm::dvec4 far = inv * glm::dvec4(x, y, 1.0, 1.0);
+      // An infinite far plane maps NDC z = 1 to w = 0 (or nearly, with the
+      // clipping epsilon): the corner ray itself is the recession direction.
+      if (std::abs(far.w) <= 1e-9 * glm::length(glm::dvec3(far)))
+        frustum.directions.push_back(near - eye);
+      else
+        frustum.points.push_back(glm::dvec3(far) / far.w);
+    }
+  for (const CasterBounds& box : caster_bounds) {
+    const auto corners = box.corners();
+    ConvexSet region{{corners.begin(), corners.end()}, {}};
+    // The region behind the box from the light lies in hull(corners) + cone(c - L)
+    // for a point light, hull(corners) + cone(d) for a directional one.
+    if (light.kind == ShadowLight::Kind::kPoint)
+      for (const auto& c : corners) region.directions.push_back(c - light.position);
+    else
+      region.directions.push_back(light.direction);
+    if (!convex_sets_disjoint(frustum, region)) return true;
+  }
+  return false;
+}
+
+}  // namespace wallsync::render
