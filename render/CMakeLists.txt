@@ -20,6 +20,12 @@ set(RENDER_GL_SOURCES
 )
 # Mesh topology, shadow-volume geometry, CPU oracles (Warnock, ray-cast shadows).
 set(RENDER_CPU_SOURCES
+  mesh_topology.cpp
+  convex_separation.cpp
+  shadow_volume_geometry.cpp
+  cpu_raster.cpp
+  warnock.cpp
+  raycast_shadows.cpp
 )
 add_library(wallsync_render ${RENDER_GL_SOURCES} ${RENDER_CPU_SOURCES})
 target_include_directories(wallsync_render PUBLIC ${PROJECT_SOURCE_DIR})

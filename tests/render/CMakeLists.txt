@@ -12,6 +12,12 @@ set(RENDER_GL_TESTS
   test_configs.cpp
 )
 set(RENDER_CPU_TESTS
+  mesh_topology_test.cpp
+  convex_separation_test.cpp
+  shadow_volume_geometry_test.cpp
+  cpu_raster_test.cpp
+  warnock_test.cpp
+  raycast_shadows_test.cpp
 )
 add_executable(render_test ${RENDER_GL_TESTS} ${RENDER_CPU_TESTS})
 target_link_libraries(render_test PRIVATE wallsync_render GTest::gtest_main)
