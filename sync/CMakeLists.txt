@@ -17,6 +17,8 @@ set(SYNC_CORE_SOURCES
   house_sync.cpp
   master_core.cpp
   node_core.cpp
+  sim/scale_config.cpp
+  sim/simulator.cpp
   swap_barrier.cpp
 )
 add_library(wallsync_sync ${SYNC_CLOCK_SOURCES} ${SYNC_WIRE_SOURCES} ${SYNC_CORE_SOURCES})
