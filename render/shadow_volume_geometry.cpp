@@ -1,5 +1,6 @@
 #include "render/shadow_volume_geometry.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -188,6 +189,44 @@ bool shadows_may_touch_frustum(const glm::dmat4& view, const glm::dmat4& project
     if (!convex_sets_disjoint(frustum, region)) return true;
   }
   return false;
+}
+
+ScissorRect shadow_scissor(const glm::dmat4& view, const glm::dmat4& projection, int width, int height,
+                           const ShadowLight& light, const std::vector<CasterBounds>& caster_bounds) {
+  const ScissorRect full{0, 0, width, height};
+  const glm::dmat4 vp = projection * view;
+  double lo_x = 1.0, hi_x = -1.0, lo_y = 1.0, hi_y = -1.0;  // NDC; empty while lo > hi
+  auto include = [&](const glm::dvec4& clip) {
+    const double x = clip.x / clip.w, y = clip.y / clip.w;
+    if (lo_x > hi_x) lo_x = hi_x = x, lo_y = hi_y = y;
+    lo_x = std::min(lo_x, x), hi_x = std::max(hi_x, x);
+    lo_y = std::min(lo_y, y), hi_y = std::max(hi_y, y);
+  };
+  bool any = false;
+  for (const CasterBounds& box : caster_bounds) {
+    // Skip casters whose shadow cannot reach the frustum at all.
+    if (!shadows_may_touch_frustum(view, projection, light, {box})) continue;
+    any = true;
+    for (const glm::dvec3& c : box.corners()) {
+      const glm::dvec4 clip = vp * glm::dvec4(c, 1.0);
+      if (!(clip.w > 0)) return full;  // behind the eye: the image is unbounded
+      include(clip);
+      const glm::dvec3 sweep = light.kind == ShadowLight::Kind::kPoint ? c - light.position : light.direction;
+      const glm::dvec4 vanish = vp * glm::dvec4(sweep, 0.0);
+      // A sweep that does not recede in front of the eye leaves the image.
+      if (!(vanish.w > 1e-12 * glm::length(glm::dvec3(vanish)))) return full;
+      include(vanish);
+    }
+  }
+  if (!any) return {};
+  // Clamped to just outside the tile first, so the conversion to int cannot overflow.
+  auto to_px = [](double ndc, int size) { return (std::clamp(ndc, -2.0, 2.0) + 1.0) * 0.5 * size; };
+  const int x0 = std::max(0, static_cast<int>(std::floor(to_px(lo_x, width))) - 1);
+  const int x1 = std::min(width, static_cast<int>(std::ceil(to_px(hi_x, width))) + 1);
+  const int y0 = std::max(0, static_cast<int>(std::floor(to_px(lo_y, height))) - 1);
+  const int y1 = std::min(height, static_cast<int>(std::ceil(to_px(hi_y, height))) + 1);
+  if (x1 <= x0 || y1 <= y0) return {};
+  return {x0, y0, x1 - x0, y1 - y0};
 }
 
 }  // namespace wallsync::render

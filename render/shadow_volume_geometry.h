@@ -102,4 +102,22 @@ bool z_pass_safe(const std::array<glm::dvec3, 4>& near_corners, const ShadowLigh
 bool shadows_may_touch_frustum(const glm::dmat4& view, const glm::dmat4& projection,
                                const ShadowLight& light, const std::vector<CasterBounds>& caster_bounds);
 
+// A scissor rectangle in GL window coordinates (origin bottom-left, as
+// glScissor takes it), for the per-light stencil clear.
+struct ScissorRect {
+  int x = 0;
+  int y = 0;  // from the bottom row
+  int width = 0;
+  int height = 0;
+  bool empty() const { return width <= 0 || height <= 0; }
+};
+
+// Conservative screen bounds of every caster's shadow region (bounds swept away
+// from the light to infinity) for a width x height tile: the projected hull of
+// the box corners and the vanishing points of the sweep directions, grown by
+// one pixel and clipped to the tile. The whole tile when part of a region lies
+// behind the eye or reaches the horizon of a sweep; empty when nothing shows.
+ScissorRect shadow_scissor(const glm::dmat4& view, const glm::dmat4& projection, int width, int height,
+                           const ShadowLight& light, const std::vector<CasterBounds>& caster_bounds);
+
 }  // namespace wallsync::render

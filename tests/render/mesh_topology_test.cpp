@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "render/primitives.h"
+
 #include "tests/render/cpu_test_meshes.h"
 
 namespace wallsync::render {
@@ -171,6 +173,15 @@ TEST(MeshTopologyTest, OutOfRangeIndexIsAnErrorNamingMeshAndTriangle) {
   cube.indices.pop_back();
   EXPECT_FALSE(build_topology(cube).ok());
   EXPECT_FALSE(is_closed_manifold(cube));
+}
+
+TEST(MeshTopologyTest, SceneBuildersClosedShapesWeldClosedAndThePlaneIsOpen) {
+  EXPECT_TRUE(is_closed_manifold(make_box("box", glm::vec3(1.0f, 2.0f, 0.5f))));
+  EXPECT_TRUE(is_closed_manifold(make_sphere("sphere", 1.0f, 40, 20)));
+  EXPECT_TRUE(is_closed_manifold(make_torus("torus", 0.5f, 0.15f, 48, 24)));
+  auto plane = build_topology(make_plane("ground", 30.0f));
+  ASSERT_TRUE(plane.ok());
+  EXPECT_EQ(check_closed_manifold(*plane).problem, ManifoldProblem::kOpenEdge);
 }
 
 TEST(MeshTopologyTest, EmptyMeshIsNotClosed) {

@@ -239,6 +239,43 @@ TEST(ShadowVolumeTest, LightWhoseShadowsLieBehindTheCameraCanBeSkippedForTheTile
   EXPECT_FALSE(shadows_may_touch_frustum(up.view, inf, light, bounds));
 }
 
+TEST(ShadowVolumeTest, ScissorEnclosesTheVisibleShadowAndIsEmptyWhenItIsOutOfView) {
+  const Mesh cube = indexed_cube();
+  const std::vector<CasterBounds> bounds{world_bounds(cube, glm::dmat4(1.0))};
+  const ShadowLight light = ShadowLight::point({1.0, 10.0, 0.5});
+  const int w = 200, h = 120;
+  const ZPassScene cam = camera_at({0.0, 4.0, 12.0}, {-6.0, -3.0, 0.0}, {0.0, 1.0, 0.0});
+  const ScissorRect r = shadow_scissor(cam.view, cam.projection, w, h, light, bounds);
+  ASSERT_FALSE(r.empty());
+  EXPECT_LT(r.width * r.height, w * h);  // tighter than the tile
+  // Shadowed points on the ground plane y = -3 that are in view fall inside the rectangle.
+  const ShadowCasters casters({cube}, {MeshInstance{}});
+  const glm::dmat4 vp = cam.projection * cam.view;
+  int checked = 0;
+  for (double x = -8.0; x <= 8.0; x += 0.25)
+    for (double z = -8.0; z <= 8.0; z += 0.25) {
+      const glm::dvec3 g(x, -3.0, z);
+      if (!casters.occluded(g, light, 0.0)) continue;
+      const glm::dvec4 c = vp * glm::dvec4(g, 1.0);
+      const double px = (c.x / c.w + 1.0) * 0.5 * w, py = (c.y / c.w + 1.0) * 0.5 * h;
+      if (c.w <= 0 || px < 0 || px >= w || py < 0 || py >= h) continue;
+      ++checked;
+      EXPECT_GE(px, r.x);
+      EXPECT_LE(px, r.x + r.width);
+      EXPECT_GE(py, r.y);
+      EXPECT_LE(py, r.y + r.height);
+    }
+  EXPECT_GT(checked, 20);
+  // Looking up, away from every shadow: nothing to clear.
+  const ZPassScene up = camera_at({5.0, 0.0, 0.0}, {5.0, 10.0, 0.0}, {1.0, 0.0, 0.0});
+  EXPECT_TRUE(shadow_scissor(up.view, up.projection, w, h, ShadowLight::point({0.0, 10.0, 0.0}), bounds).empty());
+  // Standing in the shadow: part of it is behind the eye, so the whole tile.
+  const ZPassScene below = camera_at({0.0, -3.0, 0.0}, {3.0, -3.0, 0.0}, {0.0, 1.0, 0.0});
+  const ScissorRect all = shadow_scissor(below.view, below.projection, w, h, ShadowLight::point({0.0, 10.0, 0.0}), bounds);
+  EXPECT_EQ(all.width, w);
+  EXPECT_EQ(all.height, h);
+}
+
 TEST(ShadowVolumeTest, MirroredModelFlipsFacingConsistently) {
   const MeshTopology topo = topology_of(indexed_cube());
   const ShadowLight light = ShadowLight::point({0.1, 6.0, -0.2});
