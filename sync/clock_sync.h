@@ -43,7 +43,7 @@ struct TimeSample {
 };
 
 struct ClockSyncParams {
-  std::size_t window = 32;                 // samples kept (32 × 250 ms = 8 s)
+  std::size_t window = 64;                 // samples kept (64 × 250 ms = 16 s)
   double spike_factor = 3.0;               // × median delay
   Duration spike_floor = std::chrono::microseconds(200);  // never a spike below min + this
   int max_consecutive_spikes = 4;

@@ -118,10 +118,17 @@ void RetraceClock::reanchor(std::int64_t index) {
 double RetraceClock::set_frequency_adjust_ppm(double ppm, TimePoint now) {
   if (!std::isfinite(ppm)) ppm = 0.0;
   ppm = std::clamp(ppm, -max_slew_ppm_, max_slew_ppm_);
-  reanchor(index_at_or_after(now));
+  const std::int64_t a = index_at_or_after(now);
+  reanchor(a);
   const long double p = static_cast<long double>(base_period_fs_) /
                         (1.0L + static_cast<long double>(ppm) * 1e-6L);
-  period_fs_ = std::max<std::int64_t>(1, std::llround(p));
+  const std::int64_t new_period = std::max<std::int64_t>(1, std::llround(p));
+  // A pixel-clock change acts at once: the rest of the frame in progress
+  // scales with the period, so the next retrace stays at or after `now`.
+  const Int128 now_fs = static_cast<Int128>(to_ns(now)) * kFemtosPerNano;
+  if (a == anchor_index_ && anchor_fs_ > now_fs)
+    anchor_fs_ = now_fs + (anchor_fs_ - now_fs) * new_period / period_fs_;
+  period_fs_ = new_period;
   adjust_ppm_ = ppm;
   return ppm;
 }

@@ -10,8 +10,10 @@
 // The genlock servo steers the period within a bounded slew
 // (set_frequency_adjust_ppm, clamped to ±max_slew_ppm) and steps the phase
 // (step_phase). Both re-anchor at the first retrace at or after `now`, so
-// retraces that already happened keep their times and the next one moves
-// only by what was asked. The segment before the latest anchor is kept, so
+// retraces that already happened keep their times. A step moves that next
+// retrace by the step; a frequency change acts at once, as a pixel-clock
+// change does: the rest of the frame in progress scales with the new period
+// (so the next retrace stays at or after `now`). The segment before the latest anchor is kept, so
 // queries about the recent past stay exact; older retraces are extrapolated
 // with that previous segment's period. A backward step of more than the gap
 // to the previous retrace skips that retrace.
@@ -62,8 +64,8 @@ class RetraceClock {
   double frequency_adjust_ppm() const { return adjust_ppm_; }
   double max_slew_ppm() const { return max_slew_ppm_; }
 
-  // Frequency becomes base·(1 + ppm·1e-6) from the first retrace at or after
-  // `now`. ppm is clamped to ±max_slew_ppm; a non-finite ppm counts as 0.
+  // Frequency becomes base·(1 + ppm·1e-6) from `now` on (the remainder of
+  // the current frame included). ppm is clamped to ±max_slew_ppm; a non-finite ppm counts as 0.
   // Returns the ppm applied.
   double set_frequency_adjust_ppm(double ppm, TimePoint now);
   // Moves the first retrace at or after `now`, and all later ones, by d.

@@ -1,5 +1,6 @@
 #include "sync/sim/genlock_harness.h"
 
+#include <cstdint>
 #include <cstdlib>
 #include <random>
 
@@ -33,7 +34,8 @@ GenlockRun run_genlock_case(const GenlockCase& c) {
   FakeClock true_clock;
   SimulatedPcClock pc(true_clock, c.clock_offset, c.clock_drift_ppm);
   const bool has_step = c.clock_step != Duration(0);
-  const TimePoint step_at = TimePoint{} + c.clock_step_at;
+  const TimePoint start = TimePoint{} + c.start_at;
+  const TimePoint step_at = start + c.clock_step_at;
   // The PC clock as read at true time t, including the step fault.
   auto local_at = [&](TimePoint t) {
     TimePoint l = pc.to_local(t);
@@ -60,9 +62,10 @@ GenlockRun run_genlock_case(const GenlockCase& c) {
 
   GenlockRun run;
   GenlockState previous = GenlockState::kUnlocked;
+  std::int64_t last_fed_index = INT64_MIN;
   TimePoint settled_after = TimePoint::max();  // LOCKED and not within a step's recovery
-  const TimePoint end = TimePoint{} + c.run_time;
-  for (TimePoint t = TimePoint{}; t < end; t += c.sync_interval) {
+  const TimePoint end = start + c.run_time;
+  for (TimePoint t = start; t < end; t += c.sync_interval) {
     true_clock.set(t);
     TimeSample s;
     s.t1_local = local_at(t);
@@ -81,16 +84,24 @@ GenlockRun run_genlock_case(const GenlockCase& c) {
     const bool blind = has_step && s.t1_local < local_at(step_at) && arrival >= step_at;
     const bool in_step_window = has_step && arrival >= step_at && t < step_at + 2 * c.sync_interval;
     if (!blind && !in_step_window) {
-      run.max_clock_error = std::max(run.max_clock_error, abs(g.clock_error));
-      run.max_clock_bound = std::max(run.max_clock_bound, g.clock_bound);
       if (abs(g.clock_error) > g.clock_bound) ++run.bound_violations;
+      if (run.lock_time) {
+        run.max_clock_error = std::max(run.max_clock_error, abs(g.clock_error));
+        run.max_clock_bound = std::max(run.max_clock_bound, g.clock_bound);
+      }
     }
 
-    const TimePoint r_true = display.retrace_time(display.index_of(arrival));
+    const std::int64_t r_index = display.index_of(arrival);
+    const TimePoint r_true = display.retrace_time(r_index);
     g.true_phase_error = house.phase_error_of(r_true);
-    if (sync.synchronized()) {
-      g.measured_phase_error = house.phase_error_of(sync.to_master(local_at(r_true)));
-      const GenlockCorrection corr = servo.update(g.measured_phase_error, local_now);
+    // One measurement per retrace, stamped with the retrace's own local
+    // time: feeding the same retrace twice would tell the servo time passed
+    // while the phase could not have changed (matters at low refresh rates).
+    if (sync.synchronized() && r_index != last_fed_index) {
+      last_fed_index = r_index;
+      const TimePoint r_local = local_at(r_true);
+      g.measured_phase_error = house.phase_error_of(sync.to_master(r_local));
+      const GenlockCorrection corr = servo.update(g.measured_phase_error, r_local);
       if (corr.phase_step != Duration(0)) display.step_phase(corr.phase_step, arrival);
       display.set_frequency_adjust_ppm(corr.frequency_adjust_ppm, arrival);
       g.state = corr.state;
@@ -100,7 +111,7 @@ GenlockRun run_genlock_case(const GenlockCase& c) {
       g.frequency_adjust_ppm = servo.frequency_adjust_ppm();
     }
 
-    const Duration since_start = arrival - TimePoint{};
+    const Duration since_start = arrival - start;
     if (g.state == GenlockState::kLocked) {
       if (!run.lock_time) run.lock_time = since_start;
       if (has_step && arrival >= step_at && !run.relock_time) run.relock_time = arrival - step_at;

@@ -8,8 +8,9 @@
 // the PC's). Every sync_interval the node makes a four-timestamp exchange
 // over a link with base latency, uniform jitter and rare delay spikes (seeded
 // RNG, identical results for identical cases). After each reply, once clock
-// sync is synchronized, the node measures its latest retrace against the
-// house sync through its clock-sync estimate and feeds the servo, whose
+// sync is synchronized and a retrace has happened since the last measurement,
+// the node measures that retrace (at its local time) against the house sync
+// through its clock-sync estimate and feeds the servo, whose
 // phase step and frequency adjustment are applied to the display at once.
 // Used by the genlock tests and to state the bounds in docs/GENLOCK.md.
 // Thread safety: a pure function of its input.
@@ -41,6 +42,9 @@ struct GenlockCase {
   Duration clock_step_at = std::chrono::seconds(30);
   Duration sync_interval = std::chrono::milliseconds(250);
   Duration run_time = std::chrono::seconds(60);
+  // True time of the run's first exchange (e.g. 30 days in, for large timestamps);
+  // the house retrace 0 stays at true time 0. clock_step_at counts from here.
+  Duration start_at{0};
   double max_slew_ppm = 2000.0;
   std::uint64_t seed = 1;
 };
@@ -57,12 +61,15 @@ struct GenlockSample {
 
 struct GenlockRun {
   std::vector<GenlockSample> samples;
-  std::optional<Duration> lock_time;    // first LOCKED, from run start
+  std::optional<Duration> lock_time;    // first LOCKED, from start_at
   std::optional<Duration> relock_time;  // first LOCKED after the clock step, from the step
   Duration max_phase_error_locked{0};   // max |true phase error| while locked and settled
-  Duration max_clock_error{0};          // max |clock error| outside the step's blind window
-  Duration max_clock_bound{0};          // max reported bound at the same instants
-  std::int64_t bound_violations = 0;    // |clock error| > bound at the same instants
+  // Clock sync, outside a clock step's blind window (the step is invisible
+  // until an exchange spans it): max |error| and max bound once first locked,
+  // and |error| > bound over the whole run.
+  Duration max_clock_error{0};
+  Duration max_clock_bound{0};
+  std::int64_t bound_violations = 0;
   std::int64_t unlocks = 0;             // LOCKED → anything else
   std::int64_t servo_resets = 0;
   std::int64_t spikes_rejected = 0;

@@ -76,8 +76,9 @@ TEST(RetraceClockTest, FrequencyAdjustIsClampedAndReanchorsAtTheNextRetrace) {
   const TimePoint r9 = c.retrace_time(9);
   EXPECT_DOUBLE_EQ(c.set_frequency_adjust_ppm(5000.0, now), 1000.0);
   EXPECT_DOUBLE_EQ(c.frequency_adjust_ppm(), 1000.0);
-  EXPECT_EQ(c.retrace_time(10), r10);  // the next retrace does not move
-  EXPECT_EQ(c.retrace_time(9), r9);  // nor does the previous one
+  // The 1 µs left of the frame shrinks by 1/1.001 (1 ns); the past stays.
+  EXPECT_EQ(c.retrace_time(10), r10 - Duration(1));
+  EXPECT_EQ(c.retrace_time(9), r9);
   EXPECT_EQ(c.index_of(r9), 9);
   EXPECT_EQ(c.index_of(now), 9);
   // Faster by 0.1 %: the period shrinks by 1/1.001.
@@ -86,6 +87,16 @@ TEST(RetraceClockTest, FrequencyAdjustIsClampedAndReanchorsAtTheNextRetrace) {
   EXPECT_DOUBLE_EQ(c.set_frequency_adjust_ppm(std::nan(""), now), 0.0);
   EXPECT_EQ(c.period_fs(), c.base_period_fs());
   EXPECT_GT(c.period_fs(), 0);
+}
+
+TEST(RetraceClockTest, FrequencyChangeScalesTheRestOfTheCurrentFrame) {
+  RetraceClock c = RetraceClock::for_display(1.0, 0.0, Duration(0), 1000.0);
+  // Half-way through frame 0 → 1, run 0.1 % fast: 0.5 s left becomes 0.5/1.001 s.
+  c.set_frequency_adjust_ppm(1000.0, from_ns(500'000'000));
+  const std::int64_t rest = std::llround(5e14L / 1.001L);  // fs
+  EXPECT_EQ(to_ns(c.retrace_time(1)), (500'000'000'000'000 + rest) / kFemtosPerNano);
+  EXPECT_EQ(c.retrace_time(2) - c.retrace_time(1), Duration(std::llround(1e9L / 1.001L)));
+  EXPECT_EQ(c.retrace_time(0), TimePoint{});
 }
 
 TEST(RetraceClockTest, RepeatedAdjustmentsKeepRetracesMonotonic) {
