@@ -190,7 +190,7 @@ struct MasterProcess::Impl final : ServerListener {
       // deadline of the core is missed by more than the poll interval.
       apply(core->on_tick(clock.now()));
       if (finished) return;
-      update_progress();
+      if (options.progress) update_progress();
       schedule_poll();
     });
   }

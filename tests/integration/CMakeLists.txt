@@ -1,0 +1,36 @@
+# Multi-process tests: real `wallsync` and `wallsync-node` processes on 127.0.0.1.
+# Each test uses its own port (17400 + offset) and a temporary output folder.
+set(INTEGRATION_TESTS
+  cluster_harness.cpp
+  raw_client.cpp
+  report_reader.cpp
+  join_test.cpp
+  server_test.cpp
+  master_units_test.cpp
+)
+# Tests that need wallsync-node (added once node/ builds it).
+set(INTEGRATION_NODE_TESTS
+  cluster_test.cpp
+  failure_test.cpp
+)
+# The node engineer's integration tests (node_*_test.cpp).
+set(INTEGRATION_NODE_OWN_TESTS
+)
+if(TARGET wallsync-node)
+  list(APPEND INTEGRATION_TESTS ${INTEGRATION_NODE_TESTS} ${INTEGRATION_NODE_OWN_TESTS})
+  set(WALLSYNC_NODE_PATH $<TARGET_FILE:wallsync-node>)
+else()
+  set(WALLSYNC_NODE_PATH "")
+endif()
+add_executable(integration_test ${INTEGRATION_TESTS})
+target_link_libraries(integration_test PRIVATE wallsync_master nlohmann_json::nlohmann_json
+                      GTest::gtest_main)
+target_compile_definitions(integration_test PRIVATE
+  WALLSYNC_EXE="$<TARGET_FILE:wallsync>"
+  WALLSYNC_NODE_EXE="${WALLSYNC_NODE_PATH}"
+  WALLSYNC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(integration_test wallsync)
+if(TARGET wallsync-node)
+  add_dependencies(integration_test wallsync-node)
+endif()
+gtest_discover_tests(integration_test PROPERTIES LABELS integration TIMEOUT 120)

@@ -1,0 +1,187 @@
+// Whole clusters under `wallsync launch`: every frame presented, no split
+// swaps, the vsync quantization of a slow node, a SIGINT-interrupted run's
+// reports, garbage on the master port while the wall runs.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <csignal>
+
+#include "cluster_harness.h"
+#include "raw_client.h"
+#include "report_reader.h"
+
+namespace wallsync::integration {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::vector<std::string> launch_args(const std::string& config, const std::string& out,
+                                     const std::vector<std::string>& extra) {
+  std::vector<std::string> a = {wallsync_exe(), "launch", config, "--out", out};
+  a.insert(a.end(), extra.begin(), extra.end());
+  return a;
+}
+
+TEST(ClusterTest, FourNodesPresentEverySixtyHertzFrameWithoutSplitSwaps) {
+  TempDir dir("wallsync-four");
+  ClusterSpec spec;
+  spec.port = 17420;
+  spec.nodes = default_nodes(4);
+  const std::string out = dir.str("out");
+  ChildProcess launch(launch_args(write_config(dir, spec), out, {"--frames", "600"}),
+                      dir.str("launch.log"));
+  ASSERT_TRUE(launch.wait_for(90s)) << launch.log();
+  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+
+  const RunReport r = read_report(out);
+  EXPECT_EQ(r.released.size(), 600u);
+  for (const auto& n : spec.nodes) {
+    EXPECT_EQ(r.missing(n.name), std::vector<std::int64_t>{}) << n.name;
+    EXPECT_EQ(r.presented.at(n.name).size(), 600u) << n.name;
+  }
+  // The wall starts only once every node's genlock is LOCKED, so every frame
+  // is "after lock".
+  for (const auto& row : r.cluster.rows) EXPECT_EQ(row.at("split"), "0") << "frame " << row.at("frame");
+  ASSERT_TRUE(r.summary.is_object());
+  EXPECT_EQ(r.summary["schema"], "wallsync.summary/1");
+  EXPECT_EQ(r.summary["cluster"]["split_swaps"], 0);
+  for (const char* metric : {"swap_skew_us", "barrier_latency_us"}) {
+    const auto& m = r.summary["cluster"][metric];
+    ASSERT_TRUE(m.is_object()) << metric;
+    for (const char* q : {"p50", "p95", "p99", "max", "mean"}) {
+      ASSERT_TRUE(m[q].is_number()) << metric << "." << q;
+      EXPECT_GE(m[q].get<double>(), 0.0) << metric << "." << q;
+    }
+    EXPECT_GT(m["max"].get<double>(), 0.0) << metric;
+  }
+  for (const auto& n : spec.nodes) {
+    EXPECT_EQ(r.summary["nodes"][n.name]["frames_presented"], 600) << n.name;
+  }
+  // The end-of-run table and the progress lines went to the terminal (log).
+  const std::string log = launch.log();
+  EXPECT_NE(log.find("frame "), std::string::npos);
+  EXPECT_NE(log.find("nodes 4/4 up"), std::string::npos) << log;
+  for (const auto& n : spec.nodes) EXPECT_NE(log.find(n.name), std::string::npos);
+}
+
+// The seed's vsync quantization case, for real: a node that needs 22 ms per
+// frame at 60 Hz misses every other retrace, so it presents every 2 refreshes
+// (33.3 ms, 30 Hz) and waits 2 x 16.67 - 22 = 11.3 ms for vsync each frame.
+// Tolerance: the simulated render cost is a sleep, and a sleep on this loaded
+// 2-core machine overruns by ~0.1 ms typically and by milliseconds rarely; the
+// vsync wait absorbs the overrun one for one. Medians ignore the rare ones;
+// +-1.5 ms is under a tenth of a refresh, while a wrong quantization (1 or 3
+// refreshes) would move the interval by 16.7 ms and the wait by as much.
+TEST(ClusterTest, NodeWith22MsRenderAt60HzPresentsAt30HzWaiting11MsForVsync) {
+  TempDir dir("wallsync-30hz");
+  ClusterSpec spec;
+  spec.port = 17421;
+  spec.nodes = default_nodes(1);
+  spec.nodes[0].render_ms = 22.0;
+  spec.nodes[0].render_jitter_ms = 0.0;
+  const std::string out = dir.str("out");
+  ChildProcess launch(launch_args(write_config(dir, spec), out, {"--frames", "150"}),
+                      dir.str("launch.log"));
+  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
+  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+
+  const RunReport r = read_report(out);
+  const double period_ms = 1000.0 / 60.0;
+  const auto between = r.column("n0", "ms_between_presents");
+  const auto vsync = r.column("n0", "ms_vsync_wait");
+  ASSERT_GE(between.size(), 140u);
+  EXPECT_NEAR(median(between), 2 * period_ms, 1.0);
+  EXPECT_NEAR(median(vsync), 2 * period_ms - 22.0, 1.5);
+  const auto two_refreshes = std::count_if(between.begin(), between.end(), [&](double ms) {
+    return std::abs(ms - 2 * period_ms) < 2.0;
+  });
+  EXPECT_GE(static_cast<double>(two_refreshes), 0.9 * static_cast<double>(between.size()));
+}
+
+TEST(ClusterTest, SigintStopsTheRunInOrderWithCompleteParsableFramesCsv) {
+  TempDir dir("wallsync-sigint");
+  ClusterSpec spec;
+  spec.port = 17422;
+  spec.nodes = default_nodes(3);
+  const std::string out = dir.str("out");
+  ChildProcess launch(launch_args(write_config(dir, spec), out, {"--seconds", "60"}),
+                      dir.str("launch.log"));
+  // frames.csv grows once a second (the flush); wait for two seconds' worth.
+  ASSERT_TRUE(wait_until([&] { return max_frame_in(out + "/frames.csv") >= 120; }, 30s))
+      << launch.log();
+  const std::int64_t flushed_before = max_frame_in(out + "/frames.csv");
+  launch.signal(SIGINT);
+  ASSERT_TRUE(launch.wait_for(10s)) << launch.log();
+  EXPECT_EQ(launch.exit_code(), 0) << launch.log();
+  EXPECT_NE(launch.log().find("SIGINT"), std::string::npos);
+
+  const std::string text = read_file(out + "/frames.csv");
+  ASSERT_FALSE(text.empty());
+  EXPECT_EQ(text.back(), '\n');  // no torn last row
+  const RunReport r = read_report(out);  // read_csv fails the test on a malformed row
+  ASSERT_EQ(r.frames.header.size(), 11u);
+  for (const auto& row : r.frames.rows) {
+    for (const char* col : {"frame", "retrace", "t_present_ns", "ms_render", "ms_vsync_wait"}) {
+      char* end = nullptr;
+      std::strtod(row.at(col).c_str(), &end);
+      EXPECT_TRUE(end && *end == '\0' && !row.at(col).empty()) << col << "=" << row.at(col);
+    }
+  }
+  // Complete: every node has every frame up to what was already flushed
+  // before the signal, and the stop lost at most the frames in flight.
+  const std::int64_t last = max_frame_in(out + "/frames.csv");
+  EXPECT_GE(last, flushed_before);
+  const std::int64_t first = *r.released.begin();
+  for (const auto& n : spec.nodes) {
+    const auto& got = r.presented.at(n.name);
+    for (std::int64_t f = first; f <= last - 2; ++f) {
+      ASSERT_TRUE(got.count(f)) << n.name << " lacks frame " << f << " (last " << last << ")";
+    }
+  }
+  ASSERT_TRUE(r.summary.is_object());
+  EXPECT_EQ(r.summary["schema"], "wallsync.summary/1");
+}
+
+TEST(ClusterTest, GarbageAndOversizedLengthOnTheMasterPortLeaveTheWallRunning) {
+  TempDir dir("wallsync-garbage");
+  ClusterSpec spec;
+  spec.port = 17423;
+  spec.nodes = default_nodes(2);
+  const std::string out = dir.str("out");
+  ChildProcess launch(launch_args(write_config(dir, spec), out, {"--frames", "360"}),
+                      dir.str("launch.log"));
+  ASSERT_TRUE(wait_until([&] { return max_frame_in(out + "/frames.csv") >= 30; }, 30s))
+      << launch.log();
+  {
+    RawClient junk(spec.port, 2s);
+    ASSERT_TRUE(junk.connected());
+    const std::string bytes(300, '\x7f');
+    junk.send_bytes(std::span(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()));
+    EXPECT_TRUE(junk.wait_closed(3s));
+  }
+  {
+    RawClient huge(spec.port, 2s);
+    ASSERT_TRUE(huge.connected());
+    auto header = sync::encode(sync::msg::Hello{});
+    header.resize(sync::kHeaderBytes);
+    header[8] = header[9] = header[10] = header[11] = 0xFF;  // a 4 GiB body
+    huge.send_bytes(header);
+    EXPECT_TRUE(huge.wait_closed(3s));
+  }
+  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
+  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+  const RunReport r = read_report(out);
+  EXPECT_EQ(r.released.size(), 360u);
+  for (const auto& n : spec.nodes) {
+    EXPECT_EQ(r.missing(n.name), std::vector<std::int64_t>{}) << n.name;
+    EXPECT_TRUE(r.event_frames("dropped", n.name).empty()) << n.name;
+  }
+  const std::string log = launch.log();
+  std::size_t closed = 0;
+  for (auto p = log.find("malformed input"); p != std::string::npos; p = log.find("malformed input", p + 1)) ++closed;
+  EXPECT_EQ(closed, 2u) << log;
+}
+
+}  // namespace
+}  // namespace wallsync::integration

@@ -1,0 +1,158 @@
+// Failure semantics with real processes (DESIGN.md, "Failure semantics"):
+// a killed node, a stopped node, a killed master, a killed launcher.
+#include <signal.h>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "cluster_harness.h"
+#include "report_reader.h"
+
+namespace wallsync::integration {
+namespace {
+
+using namespace std::chrono_literals;
+
+class FailureTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { install_subreaper(); }
+
+  // Starts `wallsync launch` over `nodes` nodes and waits until frame ~100 is in frames.csv.
+  void launch_and_reach_frame(std::uint16_t port, int nodes, const std::string& run_length,
+                              std::int64_t frame) {
+    spec_.port = port;
+    spec_.nodes = default_nodes(nodes);
+    config_ = write_config(dir_, spec_);
+    out_ = dir_.str("out");
+    launch_ = std::make_unique<ChildProcess>(
+        std::vector<std::string>{wallsync_exe(), "launch", config_, "--out", out_, "--frames",
+                                 run_length},
+        dir_.str("launch.log"));
+    ASSERT_TRUE(wait_until([&] { return max_frame_in(out_ + "/frames.csv") >= frame; }, 30s))
+        << launch_->log();
+  }
+  pid_t node_pid(const std::string& name) {
+    const auto pid = read_pid_file(out_ + "/logs/" + name + ".pid");
+    EXPECT_TRUE(pid) << name;
+    return pid.value_or(-1);
+  }
+
+  TempDir dir_{"wallsync-failure"};
+  ClusterSpec spec_;
+  std::string config_, out_;
+  std::unique_ptr<ChildProcess> launch_;
+};
+
+TEST_F(FailureTest, KilledNodeIsDroppedOthersPresentEveryFrameAndARestartRejoins) {
+  launch_and_reach_frame(17430, 3, "480", 100);
+  const std::int64_t at_kill = max_frame_in(out_ + "/frames.csv");
+  kill(node_pid("n1"), SIGKILL);
+  std::this_thread::sleep_for(1s);
+  ChildProcess restarted({node_exe(), config_, "--node", "n1"}, dir_.str("n1-restarted.log"));
+  ASSERT_TRUE(launch_->wait_for(90s)) << launch_->log();
+  ASSERT_EQ(launch_->exit_code(), 0) << launch_->log();
+  EXPECT_TRUE(restarted.wait_for(5s)) << "the restarted node did not quit with the run";
+
+  const RunReport r = read_report(out_);
+  EXPECT_EQ(r.released.size(), 480u);
+  EXPECT_EQ(r.missing("n0"), std::vector<std::int64_t>{});
+  EXPECT_EQ(r.missing("n2"), std::vector<std::int64_t>{});
+  const auto dropped = r.event_frames("dropped", "n1");
+  ASSERT_FALSE(dropped.empty()) << r.summary.dump(2);
+  // Dropped at the frame it died in: after what was flushed before the kill,
+  // within the second of frames that may have been in flight.
+  EXPECT_GE(dropped.front(), at_kill);
+  EXPECT_LE(dropped.front(), at_kill + 90);
+  const auto rejoined = r.event_frames("rejoined", "n1");
+  ASSERT_FALSE(rejoined.empty()) << r.summary.dump(2);
+  EXPECT_GT(rejoined.front(), dropped.front());
+  const auto& n1 = r.presented.at("n1");
+  EXPECT_GT(std::count_if(n1.begin(), n1.end(), [&](std::int64_t f) { return f > rejoined.front(); }), 30)
+      << "the restarted node presents again";
+  EXPECT_NE(launch_->log().find("killed by signal 9"), std::string::npos) << launch_->log();
+}
+
+TEST_F(FailureTest, StoppedNodeIsDroppedAfterTheBarrierTimeoutAndRejoinsAfterSigcont) {
+  launch_and_reach_frame(17431, 3, "480", 100);
+  const pid_t victim = node_pid("n1");
+  const std::int64_t at_stop = max_frame_in(out_ + "/frames.csv");
+  kill(victim, SIGSTOP);
+  std::this_thread::sleep_for(1s);
+  kill(victim, SIGCONT);
+  ASSERT_TRUE(launch_->wait_for(90s)) << launch_->log();
+  ASSERT_EQ(launch_->exit_code(), 0) << launch_->log();
+
+  const RunReport r = read_report(out_);
+  EXPECT_EQ(r.missing("n0"), std::vector<std::int64_t>{});
+  EXPECT_EQ(r.missing("n2"), std::vector<std::int64_t>{});
+  const auto dropped = r.event_frames("dropped", "n1");
+  ASSERT_FALSE(dropped.empty()) << r.summary.dump(2);
+  EXPECT_GE(dropped.front(), at_stop);
+  const auto rejoined = r.event_frames("rejoined", "n1");
+  ASSERT_FALSE(rejoined.empty()) << r.summary.dump(2);
+  EXPECT_GT(rejoined.front(), dropped.front());
+  const auto& n1 = r.presented.at("n1");
+  EXPECT_GT(std::count_if(n1.begin(), n1.end(), [&](std::int64_t f) { return f > rejoined.front(); }), 30);
+  // The wall waited one barrier timeout for it, not the whole second it was stopped.
+  EXPECT_TRUE(r.event_frames("dropped", "n0").empty());
+  EXPECT_TRUE(r.event_frames("dropped", "n2").empty());
+}
+
+// The behaviour contract is "every node exits within 1 s". A killed master's
+// sockets are closed by the kernel at once, so the nodes see EOF immediately;
+// the extra 0.5 s is scheduling slack on a loaded 2-core machine, not part of
+// the contract.
+constexpr auto kNodeExitBound = 1500ms;
+
+TEST_F(FailureTest, EveryNodeExitsWithinOneSecondWhenTheMasterIsKilled) {
+  spec_.port = 17432;
+  spec_.nodes = default_nodes(3);
+  config_ = write_config(dir_, spec_);
+  out_ = dir_.str("out");
+  ChildProcess master({wallsync_exe(), "master", config_, "--out", out_, "--seconds", "60"},
+                      dir_.str("master.log"));
+  std::vector<std::unique_ptr<ChildProcess>> nodes;
+  for (const auto& n : spec_.nodes) {
+    nodes.push_back(std::make_unique<ChildProcess>(
+        std::vector<std::string>{node_exe(), config_, "--node", n.name}, dir_.str(n.name + ".log")));
+  }
+  ASSERT_TRUE(wait_until([&] { return max_frame_in(out_ + "/frames.csv") >= 30; }, 30s))
+      << master.log();
+  master.signal(SIGKILL);
+  const auto killed_at = std::chrono::steady_clock::now();
+  for (auto& node : nodes) {
+    const auto left = kNodeExitBound - (std::chrono::steady_clock::now() - killed_at);
+    EXPECT_TRUE(node->wait_for(std::chrono::duration_cast<std::chrono::milliseconds>(
+        std::max<std::chrono::steady_clock::duration>(left, 0ms))))
+        << "node still running " << kNodeExitBound.count() << " ms after the master died";
+  }
+  for (auto& node : nodes) {
+    ASSERT_TRUE(node->wait_for(5s));
+    EXPECT_NE(node->log().find("master"), std::string::npos) << node->log();
+  }
+}
+
+TEST_F(FailureTest, KillingTheLauncherLeavesNoProcessOfTheRun) {
+  launch_and_reach_frame(17433, 3, "100000", 30);
+  std::vector<pid_t> pids;
+  for (const auto& n : spec_.nodes) pids.push_back(node_pid(n.name));
+  const pid_t group = getpgid(pids[0]);
+  ASSERT_GT(group, 0);
+  launch_->signal(SIGKILL);
+  ASSERT_TRUE(launch_->wait_for(2s));
+  // PR_SET_PDEATHSIG kills every child with the launcher; as the subreaper
+  // this test inherits and reaps them.
+  EXPECT_TRUE(wait_until([&] {
+    bool all = true;
+    for (const pid_t p : pids) all = gone_or_reaped(p) && all;
+    reap_group(group);  // the launcher's group anchor, also orphaned to us
+    return all && !group_alive(group);
+  }, kNodeExitBound));
+  for (const pid_t p : pids) EXPECT_FALSE(process_alive(p)) << "pid " << p;
+  EXPECT_FALSE(group_alive(group));
+}
+
+}  // namespace
+}  // namespace wallsync::integration

@@ -1,0 +1,139 @@
+// Refused joins against a real `wallsync master` process, through a raw client.
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <fstream>
+
+#include "cluster_harness.h"
+#include "raw_client.h"
+
+namespace wallsync::integration {
+namespace {
+
+using namespace std::chrono_literals;
+
+class JoinTest : public ::testing::Test {
+ protected:
+  static constexpr std::uint16_t kPort = 17410;
+  static constexpr const char* kToken = "s3cret-token";
+
+  void SetUp() override {
+    ClusterSpec spec;
+    spec.port = kPort;
+    spec.token = kToken;
+    spec.handshake_timeout_ms = 300;
+    spec.nodes = default_nodes(2);
+    const std::string config = write_config(dir_, spec);
+    master_ = std::make_unique<ChildProcess>(
+        std::vector<std::string>{wallsync_exe(), "master", config, "--out", dir_.str("out"),
+                                 "--no-progress"},
+        dir_.str("master.log"));
+  }
+  void TearDown() override {
+    EXPECT_FALSE(master_->wait_for(0ms)) << "the master died:\n" << master_->log();
+    master_->signal(SIGTERM);
+    master_->wait_for(5s);
+  }
+
+  sync::msg::Hello hello(const std::string& node, const std::string& tile) const {
+    sync::msg::Hello h;
+    h.cluster = "itest";
+    h.node_name = node;
+    h.tiles = {tile};
+    return h;
+  }
+
+  RawClient::Join join(const sync::msg::Hello& h, const std::string& token) {
+    RawClient c(kPort, 5s);
+    EXPECT_TRUE(c.connected());
+    return c.join(h, token);
+  }
+
+  // The master logs every refusal with its reason.
+  bool master_logged(const std::string& text) {
+    return wait_until([&] { return master_->log().find(text) != std::string::npos; }, 2000ms);
+  }
+
+  TempDir dir_{"wallsync-join"};
+  std::unique_ptr<ChildProcess> master_;
+};
+
+TEST_F(JoinTest, WrongTokenIsRefusedAsFailedAuthentication) {
+  const auto j = join(hello("n0", "r0c0"), "not-the-token");
+  ASSERT_TRUE(j.refused) << "closed=" << j.closed;
+  EXPECT_NE(j.refused->find("authentication failed"), std::string::npos) << *j.refused;
+  EXPECT_TRUE(master_logged("authentication failed")) << master_->log();
+}
+
+TEST_F(JoinTest, WrongProtocolVersionIsRefusedNamingTheVersion) {
+  auto h = hello("n0", "r0c0");
+  h.protocol_version = 99;
+  const auto j = join(h, kToken);
+  ASSERT_TRUE(j.refused);
+  EXPECT_NE(j.refused->find("99"), std::string::npos) << *j.refused;
+  EXPECT_NE(j.refused->find("version"), std::string::npos) << *j.refused;
+  EXPECT_TRUE(master_logged(*j.refused)) << master_->log();
+}
+
+TEST_F(JoinTest, UnknownNodeIsRefusedNamingTheNode) {
+  const auto j = join(hello("n9", "r0c0"), kToken);
+  ASSERT_TRUE(j.refused);
+  EXPECT_NE(j.refused->find("n9"), std::string::npos) << *j.refused;
+  EXPECT_NE(j.refused->find("unknown"), std::string::npos) << *j.refused;
+  EXPECT_TRUE(master_logged(*j.refused)) << master_->log();
+}
+
+TEST_F(JoinTest, SecondConnectionForAConnectedNodeIsRefusedAsDuplicate) {
+  RawClient first(kPort, 5s);
+  ASSERT_TRUE(first.connected());
+  const auto j1 = first.join(hello("n0", "r0c0"), kToken);
+  ASSERT_TRUE(j1.welcomed) << j1.refused.value_or("(closed)");
+  const auto j2 = join(hello("n0", "r0c0"), kToken);
+  ASSERT_TRUE(j2.refused);
+  EXPECT_NE(j2.refused->find("already connected"), std::string::npos) << *j2.refused;
+  EXPECT_TRUE(master_logged("already connected")) << master_->log();
+}
+
+TEST_F(JoinTest, TilesThatDoNotMatchTheConfigAreRefused) {
+  const auto j = join(hello("n0", "r0c1"), kToken);
+  ASSERT_TRUE(j.refused);
+  EXPECT_NE(j.refused->find("tile"), std::string::npos) << *j.refused;
+}
+
+TEST_F(JoinTest, WrongClusterNameIsRefused) {
+  auto h = hello("n0", "r0c0");
+  h.cluster = "other-wall";
+  const auto j = join(h, kToken);
+  ASSERT_TRUE(j.refused);
+  EXPECT_NE(j.refused->find("other-wall"), std::string::npos) << *j.refused;
+}
+
+TEST_F(JoinTest, SilentConnectionIsClosedAfterTheHandshakeTimeout) {
+  RawClient silent(kPort, 5s);
+  ASSERT_TRUE(silent.connected());
+  EXPECT_TRUE(silent.wait_closed(5s));
+  EXPECT_TRUE(master_logged("no handshake within 300 ms")) << master_->log();
+  // The master still takes a proper join afterwards.
+  const auto j = join(hello("n1", "r0c1"), kToken);
+  EXPECT_TRUE(j.welcomed) << j.refused.value_or("(closed)");
+}
+
+TEST(MasterStartTest, NonLoopbackAddressWithoutTokenIsRefusedAtStart) {
+  TempDir dir("wallsync-bind");
+  ClusterSpec spec;
+  spec.port = 17419;
+  spec.nodes = default_nodes(1);
+  std::string toml = config_toml(spec);
+  const std::string from = "master_host = \"127.0.0.1\"";
+  toml.replace(toml.find(from), from.size(), "master_host = \"0.0.0.0\"");
+  const std::string config = dir.str("cluster.toml");
+  std::ofstream(config) << toml;
+  ChildProcess master({wallsync_exe(), "master", config, "--out", dir.str("out")},
+                      dir.str("master.log"));
+  ASSERT_TRUE(master.wait_for(10s));
+  EXPECT_EQ(master.exit_code(), 2);
+  EXPECT_NE(master.log().find("token"), std::string::npos) << master.log();
+}
+
+}  // namespace
+}  // namespace wallsync::integration
