@@ -31,10 +31,17 @@ std::size_t utf8_sequence(std::string_view text, std::size_t i) {
   if (b0 < 0x80) return 1;
   std::size_t n = 0;
   std::uint32_t cp = 0;
-  if ((b0 & 0xE0) == 0xC0) { n = 2; cp = b0 & 0x1Fu; }
-  else if ((b0 & 0xF0) == 0xE0) { n = 3; cp = b0 & 0x0Fu; }
-  else if ((b0 & 0xF8) == 0xF0) { n = 4; cp = b0 & 0x07u; }
-  else return 0;
+  if ((b0 & 0xE0) == 0xC0) {
+    n = 2;
+    cp = b0 & 0x1Fu;
+  } else if ((b0 & 0xF0) == 0xE0) {
+    n = 3;
+    cp = b0 & 0x0Fu;
+  } else if ((b0 & 0xF8) == 0xF0) {
+    n = 4;
+    cp = b0 & 0x07u;
+  } else
+    return 0;
   if (i + n > text.size()) return 0;
   for (std::size_t k = 1; k < n; ++k) {
     if ((byte(i + k) & 0xC0) != 0x80) return 0;
@@ -48,8 +55,8 @@ std::size_t utf8_sequence(std::string_view text, std::size_t i) {
 // Rejects what is not text before toml++ sees it, naming the first bad byte.
 std::optional<Error> check_text(std::string_view text, const std::string& source) {
   if (text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
-    return make_error(ErrorCode::kInvalidInput,
-                      "the file is empty, expected a TOML cluster config", {source, 1, 1});
+    return make_error(ErrorCode::kInvalidInput, "the file is empty, expected a TOML cluster config",
+                      {source, 1, 1});
   }
   int line = 1, column = 1;
   for (std::size_t i = 0; i < text.size();) {
@@ -125,8 +132,9 @@ void assign_tiles(TableReader& root, Config& cfg, const NameRefs& refs) {
   for (std::size_t t = 0; t < owner.size(); ++t) {
     if (owner[t] < 0 && diag.empty()) {
       const TileConfig& tile = cfg.wall.tiles[t];
-      diag.add(tile.where, "tile '" + tile.name +
-                               "' is not driven by any node, expected it in the tiles of a [[node]]");
+      diag.add(tile.where,
+               "tile '" + tile.name +
+                   "' is not driven by any node, expected it in the tiles of a [[node]]");
     }
   }
   for (std::size_t f = 0; f < refs.fault_nodes.size(); ++f) {
@@ -240,8 +248,8 @@ Result<Config> parse_config(std::string_view text, const std::string& source_nam
 Result<Config> load_config(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) {
-    return make_error(ErrorCode::kInvalidInput,
-                      "is a directory, expected a TOML config file", {path, 0, 0});
+    return make_error(ErrorCode::kInvalidInput, "is a directory, expected a TOML config file",
+                      {path, 0, 0});
   }
   std::FILE* file = std::fopen(path.c_str(), "rb");
   if (!file) {
@@ -269,8 +277,8 @@ Result<Config> load_config(const std::string& path) {
                       {path, 0, 0});
   }
   if (failed) {
-    return make_error(ErrorCode::kInvalidInput,
-                      "cannot read config, expected a readable TOML file", {path, 0, 0});
+    return make_error(ErrorCode::kInvalidInput, "cannot read config, expected a readable TOML file",
+                      {path, 0, 0});
   }
   return parse_config(text, path);
 }

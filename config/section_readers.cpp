@@ -10,8 +10,8 @@ namespace wallsync::config {
 namespace {
 
 bool is_host_char(char c) {
-  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
-         c == '.' || c == '-' || c == '_' || c == ':' || c == '%';
+  return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+         c == '-' || c == '_' || c == ':' || c == '%';
 }
 
 // A host name or address: it is substituted into shell commands, so no spaces
@@ -30,8 +30,8 @@ void check_launch_command(TableReader& t, const std::string& command) {
   bool has_command = false;
   for (std::size_t i = command.find('{'); i != std::string::npos; i = command.find('{', i + 1)) {
     const std::size_t end = command.find('}', i);
-    const std::string field = end == std::string::npos ? command.substr(i)
-                                                       : command.substr(i, end - i + 1);
+    const std::string field =
+        end == std::string::npos ? command.substr(i) : command.substr(i, end - i + 1);
     if (field == "{command}") {
       has_command = true;
     } else if (field != "{host}" && field != "{node}") {
@@ -61,9 +61,9 @@ bool is_valid_name(const std::string& name) {
 void read_cluster(TableReader& root, ClusterConfig& cluster) {
   const toml::table* table = root.table("cluster", Need::kRequired);
   if (!table) return;
-  TableReader t(*table, "cluster", root.diag(),
-                {"name", "master_host", "master_port", "token", "launch_command",
-                 "handshake_timeout_ms"});
+  TableReader t(
+      *table, "cluster", root.diag(),
+      {"name", "master_host", "master_port", "token", "launch_command", "handshake_timeout_ms"});
   if (t.read_string("name", cluster.name, Need::kRequired) && !is_valid_name(cluster.name)) {
     t.fail("name", "cluster.name = \"" + cluster.name +
                        "\" is not a valid name, expected 1-64 of letters, digits, _ . -");
@@ -105,9 +105,9 @@ void read_sync(TableReader& root, SyncConfig& sync) {
   t.read_bool("swaplock", sync.swaplock);
   t.read_bool("genlock", sync.genlock);
   t.read_int("barrier_timeout_ms", sync.barrier_timeout_ms, 1, 60000, "ms");
-  t.read_choice("late_policy", sync.late_policy,
-                {{"drop", LatePolicy::kDrop}, {"wait", LatePolicy::kWait},
-                 {"stop", LatePolicy::kStop}});
+  t.read_choice(
+      "late_policy", sync.late_policy,
+      {{"drop", LatePolicy::kDrop}, {"wait", LatePolicy::kWait}, {"stop", LatePolicy::kStop}});
   t.read_int("swap_margin_us", sync.swap_margin_us, 0, 1000000, "us");
   t.read_int("clock_sync_interval_ms", sync.clock_sync_interval_ms, 1, 60000, "ms");
   t.read_double("genlock_max_slew_ppm", sync.genlock_max_slew_ppm,
@@ -137,13 +137,15 @@ void read_nodes(TableReader& root, std::vector<NodeConfig>& nodes, NameRefs& ref
     }
     t.read_double("clock_offset_ms", node.clock_offset_ms,
                   Range{-86400000.0, 86400000.0, false, false, "ms"});
-    t.read_double("clock_drift_ppm", node.clock_drift_ppm, Range{-1000.0, 1000.0, false, false, "ppm"});
+    t.read_double("clock_drift_ppm", node.clock_drift_ppm,
+                  Range{-1000.0, 1000.0, false, false, "ppm"});
     t.read_double("display_drift_ppm", node.display_drift_ppm,
                   Range{-1000.0, 1000.0, false, false, "ppm"});
     t.read_double("display_phase_ms", node.display_phase_ms,
                   Range{-1000.0, 1000.0, false, false, "ms"});
     t.read_double("render_ms", node.render_ms, Range{0.0, 10000.0, false, false, "ms"});
-    t.read_double("render_jitter_ms", node.render_jitter_ms, Range{0.0, 10000.0, false, false, "ms"});
+    t.read_double("render_jitter_ms", node.render_jitter_ms,
+                  Range{0.0, 10000.0, false, false, "ms"});
     nodes.push_back(std::move(node));
     refs.node_tiles.push_back(std::move(tiles));
   }
@@ -175,11 +177,10 @@ void read_report(TableReader& root, ReportConfig& report) {
 void read_simulation(TableReader& root, SimulationConfig& simulation, NameRefs& refs) {
   const toml::table* table = root.table("simulation");
   if (!table) return;
-  TableReader t(*table, "simulation", root.diag(),
-                {"link_latency_us", "link_jitter_us", "spike_probability", "spike_ms", "seed",
-                 "fault"});
-  t.read_double("link_latency_us", simulation.link_latency_us,
-                Range{0.0, 1e7, false, false, "us"});
+  TableReader t(
+      *table, "simulation", root.diag(),
+      {"link_latency_us", "link_jitter_us", "spike_probability", "spike_ms", "seed", "fault"});
+  t.read_double("link_latency_us", simulation.link_latency_us, Range{0.0, 1e7, false, false, "us"});
   t.read_double("link_jitter_us", simulation.link_jitter_us, Range{0.0, 1e7, false, false, "us"});
   t.read_double("spike_probability", simulation.spike_probability, Range{0.0, 1.0});
   t.read_double("spike_ms", simulation.spike_ms, Range{0.0, 1e5, false, false, "ms"});
@@ -187,12 +188,13 @@ void read_simulation(TableReader& root, SimulationConfig& simulation, NameRefs& 
   const auto faults = t.table_array("fault");
   for (std::size_t i = 0; i < faults.size(); ++i) {
     const std::string path = "simulation.fault[" + std::to_string(i) + "]";
-    TableReader f(*faults[i], path, root.diag(),
-                  {"kind", "node", "at_s", "duration_s", "step_ms"});
+    TableReader f(*faults[i], path, root.diag(), {"kind", "node", "at_s", "duration_s", "step_ms"});
     FaultConfig fault;
     f.read_choice("kind", fault.kind,
-                  {{"crash", FaultKind::kCrash}, {"stall", FaultKind::kStall},
-                   {"restart", FaultKind::kRestart}, {"clock_step", FaultKind::kClockStep}},
+                  {{"crash", FaultKind::kCrash},
+                   {"stall", FaultKind::kStall},
+                   {"restart", FaultKind::kRestart},
+                   {"clock_step", FaultKind::kClockStep}},
                   Need::kRequired);
     LocatedString node;
     if (f.read_string("node", node.text, Need::kRequired)) node.where = f.where("node");

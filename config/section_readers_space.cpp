@@ -26,7 +26,7 @@ bool read_direction(TableReader& t, std::string_view key, glm::dvec3& out) {
   return true;
 }
 
-const char* const kGridKeys[] = {"rows", "columns", "tile_size_m", "bezel_m",
+const char* const kGridKeys[] = {"rows",     "columns", "tile_size_m", "bezel_m",
                                  "center_m", "yaw_deg", "pitch_deg"};
 
 void read_grid(TableReader& t, WallConfig& wall) {
@@ -51,8 +51,9 @@ void check_corners(TableReader& t, const TileConfig& tile) {
   const double lu = glm::length(u);
   const double lv = glm::length(v);
   if (!(lu > 1e-9) || !(lv > 1e-9) || !(glm::length(glm::cross(u, v)) > 1e-6 * lu * lv)) {
-    t.fail("lower_left", t.path() + " corners are collinear or coincide, expected lower_left, "
-                                    "lower_right and upper_left spanning a screen");
+    t.fail("lower_left", t.path() +
+                             " corners are collinear or coincide, expected lower_left, "
+                             "lower_right and upper_left spanning a screen");
     return;
   }
 }
@@ -99,9 +100,9 @@ void read_explicit_tiles(TableReader& t, const std::vector<const toml::table*>& 
 void read_wall(TableReader& root, const DisplayConfig& display, WallConfig& wall) {
   const toml::table* table = root.table("wall", Need::kRequired);
   if (!table) return;
-  TableReader t(*table, "wall", root.diag(),
-                {"rows", "columns", "tile_size_m", "bezel_m", "center_m", "yaw_deg",
-                 "pitch_deg", "tile"});
+  TableReader t(
+      *table, "wall", root.diag(),
+      {"rows", "columns", "tile_size_m", "bezel_m", "center_m", "yaw_deg", "pitch_deg", "tile"});
   if (!t.has("tile")) {
     read_grid(t, wall);
     return;
@@ -181,8 +182,7 @@ void read_scene(TableReader& root, const std::string& source_path, SceneConfig& 
     m.read_vec3("center_m", mirror.center_m, kPosition);
     const bool has_normal = read_direction(m, "normal", mirror.normal);
     const bool has_up = read_direction(m, "up", mirror.up);
-    if ((has_normal || has_up) &&
-        glm::length(glm::cross(mirror.normal, mirror.up)) < 1e-6) {
+    if ((has_normal || has_up) && glm::length(glm::cross(mirror.normal, mirror.up)) < 1e-6) {
       m.fail(has_up ? "up" : "normal",
              path + ".up is parallel to its normal, expected an up direction across the mirror");
     }

@@ -29,7 +29,9 @@ std::string one_line(std::string_view text) {
   return out;
 }
 
-bool is_number(const toml::node& node) { return node.is_integer() || node.is_floating_point(); }
+bool is_number(const toml::node& node) {
+  return node.is_integer() || node.is_floating_point();
+}
 
 double number_of(const toml::node& node) {
   if (const auto* i = node.as_integer()) return static_cast<double>(i->get());
@@ -57,16 +59,26 @@ std::string format_number(double v) {
 
 const char* type_name(const toml::node& node) {
   switch (node.type()) {
-    case toml::node_type::table: return "table";
-    case toml::node_type::array: return "array";
-    case toml::node_type::string: return "string";
-    case toml::node_type::integer: return "integer";
-    case toml::node_type::floating_point: return "float";
-    case toml::node_type::boolean: return "boolean";
-    case toml::node_type::date: return "date";
-    case toml::node_type::time: return "time";
-    case toml::node_type::date_time: return "date-time";
-    case toml::node_type::none: break;
+    case toml::node_type::table:
+      return "table";
+    case toml::node_type::array:
+      return "array";
+    case toml::node_type::string:
+      return "string";
+    case toml::node_type::integer:
+      return "integer";
+    case toml::node_type::floating_point:
+      return "float";
+    case toml::node_type::boolean:
+      return "boolean";
+    case toml::node_type::date:
+      return "date";
+    case toml::node_type::time:
+      return "time";
+    case toml::node_type::date_time:
+      return "date-time";
+    case toml::node_type::none:
+      break;
   }
   return "nothing";
 }
@@ -148,7 +160,8 @@ void TableReader::fail(std::string_view key, std::string message) {
 const toml::node* TableReader::get(std::string_view key, Need need, const char* expected) {
   const toml::node* node = table_.get(key);
   if (!node && need == Need::kRequired) {
-    diag_.add_missing(where(), "missing required key '" + key_path(key) + "', expected " + expected);
+    diag_.add_missing(where(),
+                      "missing required key '" + key_path(key) + "', expected " + expected);
   }
   return node;
 }
@@ -233,8 +246,7 @@ bool TableReader::read_double(std::string_view key, double& out, const Range& ra
   return number_in(key_path(key), *node, out, range);
 }
 
-bool TableReader::read_string(std::string_view key, std::string& out, Need need,
-                              bool allow_empty) {
+bool TableReader::read_string(std::string_view key, std::string& out, Need need, bool allow_empty) {
   const char* expected = allow_empty ? "a string" : "a non-empty string";
   const toml::node* node = get(key, need, expected);
   if (!node) return false;
@@ -251,8 +263,7 @@ bool TableReader::read_string(std::string_view key, std::string& out, Need need,
   return true;
 }
 
-bool TableReader::read_vec3(std::string_view key, glm::dvec3& out, const Range& range,
-                            Need need) {
+bool TableReader::read_vec3(std::string_view key, glm::dvec3& out, const Range& range, Need need) {
   const std::string expected = "[x, y, z], each " + range.describe();
   const toml::node* node = get(key, need, expected.c_str());
   if (!node) return false;

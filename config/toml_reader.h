@@ -15,8 +15,8 @@
 #include <utility>
 #include <vector>
 
-#include <glm/vec3.hpp>
 #include <toml++/toml.h>
+#include <glm/vec3.hpp>
 
 #include "config/result.h"
 
@@ -72,7 +72,7 @@ class TableReader {
 
   const std::string& path() const { return path_; }
   std::string key_path(std::string_view key) const;
-  SourceLocation where() const;                     // the table itself
+  SourceLocation where() const;                      // the table itself
   SourceLocation where(std::string_view key) const;  // the key's value, else the table
   bool has(std::string_view key) const { return table_.get(key) != nullptr; }
   Diagnostics& diag() const { return diag_; }
@@ -136,8 +136,7 @@ class TableReader {
   void wrong_type(std::string_view key, const toml::node& node, const char* expected);
   void bad_choice(std::string_view key, const std::string& text,
                   const std::vector<std::string_view>& names);
-  bool number_in(const std::string& name, const toml::node& node, double& out,
-                 const Range& range);
+  bool number_in(const std::string& name, const toml::node& node, double& out, const Range& range);
 
   const toml::table& table_;
   std::string path_;

@@ -26,13 +26,18 @@ std::string format(const char* fmt, Args... args) {
   return buf;
 }
 
-const char* on_off(bool v) { return v ? "on" : "off"; }
+const char* on_off(bool v) {
+  return v ? "on" : "off";
+}
 
 const char* policy_name(config::LatePolicy p) {
   switch (p) {
-    case config::LatePolicy::kDrop: return "drop";
-    case config::LatePolicy::kWait: return "wait";
-    case config::LatePolicy::kStop: return "stop";
+    case config::LatePolicy::kDrop:
+      return "drop";
+    case config::LatePolicy::kWait:
+      return "wait";
+    case config::LatePolicy::kStop:
+      return "stop";
   }
   return "?";
 }
@@ -66,13 +71,14 @@ void print_summary(std::ostream& out, const Config& cfg) {
                 static_cast<unsigned>(c.master_port), c.token.empty() ? "none" : "set");
   out << format("display   %ux%u px per tile at %g Hz, %s", d.width_px, d.height_px, d.refresh_hz,
                 d.stereo == config::StereoMode::kQuad ? "quad-buffered stereo" : "mono");
-  if (d.stereo == config::StereoMode::kQuad) out << format(", eye separation %g m", d.eye_separation_m);
+  if (d.stereo == config::StereoMode::kQuad)
+    out << format(", eye separation %g m", d.eye_separation_m);
   out << '\n';
   if (w.is_grid) {
-    out << format("wall      grid %d x %d, tiles %g x %g m, bezels %g x %g m, canvas %lld x %lld px\n",
-                  w.rows, w.columns, w.tile_width_m, w.tile_height_m, w.bezel_x_m, w.bezel_y_m,
-                  static_cast<long long>(w.canvas_width_px),
-                  static_cast<long long>(w.canvas_height_px));
+    out << format(
+        "wall      grid %d x %d, tiles %g x %g m, bezels %g x %g m, canvas %lld x %lld px\n",
+        w.rows, w.columns, w.tile_width_m, w.tile_height_m, w.bezel_x_m, w.bezel_y_m,
+        static_cast<long long>(w.canvas_width_px), static_cast<long long>(w.canvas_height_px));
   } else {
     out << format("wall      %zu explicit tiles, canvas %lld x %lld px\n", w.tiles.size(),
                   static_cast<long long>(w.canvas_width_px),
@@ -81,10 +87,11 @@ void print_summary(std::ostream& out, const Config& cfg) {
   const auto& v = cfg.viewer;
   out << format("viewer    eye (%g, %g, %g) m, near %g m, far %g m\n", v.eye_m.x, v.eye_m.y,
                 v.eye_m.z, v.near_m, v.far_m);
-  out << format("sync      swaplock %s, genlock %s, barrier timeout %lld ms, late policy %s, "
-                "swap margin %lld us\n",
-                on_off(s.swaplock), on_off(s.genlock), static_cast<long long>(s.barrier_timeout_ms),
-                policy_name(s.late_policy), static_cast<long long>(s.swap_margin_us));
+  out << format(
+      "sync      swaplock %s, genlock %s, barrier timeout %lld ms, late policy %s, "
+      "swap margin %lld us\n",
+      on_off(s.swaplock), on_off(s.genlock), static_cast<long long>(s.barrier_timeout_ms),
+      policy_name(s.late_policy), static_cast<long long>(s.swap_margin_us));
   out << '\n';
 }
 

@@ -15,8 +15,7 @@ namespace wallsync::config {
 namespace {
 
 std::string read_example(const char* name) {
-  std::ifstream in(std::string(WALLSYNC_SOURCE_DIR) + "/config/examples/" + name,
-                   std::ios::binary);
+  std::ifstream in(std::string(WALLSYNC_SOURCE_DIR) + "/config/examples/" + name, std::ios::binary);
   std::ostringstream text;
   text << in.rdbuf();
   return text.str();
@@ -33,14 +32,24 @@ std::string mutate(std::string text, std::mt19937_64& rng) {
   for (int e = 0; e < edits; ++e) {
     const std::size_t at = pick(text.size() + 1);
     switch (rng() % 6) {
-      case 0: text.insert(at, 1, kSpecial[pick(kSpecial.size())]); break;
-      case 1: text.insert(at, 1, static_cast<char>(rng() & 0xff)); break;
-      case 2: text.erase(at, 1 + pick(8)); break;
+      case 0:
+        text.insert(at, 1, kSpecial[pick(kSpecial.size())]);
+        break;
+      case 1:
+        text.insert(at, 1, static_cast<char>(rng() & 0xff));
+        break;
+      case 2:
+        text.erase(at, 1 + pick(8));
+        break;
       case 3:
         if (at < text.size()) text[at] = kSpecial[pick(kSpecial.size())];
         break;
-      case 4: text.insert(at, text.substr(pick(text.size()), 1 + pick(40))); break;
-      case 5: text.resize(at); break;
+      case 4:
+        text.insert(at, text.substr(pick(text.size()), 1 + pick(40)));
+        break;
+      case 5:
+        text.resize(at);
+        break;
     }
   }
   return text;

@@ -61,24 +61,19 @@ TEST(ConfigLoaderTest, UnknownKeyInNestedTablesIsFound) {
 TEST(ConfigLoaderTest, UnknownKeyIsFoundInEveryTable) {
   // Each appended section starts at line 20 and holds the unknown key on line 21.
   const std::pair<const char*, const char*> sections[] = {
-      {"[viewer]", "viewer"},
-      {"[sync]", "sync"},
-      {"[scene]", "scene"},
-      {"[[scene.mirror]]", "scene.mirror[0]"},
-      {"[render]", "render"},
-      {"[report]", "report"},
+      {"[viewer]", "viewer"},         {"[sync]", "sync"},
+      {"[scene]", "scene"},           {"[[scene.mirror]]", "scene.mirror[0]"},
+      {"[render]", "render"},         {"[report]", "report"},
       {"[simulation]", "simulation"},
   };
   for (const auto& [header, path] : sections) {
-    const std::string message =
-        error_of(std::string(kBase) + "\n" + header + "\nbogus_key = 1\n");
+    const std::string message = error_of(std::string(kBase) + "\n" + header + "\nbogus_key = 1\n");
     const std::string prefix =
         std::string("t.toml:21:1: error: unknown key '") + path + ".bogus_key', expected one of ";
     EXPECT_EQ(message.rfind(prefix, 0), 0u) << message;
   }
   const std::string wall = error_of(replace_line(kBase, 10, "columns = 2\nbogus_key = 1"));
-  EXPECT_EQ(wall.rfind("t.toml:11:1: error: unknown key 'wall.bogus_key', expected one of ", 0),
-            0u)
+  EXPECT_EQ(wall.rfind("t.toml:11:1: error: unknown key 'wall.bogus_key', expected one of ", 0), 0u)
       << wall;
 }
 
@@ -162,29 +157,31 @@ TEST(ConfigLoaderTest, NetworkMasterWithoutTokenIsRefused) {
             "t.toml:3:15: error: cluster.master_host = \"10.0.0.5\" is reachable from the network "
             "but cluster.token is empty, expected a token (or a loopback master_host)");
   EXPECT_TRUE(
-      parse_config(replace_line(kBase, 2, "name = \"t\"\nmaster_host = \"10.0.0.5\"\ntoken = \"s3cret\""),
-                   "t.toml")
+      parse_config(
+          replace_line(kBase, 2, "name = \"t\"\nmaster_host = \"10.0.0.5\"\ntoken = \"s3cret\""),
+          "t.toml")
           .ok());
-  EXPECT_TRUE(parse_config(replace_line(kBase, 2, "name = \"t\"\nmaster_host = \"localhost\""),
-                           "t.toml")
-                  .ok());
+  EXPECT_TRUE(
+      parse_config(replace_line(kBase, 2, "name = \"t\"\nmaster_host = \"localhost\""), "t.toml")
+          .ok());
 }
 
 TEST(ConfigLoaderTest, LaunchCommandMustRunTheCommand) {
   EXPECT_EQ(error_of(replace_line(kBase, 2, "name = \"t\"\nlaunch_command = \"ssh {host}\"")),
             "t.toml:3:18: error: cluster.launch_command has no {command}, expected a template "
             "that runs {command}");
-  EXPECT_EQ(error_of(replace_line(kBase, 2,
-                                  "name = \"t\"\nlaunch_command = \"ssh {hots} {command}\"")),
-            "t.toml:3:18: error: cluster.launch_command has unknown placeholder '{hots}', "
-            "expected only {host}, {command} and {node}");
+  EXPECT_EQ(
+      error_of(replace_line(kBase, 2, "name = \"t\"\nlaunch_command = \"ssh {hots} {command}\"")),
+      "t.toml:3:18: error: cluster.launch_command has unknown placeholder '{hots}', "
+      "expected only {host}, {command} and {node}");
 }
 
 TEST(ConfigLoaderTest, ControlCharactersInKeysStayOnOneLine) {
   const std::string message = error_of(replace_line(kBase, 2, "name = \"t\"\n\"a\\nb\" = 1"));
   EXPECT_EQ(message.find('\n'), std::string::npos);
-  EXPECT_EQ(message, "t.toml:3:1: error: unknown key 'cluster.a\\x0ab', expected one of name, "
-                     "master_host, master_port, token, launch_command, handshake_timeout_ms");
+  EXPECT_EQ(message,
+            "t.toml:3:1: error: unknown key 'cluster.a\\x0ab', expected one of name, "
+            "master_host, master_port, token, launch_command, handshake_timeout_ms");
 }
 
 }  // namespace

@@ -230,8 +230,9 @@ TEST(ConfigLoaderTest, LoadConfigReportsLocationsWithThePath) {
   const Result<Config> cfg = load_config(path);
   ASSERT_FALSE(cfg.ok());
   EXPECT_EQ(cfg.error().to_string(),
-            path + ":5:14: error: display.refresh_hz = 0 is out of range, expected a number in "
-                   "(0, 1000] Hz");
+            path +
+                ":5:14: error: display.refresh_hz = 0 is out of range, expected a number in "
+                "(0, 1000] Hz");
   std::remove(path.c_str());
 }
 

@@ -84,8 +84,9 @@ TEST(CheckCommandTest, BrokenConfigIsOneErrorLineAndExitTwo) {
   const Outcome run = wallsync("check '" + path + "'");
   EXPECT_EQ(run.status, 2);
   EXPECT_EQ(run.out, "");
-  EXPECT_EQ(run.err, path + ":5:14: error: display.refresh_hz = 0 is out of range, expected a "
-                            "number in (0, 1000] Hz\n");
+  EXPECT_EQ(run.err, path +
+                         ":5:14: error: display.refresh_hz = 0 is out of range, expected a "
+                         "number in (0, 1000] Hz\n");
   std::remove(path.c_str());
 }
 
@@ -118,8 +119,7 @@ TEST(CheckCommandTest, BadUsageIsOneLineAndExitTwo) {
 TEST(CheckCommandTest, MisspeltCommandGetsASuggestion) {
   const Outcome run = wallsync("chek x.toml");
   EXPECT_EQ(run.status, 2);
-  EXPECT_EQ(run.err.rfind("wallsync: error: unknown command 'chek' (did you mean 'check'?)", 0),
-            0u)
+  EXPECT_EQ(run.err.rfind("wallsync: error: unknown command 'chek' (did you mean 'check'?)", 0), 0u)
       << run.err;
 }
 
