@@ -17,12 +17,15 @@ inline config::Config make_config(std::size_t nodes, double refresh_hz, double r
   c.wall.columns = static_cast<int>(nodes);
   for (std::size_t i = 0; i < nodes; ++i) {
     config::TileConfig t;
-    t.name = "r0c" + std::to_string(i);
+    // Appending (not "lit" + string) keeps GCC 12's -Wrestrict false positive away.
+    t.name = "r0c";
+    t.name += std::to_string(i);
     t.row = 0;
     t.column = static_cast<int>(i);
     c.wall.tiles.push_back(t);
     config::NodeConfig n;
-    n.name = "n" + std::to_string(i);
+    n.name = "n";
+    n.name += std::to_string(i);
     n.tiles = {config::TileId{static_cast<std::uint32_t>(i)}};
     n.render_ms = render_ms;
     c.nodes.push_back(n);
