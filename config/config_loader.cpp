@@ -214,6 +214,19 @@ Result<Config> build_config(const toml::table& table, const std::string& source)
                  "\" is reachable from the network but cluster.token is empty, expected a "
                  "token (or a loopback master_host)");
   }
+  // Nodes connect to master_host: from another machine a loopback address is the node itself.
+  if (is_loopback(cfg.cluster.master_host)) {
+    for (std::size_t n = 0; n < cfg.nodes.size(); ++n) {
+      const std::string& host = cfg.nodes[n].host;
+      if (is_loopback(host)) continue;
+      const std::string path = "node[" + std::to_string(n) + "].host";
+      diag.add(root.diag().at(table.at_path(path).node()->source()),
+               path + " = \"" + host + "\" is another machine but cluster.master_host = \"" +
+                   cfg.cluster.master_host +
+                   "\" is loopback, expected a master_host that the node can reach");
+      break;
+    }
+  }
   if (!diag.empty()) return diag.first();
   return cfg;
 }

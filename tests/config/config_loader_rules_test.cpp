@@ -166,6 +166,15 @@ TEST(ConfigLoaderTest, NetworkMasterWithoutTokenIsRefused) {
           .ok());
 }
 
+TEST(ConfigLoaderTest, RemoteNodeCannotReachALoopbackMaster) {
+  EXPECT_EQ(error_of(replace_line(kBase, 17, "name = \"b\"\nhost = \"render7\"")),
+            "t.toml:18:8: error: node[1].host = \"render7\" is another machine but "
+            "cluster.master_host = \"127.0.0.1\" is loopback, expected a master_host that the "
+            "node can reach");
+  EXPECT_TRUE(
+      parse_config(replace_line(kBase, 17, "name = \"b\"\nhost = \"localhost\""), "t.toml").ok());
+}
+
 TEST(ConfigLoaderTest, LaunchCommandMustRunTheCommand) {
   EXPECT_EQ(error_of(replace_line(kBase, 2, "name = \"t\"\nlaunch_command = \"ssh {host}\"")),
             "t.toml:3:18: error: cluster.launch_command has no {command}, expected a template "
