@@ -84,6 +84,11 @@ void StreamingStats::to_histogram() {
 }
 
 void StreamingStats::merge(const StreamingStats& other) {
+  if (&other == this) {  // the code below reads `other` while growing `this`
+    const StreamingStats copy = other;
+    merge(copy);
+    return;
+  }
   if (other.count_ == 0) {
     skipped_ += other.skipped_;
     return;

@@ -158,6 +158,16 @@ TEST(StreamingStatsTest, MergingSmallExactPartsStaysExact) {
   EXPECT_EQ(empty.summary(), a.summary());
 }
 
+TEST(StreamingStatsTest, MergingWithItselfDoublesEveryCount) {
+  StreamingStats s;
+  for (int i = 1; i <= 400; ++i) s.add(i);
+  s.merge(s);
+  EXPECT_EQ(s.count(), 800u);
+  EXPECT_FALSE(s.exact());
+  EXPECT_NEAR(s.percentile(0.5), 200.0, 200.0 * StreamingStats::kRelativeError);
+  EXPECT_EQ(s.summary().max, 400.0);
+}
+
 TEST(StreamingStatsTest, MergingExactIntoHistogramKeepsTheBound) {
   std::mt19937_64 rng(13);
   std::uniform_real_distribution<double> dist(1.0, 2.0);
