@@ -43,9 +43,18 @@ GenlockRun run_genlock_case(const GenlockCase& c) {
     return l;
   };
 
+  // The display's own timeline: true time, or the PC clock's readings.
+  auto disp_at = [&](TimePoint t) { return c.display_on_pc_clock ? local_at(t) : t; };
+  auto true_of_disp = [&](TimePoint x) {
+    if (!c.display_on_pc_clock) return x;
+    if (has_step && x - c.clock_step >= pc.to_local(step_at)) return pc.to_base(x - c.clock_step);
+    return pc.to_base(x);
+  };
+
   RetraceClock house = RetraceClock::for_display(c.refresh_hz, 0.0, Duration(0));
-  RetraceClock display = RetraceClock::for_display(c.refresh_hz, c.display_drift_ppm,
-                                                   c.initial_phase, c.max_slew_ppm);
+  RetraceClock display = RetraceClock::for_display(
+      c.refresh_hz, c.display_drift_ppm, disp_at(TimePoint{} + c.initial_phase) - TimePoint{},
+      c.max_slew_ppm);
   ClockSync sync;
   GenlockServoParams sp;
   sp.max_slew_ppm = c.max_slew_ppm;
@@ -63,6 +72,7 @@ GenlockRun run_genlock_case(const GenlockCase& c) {
   GenlockRun run;
   GenlockState previous = GenlockState::kUnlocked;
   std::int64_t last_fed_index = INT64_MIN;
+  bool unlocked_after_step = false;
   TimePoint settled_after = TimePoint::max();  // LOCKED and not within a step's recovery
   const TimePoint end = start + c.run_time;
   for (TimePoint t = start; t < end; t += c.sync_interval) {
@@ -73,7 +83,8 @@ GenlockRun run_genlock_case(const GenlockCase& c) {
     s.t3_master = s.t2_master + kMasterTurnaround;
     const TimePoint arrival = s.t3_master + one_way();
     s.t4_local = local_at(arrival);
-    sync.add_sample(s);
+    // A detected clock step invalidates what the servo believes: start over.
+    if (sync.add_sample(s) == SampleVerdict::kStepDetected) servo.reset();
 
     GenlockSample g;
     g.t_true = arrival;
@@ -91,19 +102,21 @@ GenlockRun run_genlock_case(const GenlockCase& c) {
       }
     }
 
-    const std::int64_t r_index = display.index_of(arrival);
-    const TimePoint r_true = display.retrace_time(r_index);
+    const TimePoint disp_now = disp_at(arrival);
+    const std::int64_t r_index = display.index_of(disp_now);
+    const TimePoint r_disp = display.retrace_time(r_index);
+    const TimePoint r_true = true_of_disp(r_disp);
     g.true_phase_error = house.phase_error_of(r_true);
     // One measurement per retrace, stamped with the retrace's own local
     // time: feeding the same retrace twice would tell the servo time passed
     // while the phase could not have changed (matters at low refresh rates).
     if (sync.synchronized() && r_index != last_fed_index) {
       last_fed_index = r_index;
-      const TimePoint r_local = local_at(r_true);
+      const TimePoint r_local = c.display_on_pc_clock ? r_disp : local_at(r_true);
       g.measured_phase_error = house.phase_error_of(sync.to_master(r_local));
       const GenlockCorrection corr = servo.update(g.measured_phase_error, r_local);
-      if (corr.phase_step != Duration(0)) display.step_phase(corr.phase_step, arrival);
-      display.set_frequency_adjust_ppm(corr.frequency_adjust_ppm, arrival);
+      if (corr.phase_step != Duration(0)) display.step_phase(corr.phase_step, disp_now);
+      display.set_frequency_adjust_ppm(corr.frequency_adjust_ppm, disp_now);
       g.state = corr.state;
       g.frequency_adjust_ppm = corr.frequency_adjust_ppm;
     } else {
@@ -114,9 +127,11 @@ GenlockRun run_genlock_case(const GenlockCase& c) {
     const Duration since_start = arrival - start;
     if (g.state == GenlockState::kLocked) {
       if (!run.lock_time) run.lock_time = since_start;
-      if (has_step && arrival >= step_at && !run.relock_time) run.relock_time = arrival - step_at;
+      if (unlocked_after_step && !run.relock_time) run.relock_time = arrival - step_at;
       if (settled_after == TimePoint::max()) settled_after = arrival;
     }
+    if (has_step && arrival >= step_at && g.state != GenlockState::kLocked)
+      unlocked_after_step = true;
     if (previous == GenlockState::kLocked && g.state != GenlockState::kLocked) ++run.unlocks;
     previous = g.state;
     if (has_step && arrival >= step_at && !run.relock_time) settled_after = TimePoint::max();

@@ -7,11 +7,13 @@
 // drift and initial phase (a display's pixel clock is its own crystal, not
 // the PC's). Every sync_interval the node makes a four-timestamp exchange
 // over a link with base latency, uniform jitter and rare delay spikes (seeded
-// RNG, identical results for identical cases). After each reply, once clock
+// RNG, identical results for identical cases). Optionally the display runs on
+// the PC clock's timeline instead (display_on_pc_clock). After each reply, once clock
 // sync is synchronized and a retrace has happened since the last measurement,
 // the node measures that retrace (at its local time) against the house sync
 // through its clock-sync estimate and feeds the servo, whose
 // phase step and frequency adjustment are applied to the display at once.
+// When clock sync reports a clock step the servo is reset.
 // Used by the genlock tests and to state the bounds in docs/GENLOCK.md.
 // Thread safety: a pure function of its input.
 #pragma once
@@ -46,6 +48,11 @@ struct GenlockCase {
   // the house retrace 0 stays at true time 0. clock_step_at counts from here.
   Duration start_at{0};
   double max_slew_ppm = 2000.0;
+  // The display's retraces on the PC clock's timeline instead of true time
+  // (how a process that only has its PC clock simulates its display): the
+  // drift against the house is then display and clock drift together, and a
+  // clock step moves the retraces, which genlock must then pull back.
+  bool display_on_pc_clock = false;
   std::uint64_t seed = 1;
 };
 
@@ -62,7 +69,9 @@ struct GenlockSample {
 struct GenlockRun {
   std::vector<GenlockSample> samples;
   std::optional<Duration> lock_time;    // first LOCKED, from start_at
-  std::optional<Duration> relock_time;  // first LOCKED after the clock step, from the step
+  // After a clock step: first LOCKED once the servo has left LOCKED (the node
+  // resets its servo when clock sync reports kStepDetected), from the step.
+  std::optional<Duration> relock_time;
   Duration max_phase_error_locked{0};   // max |true phase error| while locked and settled
   // Clock sync, outside a clock step's blind window (the step is invisible
   // until an exchange spans it): max |error| and max bound once first locked,

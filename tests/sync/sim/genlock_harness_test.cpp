@@ -87,12 +87,15 @@ double late_mean_frequency(const GenlockRun& run) {
 }
 
 TEST(GenlockHarnessTest, LocksFromHalfAPeriodAndStaysLockedAcrossTheTable) {
+  for (bool on_pc : {false, true}) {
   for (const Row& row : table()) {
     for (std::uint64_t seed = 1; seed <= 5; ++seed) {
       GenlockCase c = row.c;
       c.seed = row.c.seed * 100 + seed;
+      c.display_on_pc_clock = on_pc;
+      if (on_pc) c.name += " [display on PC clock]";
       const GenlockRun run = run_genlock_case(c);
-      print(c, run);
+      if (seed == 1) print(c, run);
       const std::string what = c.name + " seed " + std::to_string(c.seed);
       ASSERT_TRUE(run.lock_time.has_value()) << what;
       EXPECT_LE(*run.lock_time, row.lock_bound) << what;
@@ -101,9 +104,12 @@ TEST(GenlockHarnessTest, LocksFromHalfAPeriodAndStaysLockedAcrossTheTable) {
       EXPECT_EQ(run.servo_resets, 0) << what;
       EXPECT_EQ(run.bound_violations, 0) << what;  // clock sync within its own bound
       EXPECT_LE(run.max_clock_bound, row.clock_bound_max) << what;
-      const double hold = -c.display_drift_ppm / (1.0 + c.display_drift_ppm * 1e-6);
-      EXPECT_NEAR(late_mean_frequency(run), hold, 60.0) << what;  // converged, not diverging
+      // Converged, not diverging: the mean adjustment holds the drift against the house.
+      double rate = 1.0 + c.display_drift_ppm * 1e-6;
+      if (on_pc) rate *= 1.0 + c.clock_drift_ppm * 1e-6;
+      EXPECT_NEAR(late_mean_frequency(run), (1.0 / rate - 1.0) * 1e6, 60.0) << what;
     }
+  }
   }
 }
 
@@ -118,6 +124,37 @@ TEST(GenlockHarnessTest, RecoversFromATenMillisecondClockStep) {
     ASSERT_TRUE(run.lock_time.has_value());
     EXPECT_LE(*run.lock_time, seconds(5));
     EXPECT_GE(run.steps_detected, 1);  // clock sync saw the step and started over
+    EXPECT_EQ(run.unlocks, 1) << c.name;  // the servo restarts with it, once
+    ASSERT_TRUE(run.relock_time.has_value()) << c.name;
+    EXPECT_LE(*run.relock_time, seconds(5)) << c.name;
+    EXPECT_LE(run.max_phase_error_locked, microseconds(100)) << c.name;
+    EXPECT_EQ(run.bound_violations, 0) << c.name;
+  }
+}
+
+// With the display on the PC clock a clock step moves every retrace by the
+// step: the servo starts over, steps the phase back and relocks.
+TEST(GenlockHarnessTest, RelocksAfterAClockStepMovesADisplayOnThePcClock) {
+  for (Duration step : {milliseconds(10), -milliseconds(10)}) {
+    GenlockCase c = make("clock step", 400, 150, microseconds(100), 0.0, 12);
+    c.name = step > Duration(0) ? "clock step +10 ms [display on PC clock]"
+                                : "clock step -10 ms [display on PC clock]";
+    c.display_on_pc_clock = true;
+    c.clock_step = step;
+    c.clock_step_at = seconds(30);
+    const GenlockRun run = run_genlock_case(c);
+    print(c, run);
+    ASSERT_TRUE(run.lock_time.has_value());
+    // The step really moved the retraces by milliseconds …
+    Duration worst_after_step{0};
+    for (const GenlockSample& g : run.samples)
+      if (g.t_true >= TimePoint{} + c.clock_step_at)
+        worst_after_step = std::max(worst_after_step, g.true_phase_error < Duration(0)
+                                                          ? -g.true_phase_error
+                                                          : g.true_phase_error);
+    EXPECT_GT(worst_after_step, milliseconds(5)) << c.name;
+    // … and the servo, reset by the detected step, pulled them back once.
+    EXPECT_EQ(run.unlocks, 1) << c.name;
     ASSERT_TRUE(run.relock_time.has_value()) << c.name;
     EXPECT_LE(*run.relock_time, seconds(5)) << c.name;
     EXPECT_LE(run.max_phase_error_locked, microseconds(100)) << c.name;
