@@ -329,19 +329,25 @@ Result<ReportWriter> ReportWriter::open(const std::filesystem::path& out_dir,
   return w;
 }
 
+void ReportWriter::append_row(File& file, const std::string& row) {
+  file.pending += row;
+  if (file.pending.size() < kAutoFlushBytes) return;
+  if (Status s = flush_file(file); !s && deferred_) deferred_ = s;
+}
+
 void ReportWriter::append(const sync::NodeFrameRecord& record) {
-  frames_.pending += frames_csv_row(record, stats_.node_names());
+  append_row(frames_, frames_csv_row(record, stats_.node_names()));
   stats_.add(record);
 }
 void ReportWriter::append(const sync::ClusterFrameRecord& record) {
-  cluster_.pending += cluster_csv_row(record, stats_.node_names());
+  append_row(cluster_, cluster_csv_row(record, stats_.node_names()));
   stats_.add(record);
 }
 void ReportWriter::append(const sync::TimingRecord& record) {
-  timing_.pending += timing_csv_row(record, stats_.node_names());
+  append_row(timing_, timing_csv_row(record, stats_.node_names()));
 }
 void ReportWriter::append(const sync::Event& event) {
-  events_.pending += events_csv_row(event, stats_.node_names());
+  append_row(events_, events_csv_row(event, stats_.node_names()));
   stats_.add(event);
 }
 
@@ -357,7 +363,8 @@ Status ReportWriter::flush_file(File& file) {
 }
 
 Status ReportWriter::flush() {
-  Status first;
+  Status first = deferred_;
+  deferred_ = Status();
   for (File* f : {&frames_, &cluster_, &timing_, &events_}) {
     Status s = flush_file(*f);
     if (!s && first) first = s;

@@ -5,7 +5,9 @@
 // (frame,node,kind,detail), each with its header line, replacing old ones.
 // append_* adds a row to a memory buffer and feeds the run's statistics;
 // flush() writes the buffers out (the owner calls it at least once a second,
-// so a crash loses at most the unflushed rows). write_summary() writes
+// so a crash loses at most the unflushed rows); a buffer past
+// kAutoFlushBytes is written at once, so a long simulated run that appends
+// faster than it flushes stays in bounded memory. write_summary() writes
 // summary.json (schema "wallsync.summary/1"). Nodes are named in the files by
 // their config name (node_names[NodeId]).
 // Number formatting is fixed and locale-independent (std::to_chars): `ms_`
@@ -16,6 +18,7 @@
 // Thread safety: none; one owner (the master's event loop).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -116,7 +119,10 @@ class ReportWriter {
   void append(const sync::Event& event);
   void set_status(config::NodeId node, std::string status) { stats_.set_status(node, std::move(status)); }
 
-  // Writes buffered rows to the files; an error names the file.
+  static constexpr std::size_t kAutoFlushBytes = 1 << 20;
+
+  // Writes buffered rows to the files; an error names the file. An error of an
+  // automatic write during append is reported here.
   Status flush();
   // Flushes, then writes summary.json (replacing it) from everything appended.
   Status write_summary();
@@ -135,10 +141,12 @@ class ReportWriter {
   };
   ReportWriter(std::filesystem::path out_dir, std::vector<std::string> node_names);
   static Status flush_file(File& file);
+  void append_row(File& file, const std::string& row);
 
   std::filesystem::path out_dir_;
   RunStats stats_;
   File frames_, cluster_, timing_, events_;
+  Status deferred_;  // first failure of an automatic write
 };
 
 }  // namespace wallsync::master

@@ -227,6 +227,20 @@ TEST(ReportWriterTest, RowsReachTheFileOnFlushWhileTheWriterIsOpen) {
   EXPECT_EQ(lines[1].rfind("left,1,", 0), 0u);
 }
 
+TEST(ReportWriterTest, LargeBuffersAreWrittenWithoutWaitingForFlush) {
+  const auto dir = fresh_dir("auto_flush");
+  auto w = ReportWriter::open(dir, kNames);
+  ASSERT_TRUE(w.ok());
+  const auto row = frames_csv_row(frame_record(0, 5, 1.0), kNames);
+  const std::size_t rows = ReportWriter::kAutoFlushBytes / row.size() + 1;
+  for (std::size_t i = 0; i < rows; ++i) w->append(frame_record(0, 5, 1.0));
+  // Header and (at least all but the last) rows are out before any flush().
+  EXPECT_GE(lines_of(read_text(dir / "frames.csv")).size(), rows);
+  EXPECT_TRUE(w->flush().ok());
+  EXPECT_EQ(lines_of(read_text(dir / "frames.csv")).size(), rows + 1);
+  EXPECT_EQ(w->stats().summary().nodes[0].frames_presented, rows);
+}
+
 TEST(ReportWriterTest, OpeningUnderAFileFailsWithAnErrorNamingThePath) {
   const auto dir = fresh_dir("blocked");
   fs::create_directories(dir);
