@@ -1,5 +1,5 @@
 // libFuzzer target for the wire protocol decoder (built with clang only).
-// Run: fuzz_protocol -runs=200000 [corpus-dir]
+// Run: fuzz_protocol -runs=200000 -dict=tests/fuzz/protocol.dict [corpus-dir]
 #include <cstddef>
 #include <cstdint>
 
