@@ -29,6 +29,8 @@ void ClockSync::reset() {
   base_offset_ns_ = 0;
   ref_local_ = TimePoint{};
   ref_offset_ns_ = ref_bound_ns_ = rate_ = rate_uncertainty_ = 0.0;
+  slope_lo_ = slope_hi_ = 0.0;
+  since_full_ = 0;
   consecutive_spikes_ = 0;
 }
 
@@ -74,6 +76,13 @@ SampleVerdict ClockSync::add_sample(const TimeSample& s) {
   samples_.push_back(k);
   while (samples_.size() > params_.window) samples_.pop_front();
 
+  // Cheap path: only the new sample's pairs. Constraints of samples that
+  // left the window stay valid for linear clocks; a full pass every `window`
+  // samples drops them so a slowly changing rate is followed.
+  if (since_full_ + 1 < params_.window && update_rate_with_last() && estimate_offset()) {
+    ++since_full_;
+    return SampleVerdict::kAccepted;
+  }
   if (recompute()) return SampleVerdict::kAccepted;
   ++steps_detected_;
   keep_only_last();
@@ -91,40 +100,58 @@ void ClockSync::keep_only_last() {
   samples_.push_back(last);
 }
 
-bool ClockSync::recompute() {
-  const double max_rate = params_.max_drift_ppm * 1e-6;
-  double s_lo = -max_rate;
-  double s_hi = max_rate;
-  const std::size_t n = samples_.size();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Kept& a = samples_[i];
-    for (std::size_t j = i + 1; j < n; ++j) {
-      const Kept& b = samples_[j];
-      const auto dt = static_cast<double>(to_ns(b.mid_local - a.mid_local));
-      if (dt <= 0.0) {
-        if (dt == 0.0 && (b.lo_ns > a.hi_ns || a.lo_ns > b.hi_ns)) return false;
-        continue;
-      }
-      s_lo = std::max(s_lo, static_cast<double>(b.lo_ns - a.hi_ns) / dt);
-      s_hi = std::min(s_hi, static_cast<double>(b.hi_ns - a.lo_ns) / dt);
-    }
-  }
-  if (s_lo > s_hi) return false;
-  rate_ = 0.5 * (s_lo + s_hi);
-  rate_uncertainty_ = 0.5 * (s_hi - s_lo);
+bool ClockSync::pair_bounds(const Kept& a, const Kept& b, double& lo, double& hi) {
+  const auto dt = static_cast<double>(to_ns(b.mid_local - a.mid_local));
+  if (dt == 0.0) return !(b.lo_ns > a.hi_ns || a.lo_ns > b.hi_ns);
+  if (dt < 0.0) return pair_bounds(b, a, lo, hi);
+  lo = std::max(lo, static_cast<double>(b.lo_ns - a.hi_ns) / dt);
+  hi = std::min(hi, static_cast<double>(b.hi_ns - a.lo_ns) / dt);
+  return true;
+}
 
-  ref_local_ = samples_.back().mid_local;
+bool ClockSync::recompute() {
+  since_full_ = 0;
+  const double max_rate = params_.max_drift_ppm * 1e-6;
+  slope_lo_ = -max_rate;
+  slope_hi_ = max_rate;
+  const std::size_t n = samples_.size();
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j)
+      if (!pair_bounds(samples_[i], samples_[j], slope_lo_, slope_hi_)) return false;
+  return slope_lo_ <= slope_hi_ && estimate_offset();
+}
+
+bool ClockSync::update_rate_with_last() {
+  if (samples_.size() < 2) return false;
+  double lo = slope_lo_;
+  double hi = slope_hi_;
+  const Kept& last = samples_.back();
+  for (std::size_t i = 0; i + 1 < samples_.size(); ++i)
+    if (!pair_bounds(samples_[i], last, lo, hi)) return false;
+  if (lo > hi) return false;
+  slope_lo_ = lo;
+  slope_hi_ = hi;
+  return true;
+}
+
+bool ClockSync::estimate_offset() {
+  const double rate = 0.5 * (slope_lo_ + slope_hi_);
+  const double uncertainty = 0.5 * (slope_hi_ - slope_lo_);
+  const TimePoint ref = samples_.back().mid_local;
   double lo = -kInf;
   double hi = kInf;
   for (const Kept& k : samples_) {
-    const auto d = static_cast<double>(to_ns(ref_local_ - k.mid_local));
-    const double spread = rate_uncertainty_ * std::fabs(d);
-    lo = std::max(lo, static_cast<double>(k.lo_ns) + rate_ * d - spread);
-    hi = std::min(hi, static_cast<double>(k.hi_ns) + rate_ * d + spread);
+    const auto d = static_cast<double>(to_ns(ref - k.mid_local));
+    const double spread = uncertainty * std::fabs(d);
+    lo = std::max(lo, static_cast<double>(k.lo_ns) + rate * d - spread);
+    hi = std::min(hi, static_cast<double>(k.hi_ns) + rate * d + spread);
   }
   // Float rounding can leave a sliver of negative width; a real gap is a step.
   if (lo > hi + 1.0) return false;
   if (lo > hi) std::swap(lo, hi);
+  rate_ = rate;
+  rate_uncertainty_ = uncertainty;
+  ref_local_ = ref;
   ref_offset_ns_ = 0.5 * (lo + hi);
   ref_bound_ns_ = 0.5 * (hi - lo) + 1.0;
   return true;

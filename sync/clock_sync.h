@@ -13,7 +13,9 @@
 //    itself changed);
 //  - drift: the interval of relative rates consistent with every pair of
 //    samples' offset intervals (exact for linear clocks); its midpoint is the
-//    drift estimate, its half-width the rate uncertainty;
+//    drift estimate, its half-width the rate uncertainty. Each new sample
+//    narrows it with its own pairs (O(window)); a full pass over all pairs
+//    every `window` samples forgets samples that left the window;
 //  - offset: the intersection of all samples' intervals carried to the latest
 //    sample with that rate (a min-delay filter that also uses the others);
 //    its midpoint is the estimate and its half-width the error bound at the
@@ -87,7 +89,11 @@ class ClockSync {
     Duration delay;
   };
   bool is_spike(Duration delay) const;
-  bool recompute();  // false when the window is inconsistent
+  // Each returns false when the samples are inconsistent (a step).
+  static bool pair_bounds(const Kept& a, const Kept& b, double& lo, double& hi);
+  bool recompute();              // rate from every pair, then the offset
+  bool update_rate_with_last();  // rate narrowed by the newest sample's pairs
+  bool estimate_offset();        // offset interval at the newest sample
   void keep_only_last();
 
   ClockSyncParams params_;
@@ -98,6 +104,9 @@ class ClockSync {
   double ref_bound_ns_ = 0.0;
   double rate_ = 0.0;                // d(offset)/d(local), dimensionless
   double rate_uncertainty_ = 0.0;
+  double slope_lo_ = 0.0;            // rate interval consistent with the samples
+  double slope_hi_ = 0.0;
+  std::size_t since_full_ = 0;       // samples added since the last full pass
   int consecutive_spikes_ = 0;
   std::int64_t spikes_rejected_ = 0;
   std::int64_t steps_detected_ = 0;
