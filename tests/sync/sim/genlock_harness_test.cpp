@@ -63,6 +63,10 @@ std::vector<Row> table() {
       {make("display -700, clock -200, 1 ms jitter, 5 % spikes", -700, -200, j1ms, 0.05, 9),
        lock_jitter, microseconds(750), milliseconds(1)},
   };
+  // The config's default slew bound (1000 ppm) with drift just inside it.
+  GenlockCase tight = make("display +900, clock +50, slew bound 1000 ppm", 900, 50, j100, 0, 10);
+  tight.max_slew_ppm = 1000.0;
+  rows.push_back({tight, lock_fast, microseconds(100), microseconds(200)});
   return rows;
 }
 
