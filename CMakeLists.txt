@@ -17,6 +17,11 @@ else()
 endif()
 option(WALLSYNC_WERROR "Treat warnings as errors" ${WALLSYNC_WERROR_DEFAULT})
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # GCC 12 reports -Wrestrict falsely inside libstdc++'s string concatenation at -O2/-O3
+  # (GCC bug 105329); the warning is noise there, not a finding in our code.
+  add_compile_options(-Wno-restrict)
+endif()
 if(WALLSYNC_WERROR)
   add_compile_options(-Werror)
 endif()
