@@ -11,7 +11,8 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::int64_t to_int_ns(long double v) {
-  constexpr long double kMax = static_cast<long double>(std::numeric_limits<std::int64_t>::max() / 2);
+  constexpr long double kMax =
+      static_cast<long double>(std::numeric_limits<std::int64_t>::max() / 2);
   if (!(v < kMax)) return std::numeric_limits<std::int64_t>::max() / 2;
   if (!(v > -kMax)) return -std::numeric_limits<std::int64_t>::max() / 2;
   return std::llround(v);
@@ -44,8 +45,7 @@ bool ClockSync::is_spike(Duration delay) const {
   const double median = static_cast<double>(*mid);
   const std::int64_t minimum = *std::min_element(delays.begin(), delays.end());
   const double d = static_cast<double>(to_ns(delay));
-  return d > params_.spike_factor * median &&
-         to_ns(delay) > minimum + to_ns(params_.spike_floor);
+  return d > params_.spike_factor * median && to_ns(delay) > minimum + to_ns(params_.spike_floor);
 }
 
 SampleVerdict ClockSync::add_sample(const TimeSample& s) {
@@ -195,7 +195,11 @@ Duration ClockSync::offset() const {
   return Duration(base_offset_ns_ + std::llround(ref_offset_ns_));
 }
 
-double ClockSync::drift_ppm() const { return rate_ * 1e6; }
-double ClockSync::drift_uncertainty_ppm() const { return rate_uncertainty_ * 1e6; }
+double ClockSync::drift_ppm() const {
+  return rate_ * 1e6;
+}
+double ClockSync::drift_uncertainty_ppm() const {
+  return rate_uncertainty_ * 1e6;
+}
 
 }  // namespace wallsync::sync

@@ -45,12 +45,12 @@ struct TimeSample {
 };
 
 struct ClockSyncParams {
-  std::size_t window = 64;                 // samples kept (64 × 250 ms = 16 s)
-  double spike_factor = 3.0;               // × median delay
+  std::size_t window = 64;                                // samples kept (64 × 250 ms = 16 s)
+  double spike_factor = 3.0;                              // × median delay
   Duration spike_floor = std::chrono::microseconds(200);  // never a spike below min + this
   int max_consecutive_spikes = 4;
-  double max_drift_ppm = 2000.0;           // prior bound on |relative rate|
-  std::size_t min_samples = 4;             // before synchronized()
+  double max_drift_ppm = 2000.0;                           // prior bound on |relative rate|
+  std::size_t min_samples = 4;                             // before synchronized()
   Duration sync_threshold = std::chrono::milliseconds(5);  // bound needed for synchronized()
 };
 
@@ -73,8 +73,8 @@ class ClockSync {
   Duration error_bound() const;
   Duration error_bound(TimePoint local) const;
 
-  Duration offset() const;     // estimate of master − local at the reference time
-  double drift_ppm() const;    // estimated rate of master relative to local, ppm
+  Duration offset() const;   // estimate of master − local at the reference time
+  double drift_ppm() const;  // estimated rate of master relative to local, ppm
   double drift_uncertainty_ppm() const;
   TimePoint reference_local() const { return ref_local_; }
   std::size_t sample_count() const { return samples_.size(); }
@@ -100,13 +100,13 @@ class ClockSync {
   std::deque<Kept> samples_;
   std::int64_t base_offset_ns_ = 0;  // keeps the doubles below small
   TimePoint ref_local_{};
-  double ref_offset_ns_ = 0.0;       // relative to base_offset_ns_
+  double ref_offset_ns_ = 0.0;  // relative to base_offset_ns_
   double ref_bound_ns_ = 0.0;
-  double rate_ = 0.0;                // d(offset)/d(local), dimensionless
+  double rate_ = 0.0;  // d(offset)/d(local), dimensionless
   double rate_uncertainty_ = 0.0;
-  double slope_lo_ = 0.0;            // rate interval consistent with the samples
+  double slope_lo_ = 0.0;  // rate interval consistent with the samples
   double slope_hi_ = 0.0;
-  std::size_t since_full_ = 0;       // samples added since the last full pass
+  std::size_t since_full_ = 0;  // samples added since the last full pass
   int consecutive_spikes_ = 0;
   std::int64_t spikes_rejected_ = 0;
   std::int64_t steps_detected_ = 0;

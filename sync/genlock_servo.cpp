@@ -14,7 +14,9 @@ namespace {
 // frequency estimate from them.
 constexpr Duration kMinEstimateInterval = std::chrono::milliseconds(100);
 
-double seconds(Duration d) { return static_cast<double>(d.count()) * 1e-9; }
+double seconds(Duration d) {
+  return static_cast<double>(d.count()) * 1e-9;
+}
 
 }  // namespace
 
@@ -35,7 +37,8 @@ Duration wrap_phase_error(Duration raw, std::int64_t period_fs) {
 }
 
 GenlockServo::GenlockServo(GenlockServoParams params) : params_(params) {
-  if (!std::isfinite(params_.max_slew_ppm) || params_.max_slew_ppm < 0.0) params_.max_slew_ppm = 0.0;
+  if (!std::isfinite(params_.max_slew_ppm) || params_.max_slew_ppm < 0.0)
+    params_.max_slew_ppm = 0.0;
 }
 
 void GenlockServo::reset() {

@@ -30,7 +30,7 @@
 namespace wallsync::sync {
 
 struct GenlockServoParams {
-  double kp = 0.7;               // linuxptp defaults for a 1 s interval
+  double kp = 0.7;  // linuxptp defaults for a 1 s interval
   double ki = 0.3;
   double max_slew_ppm = 1000.0;  // config::SyncConfig::genlock_max_slew_ppm
   Duration first_step_threshold = std::chrono::microseconds(20);
@@ -39,11 +39,11 @@ struct GenlockServoParams {
   Duration unlock_threshold = std::chrono::milliseconds(1);
   int lock_samples = 3;
   int unlock_samples = 2;
-  std::int64_t period_fs = 0;    // house period; used to unwrap differences (0: none)
+  std::int64_t period_fs = 0;  // house period; used to unwrap differences (0: none)
 };
 
 struct GenlockCorrection {
-  Duration phase_step{0};            // apply with RetraceClock::step_phase
+  Duration phase_step{0};             // apply with RetraceClock::step_phase
   double frequency_adjust_ppm = 0.0;  // apply with RetraceClock::set_frequency_adjust_ppm
   GenlockState state = GenlockState::kUnlocked;
 };

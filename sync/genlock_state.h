@@ -20,9 +20,12 @@ enum class GenlockState : std::uint8_t { kUnlocked = 0, kLocking = 1, kLocked = 
 // "UNLOCKED", "LOCKING", "LOCKED" (the timing.csv spelling).
 constexpr std::string_view to_string(GenlockState s) {
   switch (s) {
-    case GenlockState::kUnlocked: return "UNLOCKED";
-    case GenlockState::kLocking: return "LOCKING";
-    case GenlockState::kLocked: return "LOCKED";
+    case GenlockState::kUnlocked:
+      return "UNLOCKED";
+    case GenlockState::kLocking:
+      return "LOCKING";
+    case GenlockState::kLocked:
+      return "LOCKED";
   }
   return "UNLOCKED";
 }

@@ -21,7 +21,9 @@ Int128 floor_div(Int128 a, Int128 b) {
   return q;
 }
 
-Int128 ceil_div(Int128 a, Int128 b) { return -floor_div(-a, b); }
+Int128 ceil_div(Int128 a, Int128 b) {
+  return -floor_div(-a, b);
+}
 
 std::int64_t narrow(Int128 v) {
   check(v <= INT64_MAX && v >= INT64_MIN, "time or index out of the int64 range");
@@ -46,15 +48,15 @@ std::int64_t RetraceClock::period_fs_for(double refresh_hz, double drift_ppm) {
   check(std::isfinite(refresh_hz) && refresh_hz > 0.0 && refresh_hz <= 1e6,
         "refresh_hz must be in (0, 1e6]");
   check(std::isfinite(drift_ppm) && std::fabs(drift_ppm) < 1e5, "display drift out of range");
-  const long double hz = static_cast<long double>(refresh_hz) *
-                         (1.0L + static_cast<long double>(drift_ppm) * 1e-6L);
+  const long double hz =
+      static_cast<long double>(refresh_hz) * (1.0L + static_cast<long double>(drift_ppm) * 1e-6L);
   const long double fs = 1e15L / hz;
   check(fs < 9.2e18L, "period too long for femtoseconds in int64");
   return std::max<std::int64_t>(1, std::llround(fs));
 }
 
-RetraceClock RetraceClock::for_display(double refresh_hz, double display_drift_ppm,
-                                       Duration phase, double max_slew_ppm, TimePoint t0) {
+RetraceClock RetraceClock::for_display(double refresh_hz, double display_drift_ppm, Duration phase,
+                                       double max_slew_ppm, TimePoint t0) {
   return RetraceClock(t0 + phase, period_fs_for(refresh_hz, display_drift_ppm), max_slew_ppm);
 }
 
@@ -120,8 +122,8 @@ double RetraceClock::set_frequency_adjust_ppm(double ppm, TimePoint now) {
   ppm = std::clamp(ppm, -max_slew_ppm_, max_slew_ppm_);
   const std::int64_t a = index_at_or_after(now);
   reanchor(a);
-  const long double p = static_cast<long double>(base_period_fs_) /
-                        (1.0L + static_cast<long double>(ppm) * 1e-6L);
+  const long double p =
+      static_cast<long double>(base_period_fs_) / (1.0L + static_cast<long double>(ppm) * 1e-6L);
   const std::int64_t new_period = std::max<std::int64_t>(1, std::llround(p));
   // A pixel-clock change acts at once: the rest of the frame in progress
   // scales with the period, so the next retrace stays at or after `now`.

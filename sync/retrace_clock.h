@@ -13,12 +13,14 @@
 // retraces that already happened keep their times. A step moves that next
 // retrace by the step; a frequency change acts at once, as a pixel-clock
 // change does: the rest of the frame in progress scales with the new period
-// (so the next retrace stays at or after `now`). The segment before the latest anchor is kept, so
-// queries about the recent past stay exact; older retraces are extrapolated
-// with that previous segment's period. A backward step of more than the gap
-// to the previous retrace skips that retrace.
+// (so the next retrace stays at or after `now`). The segment before the
+// latest anchor is kept, so queries about the recent past stay exact; older
+// retraces are extrapolated with that previous segment's period. A backward
+// step of more than the gap to the previous retrace skips that retrace.
 // Thread safety: none; a value owned by one component.
 // Invariants: period_fs() > 0; |frequency_adjust_ppm()| <= max_slew_ppm().
+// Requires: times and indices asked for fit int64 (±292 years of ns); a
+// result outside that range is a bug and aborts.
 #pragma once
 
 #include <cstdint>

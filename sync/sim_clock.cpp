@@ -17,7 +17,9 @@ Int128 floor_div(Int128 a, Int128 b) {
   return q;
 }
 
-Int128 ceil_div(Int128 a, Int128 b) { return -floor_div(-a, b); }
+Int128 ceil_div(Int128 a, Int128 b) {
+  return -floor_div(-a, b);
+}
 
 }  // namespace
 

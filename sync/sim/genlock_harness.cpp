@@ -26,7 +26,9 @@ class Rng {
   std::mt19937_64 engine_;
 };
 
-Duration abs(Duration d) { return d < Duration(0) ? -d : d; }
+Duration abs(Duration d) {
+  return d < Duration(0) ? -d : d;
+}
 
 }  // namespace
 

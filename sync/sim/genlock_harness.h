@@ -68,18 +68,18 @@ struct GenlockSample {
 
 struct GenlockRun {
   std::vector<GenlockSample> samples;
-  std::optional<Duration> lock_time;    // first LOCKED, from start_at
+  std::optional<Duration> lock_time;  // first LOCKED, from start_at
   // After a clock step: first LOCKED once the servo has left LOCKED (the node
   // resets its servo when clock sync reports kStepDetected), from the step.
   std::optional<Duration> relock_time;
-  Duration max_phase_error_locked{0};   // max |true phase error| while locked and settled
+  Duration max_phase_error_locked{0};  // max |true phase error| while locked and settled
   // Clock sync, outside a clock step's blind window (the step is invisible
   // until an exchange spans it): max |error| and max bound once first locked,
   // and |error| > bound over the whole run.
   Duration max_clock_error{0};
   Duration max_clock_bound{0};
   std::int64_t bound_violations = 0;
-  std::int64_t unlocks = 0;             // LOCKED → anything else
+  std::int64_t unlocks = 0;  // LOCKED → anything else
   std::int64_t servo_resets = 0;
   std::int64_t spikes_rejected = 0;
   std::int64_t steps_detected = 0;

@@ -14,7 +14,9 @@ using std::chrono::microseconds;
 using std::chrono::milliseconds;
 using std::chrono::seconds;
 
-Duration abs(Duration d) { return d < Duration(0) ? -d : d; }
+Duration abs(Duration d) {
+  return d < Duration(0) ? -d : d;
+}
 
 // A node PC clock over true time (= master time) and a link whose one-way
 // delays the test chooses.
@@ -32,7 +34,9 @@ struct Link {
     return s;
   }
   // Error of the estimate of master time at true time t.
-  Duration error_at(const ClockSync& cs, TimePoint t) const { return cs.to_master(pc.to_local(t)) - t; }
+  Duration error_at(const ClockSync& cs, TimePoint t) const {
+    return cs.to_master(pc.to_local(t)) - t;
+  }
 };
 
 TEST(ClockSyncTest, SampleOffsetAndDelayFollowTheNtpFormulas) {
@@ -53,8 +57,8 @@ TEST(ClockSyncTest, SymmetricPathGivesTheOffsetWithinHalfTheDelay) {
   Link link(milliseconds(37), 0.0);
   ClockSync cs;
   for (int i = 0; i < 8; ++i)
-    EXPECT_EQ(cs.add_sample(link.exchange(from_ns(i * 250'000'000LL), microseconds(50),
-                                          microseconds(50))),
+    EXPECT_EQ(cs.add_sample(
+                  link.exchange(from_ns(i * 250'000'000LL), microseconds(50), microseconds(50))),
               SampleVerdict::kAccepted);
   EXPECT_TRUE(cs.synchronized());
   EXPECT_LE(abs(link.error_at(cs, from_ns(2'000'000'000))), microseconds(1));
@@ -78,8 +82,8 @@ TEST(ClockSyncTest, ToLocalInvertsToMaster) {
   ClockSync cs;
   for (int i = 0; i < 10; ++i)
     cs.add_sample(link.exchange(from_ns(i * 250'000'000LL), microseconds(70), microseconds(30)));
-  for (std::int64_t l : {std::int64_t{-3'000'000'000}, std::int64_t{0},
-                         std::int64_t{86'400'000'000'000}}) {
+  for (std::int64_t l :
+       {std::int64_t{-3'000'000'000}, std::int64_t{0}, std::int64_t{86'400'000'000'000}}) {
     const TimePoint local = from_ns(l);
     EXPECT_LE(abs(cs.to_local(cs.to_master(local)) - local), Duration(1)) << l;
   }
@@ -131,8 +135,8 @@ TEST(ClockSyncTest, RejectsPopcornSpikesButFollowsAPersistentChange) {
   SampleVerdict v = SampleVerdict::kSpike;
   int n = 1;
   while (v == SampleVerdict::kSpike && n < 10) {
-    v = cs.add_sample(link.exchange(from_ns(base + n * 250'000'000LL), milliseconds(30),
-                                    microseconds(50)));
+    v = cs.add_sample(
+        link.exchange(from_ns(base + n * 250'000'000LL), milliseconds(30), microseconds(50)));
     ++n;
   }
   EXPECT_EQ(v, SampleVerdict::kAccepted);
@@ -146,9 +150,9 @@ TEST(ClockSyncTest, DetectsAClockStepAndResynchronizes) {
   for (; i < 20; ++i)
     cs.add_sample(link.exchange(from_ns(i * 250'000'000LL), microseconds(50), microseconds(50)));
   link.pc.step(milliseconds(10));
-  EXPECT_EQ(cs.add_sample(link.exchange(from_ns(i * 250'000'000LL), microseconds(50),
-                                        microseconds(50))),
-            SampleVerdict::kStepDetected);
+  EXPECT_EQ(
+      cs.add_sample(link.exchange(from_ns(i * 250'000'000LL), microseconds(50), microseconds(50))),
+      SampleVerdict::kStepDetected);
   EXPECT_EQ(cs.steps_detected(), 1);
   EXPECT_FALSE(cs.synchronized());  // fewer than min_samples since the step
   for (++i; i < 26; ++i)

@@ -13,7 +13,9 @@ using std::chrono::microseconds;
 using std::chrono::milliseconds;
 using std::chrono::seconds;
 
-TimePoint at_s(double s) { return from_ns(static_cast<std::int64_t>(s * 1e9)); }
+TimePoint at_s(double s) {
+  return from_ns(static_cast<std::int64_t>(s * 1e9));
+}
 
 TEST(WrapPhaseErrorTest, WrapsIntoPlusMinusHalfAPeriod) {
   const std::int64_t p = RetraceClock::period_fs_for(60.0);  // 16.666… ms
@@ -128,8 +130,7 @@ TEST(GenlockServoTest, ConvergesOnAnIdealPlantWithoutOscillating) {
     double prev_abs = 1e30;
     int growths = 0;
     for (int i = 0; i < 60; ++i) {
-      const GenlockCorrection c =
-          servo.update(Duration(std::llround(e_ns)), at_s(i * 0.25));
+      const GenlockCorrection c = servo.update(Duration(std::llround(e_ns)), at_s(i * 0.25));
       e_ns += static_cast<double>(c.phase_step.count());
       f_ppm = c.frequency_adjust_ppm;
       e_ns -= (drift_ppm + f_ppm) * 1e3 * 0.25;

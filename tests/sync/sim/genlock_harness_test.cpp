@@ -14,15 +14,19 @@ using std::chrono::microseconds;
 using std::chrono::milliseconds;
 using std::chrono::seconds;
 
-double ms(Duration d) { return static_cast<double>(d.count()) * 1e-6; }
-double us(Duration d) { return static_cast<double>(d.count()) * 1e-3; }
+double ms(Duration d) {
+  return static_cast<double>(d.count()) * 1e-6;
+}
+double us(Duration d) {
+  return static_cast<double>(d.count()) * 1e-3;
+}
 
 // One row of the genlock table (docs/GENLOCK.md states the same bounds).
 struct Row {
   GenlockCase c;
-  Duration lock_bound;        // first LOCKED no later than this
-  Duration phase_bound;       // |true phase error| while locked
-  Duration clock_bound_max;   // worst reported clock-sync bound
+  Duration lock_bound;       // first LOCKED no later than this
+  Duration phase_bound;      // |true phase error| while locked
+  Duration clock_bound_max;  // worst reported clock-sync bound
 };
 
 GenlockCase make(const char* name, double display_ppm, double clock_ppm, Duration jitter,
@@ -48,8 +52,10 @@ std::vector<Row> table() {
   const Duration lock_jitter = seconds(5);
   std::vector<Row> rows = {
       {make("ideal", 0, 0, j0, 0, 1), lock_fast, microseconds(20), microseconds(100)},
-      {make("display +1000 ppm", 1000, 0, j0, 0, 2), lock_fast, microseconds(20), microseconds(100)},
-      {make("display -1000 ppm", -1000, 0, j0, 0, 3), lock_fast, microseconds(20), microseconds(100)},
+      {make("display +1000 ppm", 1000, 0, j0, 0, 2), lock_fast, microseconds(20),
+       microseconds(100)},
+      {make("display -1000 ppm", -1000, 0, j0, 0, 3), lock_fast, microseconds(20),
+       microseconds(100)},
       {make("display +1000, clock +200, 100 us jitter", 1000, 200, j100, 0, 4), lock_fast,
        microseconds(100), microseconds(200)},
       {make("display -1000, clock -200, 100 us jitter", -1000, -200, j100, 0, 5), lock_fast,
@@ -71,13 +77,14 @@ std::vector<Row> table() {
 }
 
 void print(const GenlockCase& c, const GenlockRun& run) {
-  std::printf("%-48s lock %6.2f s  relock %6.2f s  |phase| %8.1f us  clock err %8.1f us  "
-              "bound %8.1f us  unlocks %lld resets %lld spikes %lld steps %lld\n",
-              c.name.c_str(), run.lock_time ? ms(*run.lock_time) * 1e-3 : -1.0,
-              run.relock_time ? ms(*run.relock_time) * 1e-3 : -1.0,
-              us(run.max_phase_error_locked), us(run.max_clock_error), us(run.max_clock_bound),
-              static_cast<long long>(run.unlocks), static_cast<long long>(run.servo_resets),
-              static_cast<long long>(run.spikes_rejected), static_cast<long long>(run.steps_detected));
+  std::printf(
+      "%-48s lock %6.2f s  relock %6.2f s  |phase| %8.1f us  clock err %8.1f us  "
+      "bound %8.1f us  unlocks %lld resets %lld spikes %lld steps %lld\n",
+      c.name.c_str(), run.lock_time ? ms(*run.lock_time) * 1e-3 : -1.0,
+      run.relock_time ? ms(*run.relock_time) * 1e-3 : -1.0, us(run.max_phase_error_locked),
+      us(run.max_clock_error), us(run.max_clock_bound), static_cast<long long>(run.unlocks),
+      static_cast<long long>(run.servo_resets), static_cast<long long>(run.spikes_rejected),
+      static_cast<long long>(run.steps_detected));
 }
 
 // Mean frequency adjustment over the second half of the run: must hold the
@@ -92,28 +99,28 @@ double late_mean_frequency(const GenlockRun& run) {
 
 TEST(GenlockHarnessTest, LocksFromHalfAPeriodAndStaysLockedAcrossTheTable) {
   for (bool on_pc : {false, true}) {
-  for (const Row& row : table()) {
-    for (std::uint64_t seed = 1; seed <= 5; ++seed) {
-      GenlockCase c = row.c;
-      c.seed = row.c.seed * 100 + seed;
-      c.display_on_pc_clock = on_pc;
-      if (on_pc) c.name += " [display on PC clock]";
-      const GenlockRun run = run_genlock_case(c);
-      if (seed == 1) print(c, run);
-      const std::string what = c.name + " seed " + std::to_string(c.seed);
-      ASSERT_TRUE(run.lock_time.has_value()) << what;
-      EXPECT_LE(*run.lock_time, row.lock_bound) << what;
-      EXPECT_LE(run.max_phase_error_locked, row.phase_bound) << what;
-      EXPECT_EQ(run.unlocks, 0) << what;  // never oscillates out of lock
-      EXPECT_EQ(run.servo_resets, 0) << what;
-      EXPECT_EQ(run.bound_violations, 0) << what;  // clock sync within its own bound
-      EXPECT_LE(run.max_clock_bound, row.clock_bound_max) << what;
-      // Converged, not diverging: the mean adjustment holds the drift against the house.
-      double rate = 1.0 + c.display_drift_ppm * 1e-6;
-      if (on_pc) rate *= 1.0 + c.clock_drift_ppm * 1e-6;
-      EXPECT_NEAR(late_mean_frequency(run), (1.0 / rate - 1.0) * 1e6, 60.0) << what;
+    for (const Row& row : table()) {
+      for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+        GenlockCase c = row.c;
+        c.seed = row.c.seed * 100 + seed;
+        c.display_on_pc_clock = on_pc;
+        if (on_pc) c.name += " [display on PC clock]";
+        const GenlockRun run = run_genlock_case(c);
+        if (seed == 1) print(c, run);
+        const std::string what = c.name + " seed " + std::to_string(c.seed);
+        ASSERT_TRUE(run.lock_time.has_value()) << what;
+        EXPECT_LE(*run.lock_time, row.lock_bound) << what;
+        EXPECT_LE(run.max_phase_error_locked, row.phase_bound) << what;
+        EXPECT_EQ(run.unlocks, 0) << what;  // never oscillates out of lock
+        EXPECT_EQ(run.servo_resets, 0) << what;
+        EXPECT_EQ(run.bound_violations, 0) << what;  // clock sync within its own bound
+        EXPECT_LE(run.max_clock_bound, row.clock_bound_max) << what;
+        // Converged, not diverging: the mean adjustment holds the drift against the house.
+        double rate = 1.0 + c.display_drift_ppm * 1e-6;
+        if (on_pc) rate *= 1.0 + c.clock_drift_ppm * 1e-6;
+        EXPECT_NEAR(late_mean_frequency(run), (1.0 / rate - 1.0) * 1e6, 60.0) << what;
+      }
     }
-  }
   }
 }
 
@@ -127,7 +134,7 @@ TEST(GenlockHarnessTest, RecoversFromATenMillisecondClockStep) {
     print(c, run);
     ASSERT_TRUE(run.lock_time.has_value());
     EXPECT_LE(*run.lock_time, seconds(5));
-    EXPECT_GE(run.steps_detected, 1);  // clock sync saw the step and started over
+    EXPECT_GE(run.steps_detected, 1);     // clock sync saw the step and started over
     EXPECT_EQ(run.unlocks, 1) << c.name;  // the servo restarts with it, once
     ASSERT_TRUE(run.relock_time.has_value()) << c.name;
     EXPECT_LE(*run.relock_time, seconds(5)) << c.name;
@@ -153,9 +160,9 @@ TEST(GenlockHarnessTest, RelocksAfterAClockStepMovesADisplayOnThePcClock) {
     Duration worst_after_step{0};
     for (const GenlockSample& g : run.samples)
       if (g.t_true >= TimePoint{} + c.clock_step_at)
-        worst_after_step = std::max(worst_after_step, g.true_phase_error < Duration(0)
-                                                          ? -g.true_phase_error
-                                                          : g.true_phase_error);
+        worst_after_step =
+            std::max(worst_after_step,
+                     g.true_phase_error < Duration(0) ? -g.true_phase_error : g.true_phase_error);
     EXPECT_GT(worst_after_step, milliseconds(5)) << c.name;
     // … and the servo, reset by the detected step, pulled them back once.
     EXPECT_EQ(run.unlocks, 1) << c.name;
@@ -175,11 +182,11 @@ TEST(GenlockHarnessTest, LocksOneHertzAndOneKilohertzDisplays) {
   fast.initial_phase = microseconds(500);
   struct Bound {
     GenlockCase c;
-    Duration lock;   // 1 Hz: one servo sample per retrace, so lock takes more seconds
+    Duration lock;  // 1 Hz: one servo sample per retrace, so lock takes more seconds
     Duration phase;
   };
-  for (const Bound& b : {Bound{slow, seconds(10), microseconds(150)},
-                         Bound{fast, seconds(2), microseconds(50)}}) {
+  for (const Bound& b :
+       {Bound{slow, seconds(10), microseconds(150)}, Bound{fast, seconds(2), microseconds(50)}}) {
     const GenlockCase& c = b.c;
     const GenlockRun run = run_genlock_case(c);
     print(c, run);
@@ -229,8 +236,8 @@ TEST(GenlockHarnessTest, ZeroJitterLocksToTheNanosecondScale) {
 }
 
 TEST(GenlockHarnessTest, TenMinutesStayLockedWithoutDrifting) {
-  GenlockCase c = make("10 min, display +900, clock -200, 1 ms jitter", 900, -200,
-                       milliseconds(1), 0.01, 61);
+  GenlockCase c =
+      make("10 min, display +900, clock -200, 1 ms jitter", 900, -200, milliseconds(1), 0.01, 61);
   c.run_time = std::chrono::minutes(10);
   const GenlockRun run = run_genlock_case(c);
   print(c, run);
