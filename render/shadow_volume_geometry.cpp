@@ -64,7 +64,7 @@ std::vector<std::uint8_t> faces_lit(const MeshTopology& topology, const glm::dma
 }
 
 ShadowVolume build_shadow_volume(const MeshTopology& topology, const glm::dmat4& model,
-                                 const ShadowLight& light) {
+                                 const ShadowLight& light, VolumeSpace space) {
   require(check_closed_manifold(topology).closed, "caster is not a closed 2-manifold");
   const glm::dvec4 lh = light.homogeneous();
   require(lh.w != 0.0 || glm::length(glm::dvec3(lh)) > 0.0, "directional light without direction");
@@ -74,9 +74,13 @@ ShadowVolume build_shadow_volume(const MeshTopology& topology, const glm::dmat4&
 
   ShadowVolume v;
   v.lit = lit_faces(topology, world, mirrored ? -1.0 : 1.0, lh);
+  v.space = space;
   v.vertices.reserve(2 * n);
-  for (const auto& p : world) v.vertices.emplace_back(p, 1.0);
-  for (const auto& p : world) v.vertices.emplace_back(p * lh.w - glm::dvec3(lh), 0.0);
+  const std::vector<glm::dvec3>& base = space == VolumeSpace::kWorld ? world : topology.positions;
+  // The light as seen from the vertices' space; extrusion is linear in it.
+  const glm::dvec4 lv = space == VolumeSpace::kWorld ? lh : glm::inverse(model) * lh;
+  for (const auto& p : base) v.vertices.emplace_back(p, 1.0);
+  for (const auto& p : base) v.vertices.emplace_back(p * lv.w - glm::dvec3(lv), 0.0);
 
   // Emits a triangle counter-clockwise from outside; a mirroring model matrix
   // turned the mesh's windings clockwise in world space, so swap two corners.

@@ -49,10 +49,21 @@ struct ShadowLight {
   glm::dvec4 homogeneous() const;
 };
 
+// Where volume vertices live. kWorld: ready for view * projection. kModel:
+// the caster's own (welded) positions, bit-identical to the Mesh's floats, with
+// the light taken into model space; draw with the instance's model matrix in
+// the same shader expression as the scene (model * vec4(p, w) is right for
+// w = 0 too) so the light cap's depths equal the caster's own and z-fail does
+// not speckle lit faces.
+enum class VolumeSpace { kWorld, kModel };
+
 struct ShadowVolume {
-  // [0, n): the caster's welded vertices in world space, w = 1;
+  // [0, n): the caster's welded vertices, w = 1;
   // [n, 2n): the same vertices extruded to infinity, w = 0 (n = positions.size()).
+  // Windings are counter-clockwise seen from outside in WORLD space in both
+  // spaces: do not flip glFrontFace for a mirroring model matrix.
   std::vector<glm::dvec4> vertices;
+  VolumeSpace space = VolumeSpace::kWorld;
   std::vector<std::uint32_t> indices;  // three per triangle
   // Triangle ranges in `indices` (in triangles): [0, light_cap), then dark cap, then sides.
   std::size_t light_cap_triangles = 0;
@@ -70,7 +81,7 @@ std::vector<std::uint8_t> faces_lit(const MeshTopology& topology, const glm::dma
 // Requires: check_closed_manifold(topology).closed (aborts otherwise: callers
 // route open meshes to the shadow map at load time).
 ShadowVolume build_shadow_volume(const MeshTopology& topology, const glm::dmat4& model,
-                                 const ShadowLight& light);
+                                 const ShadowLight& light, VolumeSpace space = VolumeSpace::kWorld);
 
 // The volume as float vertices for a GL vertex buffer (same order as `vertices`).
 std::vector<glm::vec4> to_float_vertices(const ShadowVolume& volume);

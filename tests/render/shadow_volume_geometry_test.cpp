@@ -131,6 +131,24 @@ TEST(ShadowVolumeTest, VolumesAreClosedInHomogeneousSpaceAndFaceOutward) {
   }
 }
 
+TEST(ShadowVolumeTest, ModelSpaceVolumeTransformedByTheModelIsTheWorldSpaceVolume) {
+  for (const Case& c : cases()) {
+    const MeshTopology topo = topology_of(c.mesh);
+    const ShadowVolume world = build_shadow_volume(topo, c.model, c.light);
+    const ShadowVolume model = build_shadow_volume(topo, c.model, c.light, VolumeSpace::kModel);
+    EXPECT_EQ(model.space, VolumeSpace::kModel);
+    ASSERT_EQ(model.indices, world.indices) << c.name;
+    ASSERT_EQ(model.vertices.size(), world.vertices.size());
+    const std::size_t n = topo.positions.size();
+    for (std::size_t i = 0; i < n; ++i)
+      EXPECT_EQ(glm::dvec3(model.vertices[i]), topo.positions[i]);  // the mesh's own positions
+    for (std::size_t i = 0; i < model.vertices.size(); ++i) {
+      const glm::dvec4 moved = c.model * model.vertices[i];
+      for (int k = 0; k < 4; ++k) EXPECT_NEAR(moved[k], world.vertices[i][k], 1e-9) << c.name << " " << i;
+    }
+  }
+}
+
 TEST(ShadowVolumeTest, FloatVerticesKeepTheOrderAndTheInfiniteW) {
   const MeshTopology topo = topology_of(indexed_cube());
   const ShadowVolume v = build_shadow_volume(topo, glm::dmat4(1.0), ShadowLight::point({3.0, 4.0, 5.0}));
