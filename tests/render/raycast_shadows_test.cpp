@@ -73,7 +73,7 @@ struct ShadowScene {
   std::vector<MeshInstance> instances;
   ShadowLight light = ShadowLight::point({-3.0, 8.0, -2.0});
   glm::dmat4 view = glm::lookAt(glm::dvec3(1.0, 6.0, 9.0), glm::dvec3(0.0, 0.5, 0.0), glm::dvec3(0, 1, 0));
-  ShadowScene() {
+  explicit ShadowScene(double scale = 1.0) {
     Mesh ground;
     ground.positions = {{-20, 0, -20}, {-20, 0, 20}, {20, 0, 20}, {20, 0, -20}};
     ground.indices = {0, 1, 2, 0, 2, 3};
@@ -83,6 +83,13 @@ struct ShadowScene {
     instances[1].mesh = 1;
     instances[1].model = glm::translate(glm::mat4(1.0f), glm::vec3(0, 2, 0));
     instances[1].first_primitive_id = 3;
+    if (scale != 1.0) {
+      // Everything scaled about the origin: geometry, light and camera.
+      const auto f = static_cast<float>(scale);
+      for (auto& inst : instances) inst.model = glm::scale(glm::mat4(1.0f), glm::vec3(f)) * inst.model;
+      light.position *= scale;
+      view = glm::lookAt(glm::dvec3(1.0, 6.0, 9.0) * scale, glm::dvec3(0.0, 0.5, 0.0) * scale, glm::dvec3(0, 1, 0));
+    }
   }
   // Segment from a ground point to the light meets the box [-1,1] x [1,3] x [-1,1] (slab test).
   bool ground_shadowed(const glm::dvec3& g) const {
@@ -172,6 +179,32 @@ TEST(RayCastShadowsTest, InfiniteFarProjectionGivesTheSameMask) {
   EXPECT_GT(compared, 10000u);
   EXPECT_EQ(differ, 0u);
   EXPECT_GT(a.lights[0].shadowed, 500u);
+}
+
+TEST(RayCastShadowsTest, HugeAndTinySceneScalesGiveTheSameMask) {
+  const int w = 160, h = 100;
+  auto mask = [&](double scale) {
+    const ShadowScene s(scale);
+    const glm::dmat4 proj = glm::perspective(0.8, double(w) / h, 0.1 * scale, 100.0 * scale);
+    const IdImage img = reference_id_image(project_scene(s.meshes, s.instances, proj * s.view, w, h), w, h);
+    const ShadowCasters casters(s.meshes, s.instances);
+    // Without ids: the depth-derived offset alone has to scale.
+    return raycast_shadows(quantized(img.depth), w, h, s.view, proj, {s.light}, casters);
+  };
+  const ShadowOracleImage unit = mask(1.0);
+  for (const double scale : {1e5, 1e-3}) {
+    const ShadowOracleImage other = mask(scale);
+    std::size_t compared = 0, differ = 0;
+    for (std::size_t i = 0; i < unit.surface.size(); ++i) {
+      if (!unit.surface[i] || !other.surface[i] || unit.lights[0].edge[i] || other.lights[0].edge[i]) continue;
+      ++compared;
+      differ += unit.lights[0].in_shadow[i] != other.lights[0].in_shadow[i];
+    }
+    EXPECT_GT(compared, 10000u) << scale;
+    EXPECT_EQ(differ, 0u) << scale;
+    EXPECT_NEAR(static_cast<double>(other.lights[0].shadowed), static_cast<double>(unit.lights[0].shadowed),
+                0.01 * static_cast<double>(unit.lights[0].shadowed)) << scale;
+  }
 }
 
 TEST(RayCastShadowsTest, BackgroundIsNeverInShadowAndEveryEdgePixelHasAChangingNeighbour) {

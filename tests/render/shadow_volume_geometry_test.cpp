@@ -183,6 +183,48 @@ TEST(ShadowVolumeTest, RandomPointIsInsideTheVolumeIffTheRayCastSaysShadowed) {
   }
 }
 
+// A camera below a cube lit from above sits in the cube's shadow.
+struct ZPassScene {
+  glm::dmat4 view;
+  glm::dmat4 projection = glm::frustum(-0.1, 0.1, -0.06, 0.06, 0.1, 100.0);
+};
+
+ZPassScene camera_at(const glm::dvec3& eye, const glm::dvec3& target, const glm::dvec3& up) {
+  return {glm::lookAt(eye, target, up)};
+}
+
+TEST(ShadowVolumeTest, HugeAndTinyScalesKeepVolumeAndRayCastInAgreement) {
+  for (const double scale : {1e5, 1e-3}) {
+    const glm::dmat4 model = glm::scale(glm::dmat4(1.0), glm::dvec3(scale));
+    const Mesh torus = testing::torus(2.0f, 0.5f, 24, 12);
+    const ShadowLight light = ShadowLight::point(glm::dvec3(0.5, 5.0, 0.3) * scale);
+    const ShadowVolume v = build_shadow_volume(topology_of(torus), model, light);
+    EXPECT_TRUE(manifold_in_homogeneous_space(v.indices));
+    const auto finite = testing::truncate_volume(v.vertices, 1e3);
+    MeshInstance inst;
+    inst.model = glm::mat4(model);
+    const ShadowCasters casters({torus}, {inst});
+    std::mt19937 rng(99);
+    std::uniform_real_distribution<double> coord(-4.0, 4.0);
+    int inside = 0, disagree = 0;
+    for (int i = 0; i < 400; ++i) {
+      const glm::dvec3 p = glm::dvec3(coord(rng), coord(rng), coord(rng)) * scale;
+      const bool in_volume = std::abs(testing::winding_number(finite, v.indices, p)) > 0.5;
+      inside += in_volume;
+      disagree += in_volume != casters.occluded(p, light, 0.0);
+    }
+    EXPECT_EQ(disagree, 0) << scale;
+    EXPECT_GT(inside, 20) << scale;
+    // The same z-pass decisions as at unit scale.
+    const std::vector<CasterBounds> bounds{world_bounds(torus, model)};
+    const ZPassScene above = camera_at(glm::dvec3(0.0, 0.0, 10.0) * scale, glm::dvec3(0.0), {0.0, 1.0, 0.0});
+    const glm::dmat4 proj = glm::frustum(-0.1 * scale, 0.1 * scale, -0.06 * scale, 0.06 * scale, 0.1 * scale, 100.0 * scale);
+    EXPECT_TRUE(z_pass_safe(near_plane_corners(above.view, proj), light, bounds)) << scale;
+    const ZPassScene below = camera_at(glm::dvec3(2.0, -3.0, 0.0) * scale, glm::dvec3(5.0, -3.0, 0.0) * scale, {0.0, 1.0, 0.0});
+    EXPECT_FALSE(z_pass_safe(near_plane_corners(below.view, proj), light, bounds)) << scale;
+  }
+}
+
 TEST(ShadowVolumeTest, ZeroAreaTriangleInTheCasterKeepsTheVolumeClosedAndExact) {
   Mesh cube = indexed_cube();
   cube.indices.erase(cube.indices.begin() + 18, cube.indices.begin() + 24);
@@ -203,16 +245,6 @@ TEST(ShadowVolumeTest, ZeroAreaTriangleInTheCasterKeepsTheVolumeClosedAndExact) 
     disagree += (std::abs(testing::winding_number(finite, v.indices, p)) > 0.5) != casters.occluded(p, light, 0.0);
   }
   EXPECT_EQ(disagree, 0);
-}
-
-// A camera below a cube lit from above sits in the cube's shadow.
-struct ZPassScene {
-  glm::dmat4 view;
-  glm::dmat4 projection = glm::frustum(-0.1, 0.1, -0.06, 0.06, 0.1, 100.0);
-};
-
-ZPassScene camera_at(const glm::dvec3& eye, const glm::dvec3& target, const glm::dvec3& up) {
-  return {glm::lookAt(eye, target, up)};
 }
 
 TEST(ShadowVolumeTest, ZPassIsUnsafeWhenTheNearPlaneIsInsideAVolume) {
