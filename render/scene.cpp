@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <filesystem>
 #include <limits>
 
 #include <glm/gtc/matrix_transform.hpp>
@@ -94,10 +93,8 @@ Result<Scene> build_scene(const config::Config& config) {
   const config::SceneConfig& sc = config.scene;
   Scene scene;
   if (!sc.model_path.empty()) {
-    std::filesystem::path path(sc.model_path);
-    if (path.is_relative() && !config.source_path.empty())
-      path = std::filesystem::path(config.source_path).parent_path() / path;
-    Result<Scene> loaded = load_obj_scene(path.string());
+    // The loader has already made the path relative to the config file's folder.
+    Result<Scene> loaded = load_obj_scene(sc.model_path);
     if (!loaded) return loaded.error();
     scene = std::move(loaded).value();
   } else {

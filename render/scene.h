@@ -82,8 +82,8 @@ void assign_primitive_ids(Scene& scene);
 // Scales every position (geometry, lights, mirrors, orbits) by `factor` about the origin.
 void scale_scene(Scene& scene, float factor);
 
-// The scene a config asks for: scene.model_path (OBJ, relative to the config
-// file's folder) when set, else the built-in scene named by scene.builtin.
+// The scene a config asks for: scene.model_path (OBJ; the loader resolved it
+// against the config file's folder) when set, else the built-in scene named by scene.builtin.
 // Config lights and mirrors replace the scene's own when the config has any.
 Result<Scene> build_scene(const config::Config& config);
 

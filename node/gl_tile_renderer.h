@@ -1,0 +1,55 @@
+// The GL TileRenderer: render/'s WallRenderer behind the node's narrow
+// rendering interface (tile_renderer.h), for `render = "gl"` configs.
+//
+// It draws every tile (and eye) the node drives, reports CPU time as
+// ms_render, the sum of the passes' GPU timer queries as ms_gpu, and each
+// pass that ran (per tile; right-eye passes carry a ".right" suffix). When
+// the config's render.save_every_frames is N > 0, swap() saves the new front
+// buffers of every Nth frame as PNGs, overwriting the previous save:
+// <save_dir>/<tile>.png (and <tile>.right.png in stereo), so the launcher
+// can stitch the last saved frame into wall.png.
+// Thread safety: create it on the thread that will call render() and swap()
+// (GL contexts belong to that thread); one thread only.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "config/config.h"
+#include "config/result.h"
+#include "node/tile_renderer.h"
+#include "render/wall_renderer.h"
+
+namespace wallsync::node {
+
+struct GlTileRendererOptions {
+  std::string save_dir;  // empty: <config.report.out_dir>/tiles
+};
+
+class GlTileRenderer final : public TileRenderer {
+ public:
+  // Builds the config's scene and a GL context (headless or windows, from
+  // render.context). Errors: bad scene input (kInvalidInput), no GL (kUnavailable).
+  static Result<std::unique_ptr<GlTileRenderer>> create(const config::Config& config, config::NodeId node,
+                                                        const GlTileRendererOptions& options = {});
+
+  Result<RenderTiming> render(const FrameInput& in) override;
+  void swap() override;
+
+  render::WallRenderer& wall_renderer() { return *renderer_; }
+  const std::string& save_dir() const { return save_dir_; }
+
+ private:
+  GlTileRenderer() = default;
+  std::unique_ptr<render::WallRenderer> renderer_;
+  std::string save_dir_;
+  int save_every_frames_ = 0;
+  std::int64_t back_frame_ = -1;  // frame number drawn into the back buffers
+};
+
+// The factory the node process takes (node_process.h), as a plain function.
+Result<std::unique_ptr<TileRenderer>> make_gl_tile_renderer(const config::Config& config, config::NodeId node,
+                                                            const GlTileRendererOptions& options = {});
+
+}  // namespace wallsync::node

@@ -1,0 +1,20 @@
+// `wallsync-node`: one render node of the wall, or offline tile renders and stitching.
+#include <CLI/CLI.hpp>
+
+#include "node/commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"wallsync-node: render the tiles of one node of a display wall", "wallsync-node"};
+  app.require_subcommand(1);
+  int exit_code = 0;
+  wallsync::node::add_render_command(app, exit_code);
+  wallsync::node::add_stitch_command(app, exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // --help is a "successful" parse error; everything else is bad usage (exit 2).
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  return exit_code;
+}

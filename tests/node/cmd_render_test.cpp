@@ -1,0 +1,104 @@
+// The offline commands of wallsync-node, run as a user would run them.
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "render/image.h"
+
+namespace wallsync::node {
+namespace {
+
+struct CliRun {
+  int status = -1;
+  std::string err;  // stderr
+};
+
+CliRun run_cli(const std::string& args, const std::string& dir) {
+  const std::string err_path = dir + "/stderr.txt";
+  const std::string cmd = std::string(WALLSYNC_NODE_EXE) + " " + args + " >/dev/null 2>" + err_path;
+  const int rc = std::system(cmd.c_str());
+  CliRun out;
+  out.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  std::ifstream in(err_path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  out.err = ss.str();
+  return out;
+}
+
+std::string temp_dir() {
+  std::string tmpl = (std::filesystem::temp_directory_path() / "wallsync-cli-XXXXXX").string();
+  if (mkdtemp(tmpl.data()) == nullptr) std::abort();
+  return tmpl;
+}
+
+const std::string kExamples = std::string(WALLSYNC_SOURCE_DIR) + "/config/examples/";
+
+TEST(GlNodeCli, RenderedTilesStitchIntoTheFullWallImage) {
+  const std::string dir = temp_dir();
+  for (const char* tile : {"r0c0", "r0c1", "r1c0", "r1c1"}) {
+    const CliRun r = run_cli("render " + kExamples + "local-2x2.toml --tile " + tile + " --frame 30 --out " + dir +
+                          "/" + tile + ".png",
+                      dir);
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  ASSERT_EQ(run_cli("stitch " + kExamples + "local-2x2.toml --in " + dir + "/{tile}.png --out " + dir + "/wall.png", dir)
+                .status,
+            0);
+  ASSERT_EQ(run_cli("render " + kExamples + "local-2x2.toml --full --frame 30 --out " + dir + "/full.png", dir).status, 0);
+  Result<render::Image> wall = render::read_png(dir + "/wall.png");
+  Result<render::Image> full = render::read_png(dir + "/full.png");
+  ASSERT_TRUE(wall.ok() && full.ok());
+  ASSERT_EQ(wall->width, 960);
+  ASSERT_EQ(wall->height, 540);
+  ASSERT_EQ(full->width, 960);
+  // Only pixels on primitive edges may differ (the GL tests bound those precisely).
+  long differing = 0;
+  for (int y = 0; y < 540; ++y)
+    for (int x = 0; x < 960; ++x) differing += render::channel_difference(wall->at(x, y), full->at(x, y)) > 2;
+  EXPECT_LT(differing, 960 * 540 / 100);
+}
+
+TEST(GlNodeCli, AnUnknownTileIsOneLineAndExitStatusTwo) {
+  const std::string dir = temp_dir();
+  const CliRun r = run_cli("render " + kExamples + "local-2x2.toml --tile nope --out " + dir + "/x.png", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("no tile named 'nope'"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
+}
+
+TEST(GlNodeCli, AnObjWithABadIndexIsRefusedWithFileAndLine) {
+  const std::string dir = temp_dir();
+  std::ofstream(dir + "/bad.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n";
+  std::ifstream base(kExamples + "local-2x2.toml");
+  std::stringstream text;
+  text << base.rdbuf() << "\n[scene]\nmodel = \"bad.obj\"\n";
+  std::ofstream(dir + "/wall.toml") << text.str();
+  const CliRun r = run_cli("render " + dir + "/wall.toml --tile r0c0 --out " + dir + "/x.png", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_EQ(r.err.rfind(dir + "/bad.obj:4: error: vertex index 9 is out of range", 0), 0u) << r.err;
+}
+
+TEST(NodeCli, AMissingConfigIsExitStatusTwo) {
+  const std::string dir = temp_dir();
+  EXPECT_EQ(run_cli("render /nonexistent.toml --tile r0c0 --out " + dir + "/x.png", dir).status, 2);
+  EXPECT_EQ(run_cli("stitch /nonexistent.toml --out " + dir + "/x.png", dir).status, 2);
+  EXPECT_EQ(run_cli("render", dir).status, 2);
+}
+
+TEST(NodeCli, StitchingMissingTileFilesIsExitStatusTwoNamingTheFile) {
+  const std::string dir = temp_dir();
+  const CliRun r = run_cli("stitch " + kExamples + "local-2x2.toml --in " + dir + "/{tile}.png --out " + dir + "/w.png", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find(dir + "/r0c0.png"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace wallsync::node

@@ -1,0 +1,96 @@
+#include "node/gl_tile_renderer.h"
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include "config/config_loader.h"
+#include "render/image.h"
+
+namespace wallsync::node {
+namespace {
+
+std::string temp_dir() {
+  std::string tmpl = (std::filesystem::temp_directory_path() / "wallsync-node-XXXXXX").string();
+  if (mkdtemp(tmpl.data()) == nullptr) std::abort();
+  return tmpl;
+}
+
+config::Config example(const std::string& name) {
+  Result<config::Config> c = config::load_config(std::string(WALLSYNC_SOURCE_DIR) + "/config/examples/" + name);
+  if (!c) {
+    ADD_FAILURE() << c.error().to_string();
+    std::abort();
+  }
+  return std::move(c).value();
+}
+
+TEST(GlTileRenderer, ReportsThePassesOfEveryTileTheNodeDrives) {
+  config::Config c = example("one-node-two-tiles.toml");
+  c.render.backend = config::RenderBackend::kGl;
+  Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0}, {temp_dir()});
+  ASSERT_TRUE(r.ok()) << r.error().to_string();
+  Result<RenderTiming> t = (*r)->render({0, 0.0, glm::dvec3(0.0)});
+  ASSERT_TRUE(t.ok()) << t.error().to_string();
+  int surface_r0c0 = 0, surface_r0c1 = 0;
+  double sum = 0.0;
+  for (const PassTiming& p : t->passes) {
+    surface_r0c0 += p.name == "surface" && p.tile == "r0c0";
+    surface_r0c1 += p.name == "surface" && p.tile == "r0c1";
+    sum += p.ms_gpu;
+  }
+  EXPECT_EQ(surface_r0c0, 1);
+  EXPECT_EQ(surface_r0c1, 1);
+  EXPECT_DOUBLE_EQ(sum, t->ms_gpu);
+  EXPECT_GT(t->ms_render, 0.0);
+}
+
+TEST(GlTileRenderer, RightEyePassesAreNamedAsSuch) {
+  config::Config c = example("local-3x2-bezels-stereo.toml");
+  Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0}, {temp_dir()});
+  ASSERT_TRUE(r.ok()) << r.error().to_string();
+  Result<RenderTiming> t = (*r)->render({0, 0.0, glm::dvec3(0.0)});
+  ASSERT_TRUE(t.ok());
+  bool left = false, right = false;
+  for (const PassTiming& p : t->passes) {
+    left = left || p.name == "surface";
+    right = right || p.name == "surface.right";
+  }
+  EXPECT_TRUE(left && right);
+}
+
+TEST(GlTileRenderer, SavesTheFrontBufferEveryNthFrame) {
+  config::Config c = example("one-node-two-tiles.toml");
+  c.render.save_every_frames = 2;
+  const std::string dir = temp_dir() + "/tiles";
+  Result<std::unique_ptr<GlTileRenderer>> made = GlTileRenderer::create(c, config::NodeId{0}, {dir});
+  ASSERT_TRUE(made.ok()) << made.error().to_string();
+  GlTileRenderer& r = **made;
+  ASSERT_TRUE(r.render({0, 0.0, glm::dvec3(0.0)}).ok());
+  r.swap();
+  const render::Image frame0 = r.wall_renderer().read_front(1);
+  Result<render::Image> saved = render::read_png(dir + "/r0c1.png");
+  ASSERT_TRUE(saved.ok()) << saved.error().to_string();
+  EXPECT_EQ(saved->rgba, frame0.rgba);
+  // Frame 1 is not a multiple of 2: the saved image stays frame 0's.
+  ASSERT_TRUE(r.render({1, 3.0, glm::dvec3(0.0)}).ok());
+  r.swap();
+  ASSERT_NE(r.wall_renderer().read_front(1).rgba, frame0.rgba);
+  EXPECT_EQ(render::read_png(dir + "/r0c1.png")->rgba, frame0.rgba);
+  ASSERT_TRUE(r.render({2, 6.0, glm::dvec3(0.0)}).ok());
+  r.swap();
+  EXPECT_EQ(render::read_png(dir + "/r0c1.png")->rgba, r.wall_renderer().read_front(1).rgba);
+}
+
+TEST(GlTileRenderer, ABadModelFileIsAnInputErrorNamingIt) {
+  config::Config c = example("one-node-two-tiles.toml");
+  c.scene.model_path = "/nonexistent/model.obj";
+  Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().code, ErrorCode::kInvalidInput);
+  EXPECT_EQ(r.error().where.file, "/nonexistent/model.obj");
+}
+
+}  // namespace
+}  // namespace wallsync::node
