@@ -216,4 +216,25 @@ ShadowOracleImage raycast_shadows(const std::vector<float>& depth, int width, in
   return out;
 }
 
+MaskComparison compare_shadow_mask(const ShadowOracleImage& oracle, std::size_t light,
+                                   const std::vector<std::uint8_t>& in_shadow_top_first,
+                                   const std::vector<std::uint8_t>* also_exclude) {
+  require(light < oracle.lights.size(), "no such light in the oracle image");
+  require(in_shadow_top_first.size() == oracle.surface.size(), "mask size differs from the oracle image");
+  require(also_exclude == nullptr || also_exclude->size() == oracle.surface.size(),
+          "exclusion mask size differs from the oracle image");
+  const LightShadowMask& m = oracle.lights[light];
+  MaskComparison c;
+  for (std::size_t i = 0; i < oracle.surface.size(); ++i) {
+    if (!oracle.surface[i]) continue;
+    if (m.edge[i] || (also_exclude && (*also_exclude)[i])) {
+      ++c.excluded;
+      continue;
+    }
+    ++c.compared;
+    c.agree += (m.in_shadow[i] != 0) == (in_shadow_top_first[i] != 0);
+  }
+  return c;
+}
+
 }  // namespace wallsync::render

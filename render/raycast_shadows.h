@@ -92,4 +92,19 @@ ShadowOracleImage raycast_shadows(const std::vector<float>& depth, int width, in
                                   const RayCastOptions& options = {},
                                   const std::vector<std::uint32_t>* ids = nullptr);
 
+struct MaskComparison {
+  std::size_t compared = 0;  // surface pixels off shadow edges (and not excluded)
+  std::size_t agree = 0;
+  std::size_t excluded = 0;  // surface pixels left out
+  double agreement() const { return compared ? static_cast<double>(agree) / static_cast<double>(compared) : 1.0; }
+};
+
+// Compares light `light`'s oracle mask with another mask (1 = in shadow, top
+// row first: flip GL read-backs first) on surface pixels away from the oracle's
+// shadow edges and, when given, where `also_exclude` is 0 (e.g. Warnock's
+// ambiguous flags). Requires: sizes match, light < oracle.lights.size().
+MaskComparison compare_shadow_mask(const ShadowOracleImage& oracle, std::size_t light,
+                                   const std::vector<std::uint8_t>& in_shadow_top_first,
+                                   const std::vector<std::uint8_t>* also_exclude = nullptr);
+
 }  // namespace wallsync::render

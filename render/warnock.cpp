@@ -165,15 +165,19 @@ int full_depth(int width, int height) {
   return depth;
 }
 
-std::size_t count_mismatches(const IdImage& exact, const IdImage& other) {
-  if (exact.ids.size() != other.ids.size()) {
+std::size_t count_mismatches(const IdImage& exact, const std::vector<std::uint32_t>& ids_top_first) {
+  if (exact.ids.size() != ids_top_first.size()) {
     std::fprintf(stderr, "wallsync: bug: count_mismatches on images of different sizes\n");
     std::abort();
   }
   std::size_t n = 0;
   for (std::size_t i = 0; i < exact.ids.size(); ++i)
-    if (!exact.ambiguous[i] && exact.ids[i] != other.ids[i]) ++n;
+    if (!exact.ambiguous[i] && exact.ids[i] != ids_top_first[i]) ++n;
   return n;
+}
+
+std::size_t count_mismatches(const IdImage& exact, const IdImage& other) {
+  return count_mismatches(exact, other.ids);
 }
 
 }  // namespace wallsync::render

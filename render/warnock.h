@@ -57,5 +57,7 @@ int full_depth(int width, int height);
 // Pixels whose ids differ, counting only where `exact` is not ambiguous.
 // Requires: same size.
 std::size_t count_mismatches(const IdImage& exact, const IdImage& other);
+// Same against raw ids, e.g. a GL read-back already passed through flip_rows.
+std::size_t count_mismatches(const IdImage& exact, const std::vector<std::uint32_t>& ids_top_first);
 
 }  // namespace wallsync::render

@@ -1,5 +1,6 @@
 #include "render/raycast_shadows.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <glm/ext/matrix_clip_space.hpp>
@@ -205,6 +206,29 @@ TEST(RayCastShadowsTest, HugeAndTinySceneScalesGiveTheSameMask) {
     EXPECT_NEAR(static_cast<double>(other.lights[0].shadowed), static_cast<double>(unit.lights[0].shadowed),
                 0.01 * static_cast<double>(unit.lights[0].shadowed)) << scale;
   }
+}
+
+TEST(RayCastShadowsTest, MaskComparisonCountsOnlySurfacePixelsOffEdges) {
+  const ShadowScene s;
+  const int w = 120, h = 80;
+  const glm::dmat4 proj = glm::perspective(0.8, double(w) / h, 0.1, 100.0);
+  const IdImage img = reference_id_image(project_scene(s.meshes, s.instances, proj * s.view, w, h), w, h);
+  const ShadowOracleImage out =
+      raycast_shadows(img.depth, w, h, s.view, proj, {s.light}, ShadowCasters(s.meshes, s.instances));
+  const MaskComparison same = compare_shadow_mask(out, 0, out.lights[0].in_shadow, &img.ambiguous);
+  EXPECT_EQ(same.agree, same.compared);
+  EXPECT_EQ(same.compared + same.excluded,
+            static_cast<std::size_t>(std::count(out.surface.begin(), out.surface.end(), 1)));
+  EXPECT_GE(same.excluded, out.lights[0].edges);
+  // A mask that says "lit" everywhere disagrees exactly on the shadowed pixels off edges.
+  const std::vector<std::uint8_t> lit(out.surface.size(), 0);
+  const MaskComparison none = compare_shadow_mask(out, 0, lit);
+  std::size_t shadowed_off_edges = 0;
+  for (std::size_t i = 0; i < lit.size(); ++i)
+    shadowed_off_edges += out.surface[i] && !out.lights[0].edge[i] && out.lights[0].in_shadow[i];
+  EXPECT_EQ(none.compared - none.agree, shadowed_off_edges);
+  EXPECT_GT(shadowed_off_edges, 100u);
+  EXPECT_LT(none.agreement(), 1.0);
 }
 
 TEST(RayCastShadowsTest, BackgroundIsNeverInShadowAndEveryEdgePixelHasAChangingNeighbour) {

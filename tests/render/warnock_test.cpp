@@ -165,6 +165,23 @@ TEST(WarnockTest, OnePixelWideTileMatchesTheReference) {
   EXPECT_GT(c.warnock.image.ids.size() - count_id(c.warnock.image, 0), 300u);
 }
 
+TEST(WarnockTest, MismatchesAgainstRawIdsSkipAmbiguousPixels) {
+  const Scene s = random_scene(11, 50);
+  const auto polys = project_scene(s.meshes, s.instances, view_projection(), kW, kH);
+  const IdImage exact = warnock_id_image(polys, kW, kH).image;
+  ASSERT_GT(exact.ambiguous_count, 0u);
+  std::vector<std::uint32_t> ids = exact.ids;
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    if (i % 7 != 0) continue;
+    ids[i] += 1000;  // wrong everywhere we touch, ambiguous or not
+    changed += !exact.ambiguous[i];
+  }
+  EXPECT_EQ(count_mismatches(exact, ids), changed);
+  // A GL read-back comes bottom row first: unflipped, almost everything differs.
+  EXPECT_GT(count_mismatches(exact, flip_rows(exact.ids, kW, kH)), 1000u);
+}
+
 TEST(WarnockTest, EmptySceneIsAllBackgroundWithoutFlags) {
   const Compared c = compare(Scene{});
   EXPECT_EQ(count_id(c.warnock.image, 0), static_cast<std::size_t>(kW * kH));
