@@ -8,6 +8,7 @@ set(MASTER_SOURCES
 )
 # The `wallsync` executable: one file per subcommand.
 set(MASTER_CLI_SOURCES
+  cmd_simulate.cpp
   cmd_check.cpp
   main.cpp
 )

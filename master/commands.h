@@ -15,6 +15,7 @@
 namespace wallsync::master {
 
 void add_check_command(CLI::App& app, int& exit_code);
+void add_simulate_command(CLI::App& app, int& exit_code);
 
 // `wallsync check CONFIG`: loads and validates the config, prints the wall
 // layout to `out` and returns 0, or prints the one-line error to `err` and returns 2.
