@@ -18,3 +18,11 @@ set(SYNC_CORE_TESTS
 add_executable(sync_test ${SYNC_CLOCK_TESTS} ${SYNC_WIRE_TESTS} ${SYNC_CORE_TESTS})
 target_link_libraries(sync_test PRIVATE wallsync_sync GTest::gmock GTest::gtest_main)
 gtest_discover_tests(sync_test)
+# Core & simulator: the simulate command's reports are byte-identical for a seed.
+if(TARGET wallsync)
+  add_test(NAME SimulateCommand.SameSeedWritesByteIdenticalReports
+           COMMAND ${CMAKE_COMMAND} -DWALLSYNC=$<TARGET_FILE:wallsync>
+                   -DCONFIG=${PROJECT_SOURCE_DIR}/config/examples/local-2x2.toml
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/simulate_cli
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/sim_cli_determinism.cmake)
+endif()
