@@ -5,15 +5,27 @@ set(NODE_SOURCES
 )
 # Networked frame loop (client, node process, precise waiting, null renderer).
 set(NODE_LOOP_SOURCES
+  client.cpp
+  node_process.cpp
+  null_tile_renderer.cpp
+  precise_wait.cpp
+  system_clock.cpp
 )
 add_library(wallsync_node ${NODE_SOURCES} ${NODE_LOOP_SOURCES})
 target_include_directories(wallsync_node PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(wallsync_node PUBLIC wallsync_config wallsync_render PRIVATE spdlog::spdlog)
+# The frame loop: the sync/ cores, standalone Asio (header-only), libsodium for the join HMAC.
+find_path(ASIO_INCLUDE_DIR asio.hpp REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+target_include_directories(wallsync_node SYSTEM PUBLIC ${ASIO_INCLUDE_DIR})
+target_compile_definitions(wallsync_node PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
+target_link_libraries(wallsync_node PUBLIC wallsync_sync PkgConfig::SODIUM Threads::Threads)
 
 # The `wallsync-node` executable: one file per subcommand (commands.h).
 set(NODE_CLI_SOURCES
   main.cpp
   cmd_render.cpp
+  cmd_run.cpp
   cmd_stitch.cpp
 )
 add_executable(wallsync-node ${NODE_CLI_SOURCES})

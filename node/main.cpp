@@ -3,12 +3,18 @@
 
 #include "node/commands.h"
 
+namespace wallsync::node {
+// `wallsync-node CONFIG --node NAME`, on the top-level app (cmd_run.cpp).
+void add_run_command(CLI::App& app, int& exit_code);
+}  // namespace wallsync::node
+
 int main(int argc, char** argv) {
   CLI::App app{"wallsync-node: render the tiles of one node of a display wall", "wallsync-node"};
-  app.require_subcommand(1);
+  app.require_subcommand(0, 1);  // no subcommand: the run mode
   int exit_code = 0;
   wallsync::node::add_render_command(app, exit_code);
   wallsync::node::add_stitch_command(app, exit_code);
+  wallsync::node::add_run_command(app, exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -5,6 +5,11 @@ set(NODE_GL_TESTS
 )
 # Frame loop, client, precise waiting.
 set(NODE_TESTS
+  client_test.cpp
+  node_process_test.cpp
+  null_tile_renderer_test.cpp
+  precise_wait_test.cpp
+  scripted_master.cpp
 )
 add_executable(node_test ${NODE_GL_TESTS} ${NODE_TESTS})
 target_link_libraries(node_test PRIVATE wallsync_node GTest::gtest_main)

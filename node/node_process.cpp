@@ -1,0 +1,299 @@
+#include "node/node_process.h"
+
+#include <signal.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <cstdlib>
+#include <deque>
+#include <mutex>
+#include <thread>
+#include <utility>
+#include <variant>
+
+#include <asio.hpp>
+
+#include "node/client.h"
+#include "node/null_tile_renderer.h"
+#include "node/precise_wait.h"
+#include "node/system_clock.h"
+#include "sync/node_core.h"
+#include "sync/sim_clock.h"
+
+namespace wallsync::node {
+namespace {
+
+struct RenderJob {
+  sync::RenderRequest request;
+};
+struct PresentJob {
+  sync::PresentRequest request;
+  sync::TimePoint deadline_mono;
+};
+using Job = std::variant<RenderJob, PresentJob>;
+
+// How long the frame thread may take to notice a stop before the process
+// leaves without it (the one-second exit rule when the master is gone).
+constexpr auto kFrameThreadGrace = std::chrono::milliseconds(600);
+constexpr auto kQuitFlushGrace = std::chrono::milliseconds(200);
+
+sync::Duration ms(double v) {
+  return sync::Duration(static_cast<std::int64_t>(v * 1e6));
+}
+
+}  // namespace
+
+struct NodeProcess::Impl {
+  Impl(const config::Config& cfg, config::NodeId id, NodeRunOptions opts)
+      : config(cfg),
+        self(id),
+        options(std::move(opts)),
+        name(cfg.node(id).name),
+        local(base, ms(cfg.node(id).clock_offset_ms), cfg.node(id).clock_drift_ppm, sync::TimePoint{}),
+        core(cfg, id, make_core_options()),
+        wake_timer(io),
+        signals(io) {}
+
+  const config::Config& config;
+  config::NodeId self;
+  NodeRunOptions options;
+  std::string name;
+  SystemClock base;
+  sync::SimulatedPcClock local;  // read-only after construction: shared with the frame thread
+  sync::NodeCore core;
+  asio::io_context io;
+  asio::steady_timer wake_timer;
+  asio::signal_set signals;
+  std::unique_ptr<Client> client;
+  int exit_code = -1;
+  std::int64_t presented = 0;
+
+  // The frame thread and its queue.
+  std::thread frame_thread;
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::deque<Job> jobs;
+  bool stop_jobs = false;
+  std::atomic<bool> cancel{false};
+  std::atomic<bool> frame_thread_done{false};
+
+  sync::NodeOptions make_core_options() {
+    sync::NodeOptions o;
+    o.local_to_true = [this](sync::TimePoint t_local) { return local.to_base(t_local); };
+    return o;
+  }
+
+  void log(const std::string& line) const {
+    if (!options.log) return;
+    std::fprintf(options.log, "wallsync-node: node '%s': %s\n", name.c_str(), line.c_str());
+    std::fflush(options.log);
+  }
+
+  // ---- network thread ----
+
+  void apply(sync::NodeOutput out, int quit_code = 0) {
+    if (exit_code >= 0) return;
+    for (const sync::Message& m : out.send) client->send(m);
+    if (out.render) push(RenderJob{*out.render});
+    if (out.present) push(PresentJob{*out.present, local.to_base(out.present->at_local)});
+    if (out.wake_at) arm_wake(*out.wake_at);
+    if (out.quit) end(quit_code, *out.quit);
+  }
+
+  void arm_wake(sync::TimePoint at_local) {
+    wake_timer.expires_at(SystemClock::to_steady(local.to_base(at_local)));
+    wake_timer.async_wait([this](const asio::error_code& e) {
+      if (!e && exit_code < 0) apply(core.on_wake(local.now()));
+    });
+  }
+
+  void on_join(Result<sync::msg::Welcome> joined) {
+    if (!joined) {
+      const Error& e = joined.error();
+      if (e.code == ErrorCode::kRefused) {
+        end(2, "refused by the master: " + e.message);
+      } else {
+        end(1, e.message);
+      }
+      return;
+    }
+    log("joined cluster '" + config.cluster.name + "' at master " + client->peer() + " (node id " +
+        std::to_string(joined->node_id.value) + ", first frame " +
+        std::to_string(joined->join_frame.value) + ")");
+    apply(core.on_message(*joined, local.now()));
+  }
+
+  void on_message(const sync::Message& m) {
+    const int code = std::holds_alternative<sync::msg::Refuse>(m) ? 2 : 0;
+    apply(core.on_message(m, local.now()), code);
+  }
+
+  void on_rendered(sync::FrameNumber frame, sync::TimePoint done_local, double ms_gpu) {
+    if (exit_code >= 0) return;
+    apply(core.on_rendered(frame, done_local, ms_gpu));
+  }
+
+  void on_presented(sync::FrameNumber frame, sync::TimePoint woke_local) {
+    if (exit_code >= 0) return;
+    if (++presented == 1) log("presenting from frame " + std::to_string(frame.value));
+    apply(core.on_presented(frame, woke_local));
+  }
+
+  // Ends the run once: one line, then the loop stops (after a short flush).
+  void end(int code, const std::string& line) {
+    if (exit_code >= 0) return;
+    exit_code = code;
+    cancel = true;
+    log(line);
+    asio::error_code ignored;
+    wake_timer.cancel();
+    signals.cancel(ignored);
+    client->close_after_flush(kQuitFlushGrace, [this] { io.stop(); });
+  }
+
+  void on_signal(int signo) {
+    if (exit_code >= 0) return;
+    const std::string what = signo == SIGINT ? "SIGINT" : "SIGTERM";
+    if (client->joined()) client->send(sync::msg::Quit{"node '" + name + "' stopped by " + what});
+    end(0, "stopped by " + what + " after " + std::to_string(presented) + " frames");
+  }
+
+  // ---- frame thread ----
+
+  void push(Job job) {
+    {
+      std::lock_guard lock(mutex);
+      jobs.push_back(std::move(job));
+    }
+    cv.notify_one();
+  }
+
+  void frame_main() {
+    Result<std::unique_ptr<TileRenderer>> made =
+        options.make_renderer ? options.make_renderer(&cancel)
+                              : Result<std::unique_ptr<TileRenderer>>(
+                                    std::make_unique<NullTileRenderer>(config, self, &cancel));
+    if (!made) {
+      asio::post(io, [this, e = made.error()] { end(1, "cannot start the renderer: " + e.message); });
+    } else {
+      std::unique_ptr<TileRenderer> renderer = std::move(made).value();
+      run_jobs(*renderer);
+    }
+    frame_thread_done = true;
+  }
+
+  void run_jobs(TileRenderer& renderer) {
+    for (;;) {
+      Job job;
+      {
+        std::unique_lock lock(mutex);
+        cv.wait(lock, [this] { return stop_jobs || !jobs.empty(); });
+        if (stop_jobs) return;
+        job = std::move(jobs.front());
+        jobs.pop_front();
+      }
+      if (const auto* r = std::get_if<RenderJob>(&job)) {
+        render(renderer, r->request);
+      } else {
+        present(renderer, std::get<PresentJob>(job));
+      }
+    }
+  }
+
+  void render(TileRenderer& renderer, const sync::RenderRequest& req) {
+    FrameInput in;
+    in.frame = req.frame.value;
+    in.scene_time_s = static_cast<double>(req.scene_time_ns) * 1e-9;
+    in.head_offset_m = glm::dvec3(req.head_offset_m[0], req.head_offset_m[1], req.head_offset_m[2]);
+    Result<RenderTiming> timing = renderer.render(in);
+    const sync::TimePoint done_local = local.now();
+    if (!timing) {
+      asio::post(io, [this, frame = req.frame, e = timing.error()] {
+        end(1, "rendering frame " + std::to_string(frame.value) + " failed: " + e.message);
+      });
+      return;
+    }
+    asio::post(io, [this, frame = req.frame, done_local, gpu = timing->ms_gpu] {
+      on_rendered(frame, done_local, gpu);
+    });
+  }
+
+  void present(TileRenderer& renderer, const PresentJob& job) {
+    PreciseWaitOptions wait;
+    wait.cancel = &cancel;
+    const WaitResult woke = wait_until(job.deadline_mono, wait);
+    if (woke.cancelled) return;
+    renderer.swap();
+    const sync::TimePoint woke_local = local.to_local(woke.woke);
+    asio::post(io, [this, frame = job.request.frame, woke_local] { on_presented(frame, woke_local); });
+  }
+
+  void stop_frame_thread() {
+    cancel = true;
+    {
+      std::lock_guard lock(mutex);
+      stop_jobs = true;
+    }
+    cv.notify_one();
+    const auto until = std::chrono::steady_clock::now() + kFrameThreadGrace;
+    while (!frame_thread_done && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    if (!frame_thread_done) {
+      // A renderer stuck inside a driver call must not keep a node alive
+      // after its master is gone: leave without it.
+      log("the renderer did not stop in time; exiting without it");
+      std::fflush(nullptr);
+      std::_Exit(exit_code < 0 ? 1 : exit_code);
+    }
+    frame_thread.join();
+  }
+
+  int run() {
+    ::signal(SIGPIPE, SIG_IGN);
+    ClientOptions co;
+    co.host = options.host.empty() ? config.cluster.master_host : options.host;
+    co.port = options.port != 0 ? options.port : config.cluster.master_port;
+    co.token = config.cluster.token;
+    co.hello = core.hello();
+    co.connect_deadline = options.connect_deadline;
+    co.handshake_timeout =
+        std::chrono::milliseconds(config.cluster.handshake_timeout_ms) + std::chrono::seconds(1);
+    const sync::Duration by_interval = std::chrono::milliseconds(8 * config.sync.clock_sync_interval_ms);
+    co.silence_timeout = options.silence_timeout.value_or(
+        std::max<sync::Duration>(std::chrono::seconds(2), by_interval));
+    co.log = [this](const std::string& line) { log(line); };
+    client = std::make_unique<Client>(io, co);
+
+    frame_thread = std::thread([this] { frame_main(); });
+    if (options.handle_signals) {
+      signals.add(SIGINT);
+      signals.add(SIGTERM);
+      signals.async_wait([this](const asio::error_code& e, int signo) {
+        if (!e) on_signal(signo);
+      });
+    }
+    client->start([this](Result<sync::msg::Welcome> w) { on_join(std::move(w)); },
+                  [this](const sync::Message& m) { on_message(m); },
+                  [this](const Error& e) {
+                    end(1, "master " + client->peer() + " gone (" + e.message + "); exiting");
+                  });
+    io.run();
+    stop_frame_thread();
+    if (exit_code < 0) exit_code = 1;  // the loop ran dry without an outcome: a bug, not success
+    if (presented > 0 && exit_code != 2) log(std::to_string(presented) + " frames presented");
+    return exit_code;
+  }
+};
+
+NodeProcess::NodeProcess(const config::Config& config, config::NodeId self, NodeRunOptions options)
+    : impl_(std::make_unique<Impl>(config, self, std::move(options))) {}
+
+NodeProcess::~NodeProcess() {
+  if (impl_->frame_thread.joinable()) impl_->stop_frame_thread();
+}
+
+int NodeProcess::run() { return impl_->run(); }
+std::int64_t NodeProcess::frames_presented() const { return impl_->presented; }
+
+}  // namespace wallsync::node

@@ -1,0 +1,59 @@
+#include "node/precise_wait.h"
+
+#include <sys/prctl.h>
+#include <time.h>
+
+#include <cerrno>
+#include <cstdint>
+
+#include "node/system_clock.h"
+
+namespace wallsync::node {
+namespace {
+
+timespec to_timespec(sync::TimePoint t) {
+  const std::int64_t ns = sync::to_ns(t);
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(ns / 1'000'000'000);
+  ts.tv_nsec = static_cast<long>(ns % 1'000'000'000);
+  return ts;
+}
+
+// Sleeps until t (absolute); EINTR just sleeps again.
+void sleep_until(sync::TimePoint t) {
+  const timespec ts = to_timespec(t);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+}
+
+bool cancelled(const PreciseWaitOptions& o) {
+  return o.cancel != nullptr && o.cancel->load(std::memory_order_relaxed);
+}
+
+}  // namespace
+
+bool set_minimal_timer_slack() { return prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL) == 0; }
+
+WaitResult wait_until(sync::TimePoint deadline_mono, const PreciseWaitOptions& options) {
+  thread_local const bool slack_set = set_minimal_timer_slack();
+  (void)slack_set;
+  const sync::TimePoint sleep_end = deadline_mono - options.spin;
+  WaitResult r;
+  for (sync::TimePoint now = SystemClock::read(); now < sleep_end; now = SystemClock::read()) {
+    if (cancelled(options)) {
+      r.woke = now;
+      r.error = now - deadline_mono;
+      r.cancelled = true;
+      return r;
+    }
+    const sync::TimePoint slice_end = now + options.slice;
+    sleep_until(slice_end < sleep_end ? slice_end : sleep_end);
+  }
+  sync::TimePoint now = SystemClock::read();
+  while (now < deadline_mono) now = SystemClock::read();  // the spin, or a last early wake
+  r.woke = now;
+  r.error = now - deadline_mono;
+  return r;
+}
+
+}  // namespace wallsync::node

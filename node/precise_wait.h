@@ -1,0 +1,42 @@
+// Precise waiting until an absolute CLOCK_MONOTONIC deadline (a retrace).
+//
+// wait_until() sleeps with clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME)
+// after lowering the calling thread's timer slack to 1 ns
+// (prctl(PR_SET_TIMERSLACK, 1); the default 50 µs slack would be added to
+// every wake-up). An absolute deadline does not accumulate the error of a
+// relative sleep that was itself late to start. Optionally the last `spin`
+// before the deadline is busy-waited, trading CPU for a smaller wake-up error.
+// It never returns before the deadline, unless cancelled: long waits sleep in
+// slices so that a cancel flag set by another thread ends them promptly (the
+// node must exit within a second of the master's death). The returned wake-up
+// error (woke − deadline, >= 0) is what the node records as wake_error_us.
+// Thread safety: reentrant; the timer slack is set per calling thread.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+
+#include "sync/time.h"
+
+namespace wallsync::node {
+
+struct PreciseWaitOptions {
+  sync::Duration spin = sync::Duration::zero();   // busy-wait this long at the end
+  const std::atomic<bool>* cancel = nullptr;      // checked between slices
+  sync::Duration slice = std::chrono::milliseconds(20);  // longest single sleep
+};
+
+struct WaitResult {
+  sync::TimePoint woke{};       // CLOCK_MONOTONIC when the wait ended
+  sync::Duration error{};       // woke − deadline; >= 0 unless cancelled
+  bool cancelled = false;
+};
+
+// Sets PR_SET_TIMERSLACK to 1 ns for the calling thread. Returns false when
+// the kernel refused (the wait still works, with coarser wake-ups).
+bool set_minimal_timer_slack();
+
+// Requires: options.slice > 0 and options.spin >= 0.
+WaitResult wait_until(sync::TimePoint deadline_mono, const PreciseWaitOptions& options = {});
+
+}  // namespace wallsync::node
