@@ -1,8 +1,9 @@
 // Renderer benchmarks on the built-in courtyard scene (llvmpipe or a GPU).
 //
 // BM_Tile/W/H: one tile of W×H pixels; counters are per-pass GPU ms (timer
-// queries), total GPU ms and total ms per tile (CPU time of render(), which
-// ends waiting for the GPU).
+// queries, passes serialised so that each pass's time is its own even on
+// llvmpipe's deferred rasteriser), total GPU ms and total ms per tile (wall
+// time of render(), which ends waiting for the GPU).
 // BM_WallTilesVsFull: a 2×2 wall of 960×540 tiles against one 1920×1080
 // render of the same wall from one frustum; `overhead` is the sum of the
 // four tile render times over the full render's time (per-tile frustum
@@ -33,9 +34,11 @@ config::Config grid_wall(int rows, int columns, std::uint32_t width_px, std::uin
   return c;
 }
 
-std::unique_ptr<WallRenderer> make(const config::Config& c) {
+std::unique_ptr<WallRenderer> make(const config::Config& c, bool serialize_passes = false) {
   Result<Scene> scene = make_builtin_scene("courtyard");
-  Result<std::unique_ptr<WallRenderer>> r = WallRenderer::create(c, std::move(scene).value(), {});
+  WallRendererOptions options;
+  options.serialize_passes = serialize_passes;
+  Result<std::unique_ptr<WallRenderer>> r = WallRenderer::create(c, std::move(scene).value(), {}, options);
   if (!r) {
     std::fprintf(stderr, "%s\n", r.error().to_string().c_str());
     std::exit(1);
@@ -44,7 +47,8 @@ std::unique_ptr<WallRenderer> make(const config::Config& c) {
 }
 
 void BM_Tile(benchmark::State& state) {
-  auto r = make(grid_wall(1, 1, static_cast<std::uint32_t>(state.range(0)), static_cast<std::uint32_t>(state.range(1))));
+  auto r = make(grid_wall(1, 1, static_cast<std::uint32_t>(state.range(0)), static_cast<std::uint32_t>(state.range(1))),
+                /*serialize_passes=*/true);
   std::map<std::string, double> pass_ms;
   double total_ms = 0.0, gpu_ms = 0.0;
   double t = 0.0;

@@ -1,6 +1,7 @@
 #include "render/wall_renderer.h"
 
 #include <chrono>
+#include <cstdio>
 #include <utility>
 
 #include "render/egl_context.h"
@@ -50,6 +51,7 @@ Result<std::unique_ptr<WallRenderer>> WallRenderer::create(const config::Config&
   if (!gpu) return gpu.error();
   r->gpu_ = std::move(gpu).value();
   r->graph_ = make_default_pass_graph();
+  r->timer_.set_serialize(options.serialize_passes);
   for (const config::TileId id : tiles) {
     r->tiles_.push_back({id, config.tile(id).name, SwapChain({w, h, options.with_ids}, r->stereo_)});
   }
@@ -92,9 +94,11 @@ Result<FrameTiming> WallRenderer::render(double scene_time_s, const glm::dvec3& 
   }
   timing.passes = timer_.collect();  // waits for the GPU: the frame is complete
   for (const GpuTime& p : timing.passes) timing.ms_gpu += p.ms_gpu;
-  const GLenum err = glGetError();
-  if (err != GL_NO_ERROR)
-    return make_error(ErrorCode::kUnavailable, "OpenGL error 0x" + std::to_string(err) + " while rendering");
+  if (const GLenum err = glGetError(); err != GL_NO_ERROR) {
+    char code[16];
+    std::snprintf(code, sizeof code, "0x%04x", err);
+    return make_error(ErrorCode::kUnavailable, std::string("OpenGL error ") + code + " while rendering");
+  }
   timing.ms_render = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return timing;
 }

@@ -41,6 +41,7 @@ struct WallRendererOptions {
   config::ContextKind context = config::ContextKind::kHeadless;
   bool with_ids = false;          // add the primitive-ID attachment to every buffer
   bool capture_windows = false;   // window mode: keep a read-back of each presented window
+  bool serialize_passes = false;  // glFinish around each pass: exact per-pass GPU times (gpu_timer.h)
 };
 
 // What one view (tile × eye) did in a frame: the node's per-pass records.
