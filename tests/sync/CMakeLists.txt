@@ -11,6 +11,7 @@ set(SYNC_WIRE_TESTS
   protocol_test.cpp
 )
 set(SYNC_CORE_TESTS
+  master_core_test.cpp
   sim_faults_test.cpp
   sim_simulator_test.cpp
   swap_barrier_test.cpp

@@ -1,0 +1,198 @@
+#include "sync/master_core.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "sim_test_util.h"
+
+namespace wallsync::sync {
+namespace {
+
+using config::NodeId;
+using sim::testing::make_config;
+
+constexpr NodeId kA{0}, kB{1};
+
+TimePoint at_us(std::int64_t us) { return from_ns(us * 1000); }
+
+template <typename T>
+std::vector<std::pair<NodeId, T>> sent(const MasterOutput& out) {
+  std::vector<std::pair<NodeId, T>> v;
+  for (const auto& o : out.send)
+    if (const auto* m = std::get_if<T>(&o.message)) v.push_back({o.to, *m});
+  return v;
+}
+
+msg::GenlockReport locked_report() {
+  msg::GenlockReport r;
+  r.state = static_cast<std::uint8_t>(GenlockState::kLocked);
+  r.clock_offset_estimate_ns = 0;
+  return r;
+}
+
+// Two nodes joined and admitted: frame 0 has been started.
+MasterCore started_pair(const config::Config& c, MasterOptions o = {}) {
+  MasterCore m(c, std::move(o));
+  m.on_joined(kA, at_us(0));
+  m.on_joined(kB, at_us(0));
+  m.on_message(kA, locked_report(), at_us(100));
+  const auto out = m.on_message(kB, locked_report(), at_us(200));
+  EXPECT_EQ(sent<msg::FrameStart>(out).size(), 2u);
+  return m;
+}
+
+TEST(MasterCoreTest, CheckHelloRefusesEachWrongJoinWithItsReason) {
+  const auto c = make_config(2, 60.0, 1.0);
+  MasterCore m(c, {});
+  msg::Hello good{kProtocolVersion, "test", "n0", {"r0c0"}};
+  ASSERT_TRUE(m.check_hello(good).ok());
+  EXPECT_EQ(m.check_hello(good).value(), kA);
+
+  auto bad = good;
+  bad.protocol_version = 99;
+  EXPECT_NE(m.check_hello(bad).error().message.find("protocol version 99"), std::string::npos);
+  bad = good;
+  bad.node_name = "n7";
+  EXPECT_NE(m.check_hello(bad).error().message.find("unknown node 'n7'"), std::string::npos);
+  bad = good;
+  bad.cluster = "other";
+  EXPECT_NE(m.check_hello(bad).error().message.find("cluster 'other'"), std::string::npos);
+  bad = good;
+  bad.tiles = {"r0c1"};
+  EXPECT_NE(m.check_hello(bad).error().message.find("must drive tiles [r0c0]"), std::string::npos);
+  m.on_joined(kA, at_us(0));
+  EXPECT_EQ(m.check_hello(good).error().code, ErrorCode::kRefused);
+  EXPECT_NE(m.check_hello(good).error().message.find("already connected"), std::string::npos);
+}
+
+TEST(MasterCoreTest, WelcomeCarriesTheHouseSyncAndFramesStartWhenAllAreLocked) {
+  const auto c = make_config(2, 60.0, 1.0);
+  MasterCore m(c, {});
+  const auto w = sent<msg::Welcome>(m.on_joined(kA, at_us(0)));
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_EQ(w[0].second.house_period_fs, 16'666'666'666'667);
+  EXPECT_EQ(w[0].second.house_epoch_ns, 0);
+  m.on_joined(kB, at_us(0));
+  msg::GenlockReport locking = locked_report();
+  locking.state = static_cast<std::uint8_t>(GenlockState::kLocking);
+  EXPECT_TRUE(sent<msg::FrameStart>(m.on_message(kA, locking, at_us(10))).empty());
+  EXPECT_TRUE(sent<msg::FrameStart>(m.on_message(kA, locked_report(), at_us(20))).empty());
+  EXPECT_FALSE(m.started());
+  const auto out = m.on_message(kB, locked_report(), at_us(30));
+  const auto fs = sent<msg::FrameStart>(out);
+  ASSERT_EQ(fs.size(), 2u);
+  EXPECT_EQ(fs[0].second.frame, FrameNumber{0});
+  EXPECT_TRUE(m.started());
+  EXPECT_EQ(m.node_state(kA), MasterNodeState::kActive);
+}
+
+TEST(MasterCoreTest, SwapTargetsTheFirstHouseRetraceAfterLatencyAndMarginThenStartsTheNextFrame) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swap_margin_us = 2000;
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(15'000));
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(15'500));
+  const auto swaps = sent<msg::Swap>(out);
+  ASSERT_EQ(swaps.size(), 2u);
+  // 15.5 ms + 1 ms default latency + 2 ms margin = 18.5 ms -> retrace 2 (33.33 ms).
+  EXPECT_EQ(swaps[0].second.target_retrace, 2);
+  EXPECT_EQ(swaps[0].second.release_ns, 15'500'000);
+  // FrameStart f+1 right after Swap f.
+  ASSERT_EQ(out.send.size(), 4u);
+  EXPECT_TRUE(std::holds_alternative<msg::Swap>(out.send[1].message));
+  EXPECT_EQ(std::get<msg::FrameStart>(out.send[2].message).frame, FrameNumber{1});
+}
+
+TEST(MasterCoreTest, LatencyEstimateComesFromTimeRequestsThroughTheNodesOffset) {
+  const auto c = make_config(1, 60.0, 1.0);
+  MasterCore m(c, {});
+  m.on_joined(kA, at_us(0));
+  EXPECT_EQ(m.latency_estimate(kA), MasterCore::kDefaultLatency);
+  auto report = locked_report();
+  report.clock_offset_estimate_ns = 5'000'000;  // master = local + 5 ms
+  m.on_message(kA, report, at_us(10));
+  const auto out = m.on_message(kA, msg::TimeRequest{1'000'000}, at_us(6'300));  // 300 us on the way
+  const auto resp = sent<msg::TimeResponse>(out);
+  ASSERT_EQ(resp.size(), 1u);
+  EXPECT_EQ(resp[0].second.t1_ns, 1'000'000);
+  EXPECT_EQ(resp[0].second.t2_ns, 6'300'000);
+  EXPECT_EQ(m.latency_estimate(kA), std::chrono::microseconds(300));
+}
+
+TEST(MasterCoreTest, RecordsOfAFrameArriveInTheNextReadyAndMakeItsClusterRecord) {
+  const auto c = make_config(2, 60.0, 1.0);
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1200));
+  NodeFrameRecord ra;
+  ra.frame = FrameNumber{0};
+  ra.retrace = 1;
+  ra.t_present_true_ns = 16'666'666;
+  ra.t_swap_received_true_ns = 1'300'000;
+  NodeFrameRecord rb = ra;
+  rb.t_present_true_ns = 16'676'666;  // 10 us later
+  rb.t_swap_received_true_ns = 1'350'000;
+  auto out = m.on_message(kA, msg::Ready{FrameNumber{1}, {ra}}, at_us(18'000));
+  EXPECT_EQ(out.frames.size(), 1u);
+  EXPECT_TRUE(out.cluster.empty());  // kB's record is still on its way
+  out = m.on_message(kB, msg::Ready{FrameNumber{1}, {rb}}, at_us(18'100));
+  ASSERT_EQ(out.cluster.size(), 1u);
+  const auto& cr = out.cluster[0];
+  EXPECT_EQ(cr.frame, FrameNumber{0});
+  EXPECT_NEAR(cr.swap_skew_us, 10.0, 1e-9);
+  EXPECT_FALSE(cr.split);
+  ASSERT_TRUE(cr.barrier_latency_us.has_value());
+  EXPECT_NEAR(*cr.barrier_latency_us, 150.0, 1e-9);  // last Ready 1.2 ms -> last Swap 1.35 ms
+  EXPECT_EQ(out.frames[0].node, kB);  // a node speaks only for itself
+}
+
+TEST(MasterCoreTest, BarrierTimeoutDropsTheLateNodeAndWakesAtTheDeadline) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.barrier_timeout_ms = 100;
+  auto m = started_pair(c);  // frame 0 opened at 200 us
+  const auto out = m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  ASSERT_TRUE(out.wake_at.has_value());
+  EXPECT_EQ(*out.wake_at, at_us(100'200));
+  EXPECT_TRUE(m.on_tick(at_us(100'199)).send.empty());
+  const auto late = m.on_tick(at_us(100'200));
+  const auto swaps = sent<msg::Swap>(late);
+  ASSERT_EQ(swaps.size(), 1u);
+  EXPECT_EQ(swaps[0].first, kA);
+  EXPECT_EQ(m.node_state(kB), MasterNodeState::kDropped);
+  EXPECT_TRUE(std::any_of(late.events.begin(), late.events.end(),
+                          [](const Event& e) { return e.kind == "dropped" && e.node == kB; }));
+  // Its late Ready still gets that frame's Swap, and it is back at the next boundary.
+  const auto back = m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(150'000));
+  ASSERT_EQ(sent<msg::Swap>(back).size(), 1u);
+  EXPECT_EQ(m.node_state(kB), MasterNodeState::kAdmitted);
+}
+
+TEST(MasterCoreTest, DisconnectLeavesTheBarrierAtOnce) {
+  const auto c = make_config(2, 60.0, 1.0);
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  const auto out = m.on_disconnected(kB, at_us(2000));
+  EXPECT_EQ(sent<msg::Swap>(out).size(), 1u);
+  EXPECT_EQ(m.node_state(kB), MasterNodeState::kAbsent);
+  EXPECT_EQ(out.status.size(), 1u);
+}
+
+TEST(MasterCoreTest, AfterTheFrameLimitTheDrainFrameIsAnsweredWithQuit) {
+  const auto c = make_config(2, 60.0, 1.0);
+  MasterOptions o;
+  o.frame_limit = 1;
+  auto m = started_pair(c, o);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100));
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {}}, at_us(20'000));
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {}}, at_us(20'100));
+  EXPECT_TRUE(out.finished);
+  EXPECT_TRUE(sent<msg::Swap>(out).empty());
+  EXPECT_EQ(sent<msg::Quit>(out).size(), 2u);
+  EXPECT_EQ(out.disconnect.size(), 2u);
+  EXPECT_EQ(m.frames_released(), 1);
+}
+
+}  // namespace
+}  // namespace wallsync::sync
