@@ -2,6 +2,7 @@
 set(MASTER_SOURCES
   handshake.cpp
   launcher.cpp
+  master_process.cpp
   progress.cpp
   report_writer.cpp
   server.cpp
@@ -10,7 +11,10 @@ set(MASTER_SOURCES
 set(MASTER_CLI_SOURCES
   cmd_simulate.cpp
   cmd_check.cpp
+  cmd_launch.cpp
+  cmd_master.cpp
   main.cpp
+  run_command.cpp
 )
 if(MASTER_SOURCES)
   add_library(wallsync_master ${MASTER_SOURCES})

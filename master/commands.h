@@ -15,6 +15,8 @@
 namespace wallsync::master {
 
 void add_check_command(CLI::App& app, int& exit_code);
+void add_master_command(CLI::App& app, int& exit_code);
+void add_launch_command(CLI::App& app, int& exit_code);
 void add_simulate_command(CLI::App& app, int& exit_code);
 
 // `wallsync check CONFIG`: loads and validates the config, prints the wall

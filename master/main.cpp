@@ -37,6 +37,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   int exit_code = 0;
   wallsync::master::add_check_command(app, exit_code);
+  wallsync::master::add_master_command(app, exit_code);
+  wallsync::master::add_launch_command(app, exit_code);
   wallsync::master::add_simulate_command(app, exit_code);
   if (reject_unknown_command(app, argc, argv)) return 2;
   try {
