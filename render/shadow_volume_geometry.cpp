@@ -45,6 +45,22 @@ std::vector<std::uint8_t> lit_faces(const MeshTopology& topology, const std::vec
   return lit;
 }
 
+// Whether p lies inside the closed mesh: its winding number (the sum of the
+// faces' solid angles over 4 pi, Van Oosterom and Strackee) is about +-1.
+bool encloses(const MeshTopology& topology, const std::vector<glm::dvec3>& world, const glm::dvec3& p) {
+  double total = 0.0;
+  for (std::size_t t = 0; t < topology.triangles.size(); ++t) {
+    if (topology.collapsed[t]) continue;
+    const auto& c = topology.triangles[t];
+    const glm::dvec3 a = world[c[0]] - p, b = world[c[1]] - p, d = world[c[2]] - p;
+    const double la = glm::length(a), lb = glm::length(b), ld = glm::length(d);
+    const double num = glm::dot(a, glm::cross(b, d));
+    const double den = la * lb * ld + glm::dot(a, b) * ld + glm::dot(a, d) * lb + glm::dot(b, d) * la;
+    total += 2.0 * std::atan2(num, den);
+  }
+  return std::abs(total) > 2.0 * 3.14159265358979323846;  // |winding| > 1/2
+}
+
 // Unprojects NDC through inverse(projection * view).
 glm::dvec3 unproject(const glm::dmat4& inverse_vp, const glm::dvec3& ndc) {
   const glm::dvec4 h = inverse_vp * glm::dvec4(ndc, 1.0);
@@ -87,10 +103,15 @@ ShadowVolume build_shadow_volume(const MeshTopology& topology, const glm::dmat4&
   auto emit = [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
     v.indices.insert(v.indices.end(), {a, mirrored ? c : b, mirrored ? b : c});
   };
+  // A point light inside the solid shadows everything the rays leave it by: the
+  // near cap is then the unlit faces turned inwards (the same sides and dark
+  // cap close it). Outside, the lit faces themselves, facing the light.
+  v.light_inside = light.kind == ShadowLight::Kind::kPoint && encloses(topology, world, light.position);
   for (std::size_t t = 0; t < topology.triangles.size(); ++t) {
-    if (topology.collapsed[t] || !v.lit[t]) continue;
+    if (topology.collapsed[t] || (v.lit[t] != 0) == v.light_inside) continue;
     const auto& c = topology.triangles[t];
-    emit(c[0], c[1], c[2]);  // light cap: the lit faces themselves, facing the light
+    if (v.light_inside) emit(c[0], c[2], c[1]);
+    else emit(c[0], c[1], c[2]);
     ++v.light_cap_triangles;
   }
   for (std::size_t t = 0; t < topology.triangles.size(); ++t) {

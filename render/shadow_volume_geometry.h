@@ -19,8 +19,10 @@
 // a pixel is in shadow where the count is non-zero. Triangles are ordered light
 // cap, dark cap, sides (ranges in ShadowVolume), so z-pass may draw sides only.
 // A volume's model matrix may mirror (negative determinant): windings are fixed up.
-// Requires: the light is outside the caster and not on its surface (a light
-// inside a closed solid lights nothing outside it; use the ray-cast oracle).
+// A point light inside the closed caster (winding number test) gets the
+// mirror construction: near cap = the unlit faces reversed, so everything the
+// light's rays reach only through the surface is in shadow (light_inside).
+// Requires: the light is not on the caster's surface.
 // Thread safety: pure functions on values.
 #pragma once
 
@@ -66,12 +68,13 @@ struct ShadowVolume {
   VolumeSpace space = VolumeSpace::kWorld;
   std::vector<std::uint32_t> indices;  // three per triangle
   // Triangle ranges in `indices` (in triangles): [0, light_cap), then dark cap, then sides.
-  std::size_t light_cap_triangles = 0;
+  std::size_t light_cap_triangles = 0;  // the near cap (see light_inside)
   std::size_t dark_cap_triangles = 0;
   std::size_t side_triangles = 0;
   // Silhouette edges as welded vertex pairs (a, b), in the order the lit face runs them.
   std::vector<std::array<std::uint32_t, 2>> silhouette;
   std::vector<std::uint8_t> lit;  // per mesh triangle; collapsed triangles are 0
+  bool light_inside = false;      // near cap made of the unlit faces, reversed
 };
 
 // Per mesh triangle, whether it faces the light (same rule as above).

@@ -225,6 +225,40 @@ TEST(ShadowVolumeTest, HugeAndTinyScalesKeepVolumeAndRayCastInAgreement) {
   }
 }
 
+TEST(ShadowVolumeTest, PointLightInsideAClosedCasterShadowsWhatItsRaysReachThroughTheSurface) {
+  struct Inside {
+    const char* name;
+    Mesh mesh;
+    glm::dvec3 light;
+  };
+  // In a cube everything outside is dark; in a torus tube also the far side of the tube.
+  for (const Inside& c : {Inside{"cube", indexed_cube(), {0.2, 0.1, -0.3}},
+                          Inside{"torus", testing::torus(2.0f, 0.5f, 24, 12), {2.0, 0.1, 0.05}}}) {
+    const MeshTopology topo = topology_of(c.mesh);
+    const ShadowLight light = ShadowLight::point(c.light);
+    const ShadowVolume v = build_shadow_volume(topo, glm::dmat4(1.0), light);
+    EXPECT_TRUE(v.light_inside) << c.name;
+    EXPECT_TRUE(manifold_in_homogeneous_space(v.indices)) << c.name;
+    const auto finite = testing::truncate_volume(v.vertices, 1e3);
+    EXPECT_GT(testing::signed_volume(finite, v.indices), 0.0) << c.name;
+    const ShadowCasters casters({c.mesh}, {MeshInstance{}});
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> coord(-4.0, 4.0);
+    int lit = 0, disagree = 0;
+    for (int i = 0; i < 800; ++i) {
+      const glm::dvec3 p(coord(rng), coord(rng) * 0.3, coord(rng));
+      const bool in_volume = std::abs(testing::winding_number(finite, v.indices, p)) > 0.5;
+      const bool shadowed = casters.occluded(p, light, 0.0);
+      lit += !shadowed;
+      disagree += in_volume != shadowed;
+    }
+    EXPECT_EQ(disagree, 0) << c.name;
+    EXPECT_GT(lit, 5) << c.name;  // some samples fell inside, next to the light
+  }
+  // The same light outside is the ordinary case.
+  EXPECT_FALSE(build_shadow_volume(topology_of(indexed_cube()), glm::dmat4(1.0), ShadowLight::point({0.2, 3.0, -0.3})).light_inside);
+}
+
 TEST(ShadowVolumeTest, ZeroAreaTriangleInTheCasterKeepsTheVolumeClosedAndExact) {
   Mesh cube = indexed_cube();
   cube.indices.erase(cube.indices.begin() + 18, cube.indices.begin() + 24);
