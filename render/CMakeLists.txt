@@ -17,6 +17,11 @@ set(RENDER_GL_SOURCES
   shading_pass.cpp
   pass_graph.cpp
   wall_renderer.cpp
+  lit_pass.cpp
+  shadow_volume_pass.cpp
+  shadow_map_pass.cpp
+  mirror_pass.cpp
+  stencil_pipeline.cpp
 )
 # Mesh topology, shadow-volume geometry, CPU oracles (Warnock, ray-cast shadows).
 set(RENDER_CPU_SOURCES
