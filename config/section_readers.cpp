@@ -84,7 +84,7 @@ void read_display(TableReader& root, DisplayConfig& display) {
   if (!table) return;
   TableReader t(*table, "display", root.diag(),
                 {"refresh_hz", "resolution", "stereo", "eye_separation_m"});
-  t.read_double("refresh_hz", display.refresh_hz, Range{0.0, 1000.0, true, false, "Hz"},
+  t.read_double("refresh_hz", display.refresh_hz, Range{0.1, 1000.0, false, false, "Hz"},
                 Need::kRequired);
   std::int64_t w = 0, h = 0;
   if (t.read_int_pair("resolution", w, h, 1, 16384, "px", Need::kRequired)) {

@@ -232,7 +232,7 @@ TEST(ConfigLoaderTest, LoadConfigReportsLocationsWithThePath) {
   EXPECT_EQ(cfg.error().to_string(),
             path +
                 ":5:14: error: display.refresh_hz = 0 is out of range, expected a number in "
-                "(0, 1000] Hz");
+                "[0.1, 1000] Hz");
   std::remove(path.c_str());
 }
 
@@ -241,7 +241,7 @@ TEST(ConfigLoaderTest, LoadConfigReportsLocationsWithThePath) {
 TEST(ConfigLoaderTest, MissingKeyIsReportedAtItsTable) {
   EXPECT_EQ(error_of(replace_line(kBase, 5, "")),
             "t.toml:4:1: error: missing required key 'display.refresh_hz', expected a number in "
-            "(0, 1000] Hz");
+            "[0.1, 1000] Hz");
   EXPECT_EQ(error_of(replace_line(kBase, 2, "")),
             "t.toml:1:1: error: missing required key 'cluster.name', expected a non-empty string");
   EXPECT_EQ(error_of(replace_line(kBase, 14, "")),
@@ -265,7 +265,7 @@ TEST(ConfigLoaderTest, GridWallNeedsRowsAndColumns) {
 TEST(ConfigLoaderTest, WrongTypeNamesBothTypes) {
   EXPECT_EQ(error_of(replace_line(kBase, 5, "refresh_hz = \"60\"")),
             "t.toml:5:14: error: display.refresh_hz has type string, expected a number in "
-            "(0, 1000] Hz");
+            "[0.1, 1000] Hz");
   EXPECT_EQ(error_of(replace_line(kBase, 9, "rows = 1.0")),
             "t.toml:9:8: error: wall.rows has type float, expected an integer in [1, 256]");
   EXPECT_EQ(error_of(replace_line(kBase, 14, "tiles = \"r0c0\"")),
@@ -296,7 +296,7 @@ TEST(ConfigLoaderTest, RefreshRateMustBePositiveAndSane) {
   for (const auto& [written, shown] : cases) {
     EXPECT_EQ(error_of(replace_line(kBase, 5, std::string("refresh_hz = ") + written)),
               std::string("t.toml:5:14: error: display.refresh_hz = ") + shown +
-                  " is out of range, expected a number in (0, 1000] Hz")
+                  " is out of range, expected a number in [0.1, 1000] Hz")
         << written;
   }
 }
@@ -304,10 +304,10 @@ TEST(ConfigLoaderTest, RefreshRateMustBePositiveAndSane) {
 TEST(ConfigLoaderTest, NanAndInfinityAreNotNumbers) {
   EXPECT_EQ(error_of(replace_line(kBase, 5, "refresh_hz = nan")),
             "t.toml:5:14: error: display.refresh_hz = nan is not a finite number, expected a "
-            "number in (0, 1000] Hz");
+            "number in [0.1, 1000] Hz");
   EXPECT_EQ(error_of(replace_line(kBase, 5, "refresh_hz = -inf")),
             "t.toml:5:14: error: display.refresh_hz = -inf is not a finite number, expected a "
-            "number in (0, 1000] Hz");
+            "number in [0.1, 1000] Hz");
   EXPECT_EQ(error_of(std::string(kBase) + "[viewer]\neye_m = [0.0, inf, 2.0]\n"),
             "t.toml:20:15: error: viewer.eye_m[1] = inf is not a finite number, expected a "
             "number in [-1000000, 1000000] m");
