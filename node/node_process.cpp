@@ -2,6 +2,7 @@
 
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <cstdlib>
@@ -67,6 +68,10 @@ struct NodeProcess::Impl {
   std::unique_ptr<Client> client;
   int exit_code = -1;
   std::int64_t presented = 0;
+  // Wake-up errors of the presents, for the closing line (records carry each one).
+  double wake_error_sum_us = 0.0;
+  double wake_error_max_us = 0.0;
+  std::int64_t late_wakes = 0;  // woke past the latch window: the present slipped
 
   // The frame thread and its queue.
   std::thread frame_thread;
@@ -76,6 +81,7 @@ struct NodeProcess::Impl {
   bool stop_jobs = false;
   std::atomic<bool> cancel{false};
   std::atomic<bool> frame_thread_done{false};
+  bool said_realtime = false;  // frame thread only
 
   sync::NodeOptions make_core_options() {
     sync::NodeOptions o;
@@ -133,9 +139,13 @@ struct NodeProcess::Impl {
     apply(core.on_rendered(frame, done_local, ms_gpu));
   }
 
-  void on_presented(sync::FrameNumber frame, sync::TimePoint woke_local) {
+  void on_presented(sync::FrameNumber frame, sync::TimePoint woke_local, sync::Duration wake_error) {
     if (exit_code >= 0) return;
     if (++presented == 1) log("presenting from frame " + std::to_string(frame.value));
+    const double error_us = sync::to_us(wake_error);
+    wake_error_sum_us += error_us;
+    wake_error_max_us = std::max(wake_error_max_us, error_us);
+    late_wakes += wake_error > sync::NodeCore::kLatchWindow;
     apply(core.on_presented(frame, woke_local));
   }
 
@@ -221,11 +231,21 @@ struct NodeProcess::Impl {
   void present(TileRenderer& renderer, const PresentJob& job) {
     PreciseWaitOptions wait;
     wait.cancel = &cancel;
+    wait.realtime = true;
     const WaitResult woke = wait_until(job.deadline_mono, wait);
     if (woke.cancelled) return;
+    if (!said_realtime) {
+      said_realtime = true;
+      asio::post(io, [this, rt = woke.realtime] {
+        log(rt ? "retrace waits run at real-time priority (SCHED_FIFO)"
+               : "real-time priority refused by the system; retrace waits run at normal priority");
+      });
+    }
     renderer.swap();
     const sync::TimePoint woke_local = local.to_local(woke.woke);
-    asio::post(io, [this, frame = job.request.frame, woke_local] { on_presented(frame, woke_local); });
+    asio::post(io, [this, frame = job.request.frame, woke_local, error = woke.error] {
+      on_presented(frame, woke_local, error);
+    });
   }
 
   void stop_frame_thread() {
@@ -281,7 +301,15 @@ struct NodeProcess::Impl {
     io.run();
     stop_frame_thread();
     if (exit_code < 0) exit_code = 1;  // the loop ran dry without an outcome: a bug, not success
-    if (presented > 0 && exit_code != 2) log(std::to_string(presented) + " frames presented");
+    if (presented > 0 && exit_code != 2) {
+      char line[160];
+      std::snprintf(line, sizeof line,
+                    "%lld frames presented; wake-up error mean %.1f us, max %.1f us, %lld past the %lld us latch window",
+                    static_cast<long long>(presented), wake_error_sum_us / static_cast<double>(presented),
+                    wake_error_max_us, static_cast<long long>(late_wakes),
+                    static_cast<long long>(sync::to_us(sync::NodeCore::kLatchWindow)));
+      log(line);
+    }
     return exit_code;
   }
 };

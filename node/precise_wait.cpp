@@ -1,10 +1,13 @@
 #include "node/precise_wait.h"
 
+#include <pthread.h>
+#include <sched.h>
 #include <sys/prctl.h>
 #include <time.h>
 
 #include <cerrno>
 #include <cstdint>
+#include <optional>
 
 #include "node/system_clock.h"
 
@@ -30,6 +33,28 @@ bool cancelled(const PreciseWaitOptions& o) {
   return o.cancel != nullptr && o.cancel->load(std::memory_order_relaxed);
 }
 
+// SCHED_FIFO for its lifetime, then the thread's previous policy again.
+class RealtimeScope {
+ public:
+  RealtimeScope() {
+    if (pthread_getschedparam(pthread_self(), &old_policy_, &old_param_) != 0) return;
+    sched_param p{};
+    p.sched_priority = kRealtimeWaitPriority;
+    raised_ = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) == 0;
+  }
+  ~RealtimeScope() {
+    if (raised_) pthread_setschedparam(pthread_self(), old_policy_, &old_param_);
+  }
+  RealtimeScope(const RealtimeScope&) = delete;
+  RealtimeScope& operator=(const RealtimeScope&) = delete;
+  bool raised() const { return raised_; }
+
+ private:
+  int old_policy_ = SCHED_OTHER;
+  sched_param old_param_{};
+  bool raised_ = false;
+};
+
 }  // namespace
 
 bool set_minimal_timer_slack() { return prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL) == 0; }
@@ -39,6 +64,9 @@ WaitResult wait_until(sync::TimePoint deadline_mono, const PreciseWaitOptions& o
   (void)slack_set;
   const sync::TimePoint sleep_end = deadline_mono - options.spin;
   WaitResult r;
+  std::optional<RealtimeScope> rt;
+  if (options.realtime) rt.emplace();
+  r.realtime = rt && rt->raised();
   for (sync::TimePoint now = SystemClock::read(); now < sleep_end; now = SystemClock::read()) {
     if (cancelled(options)) {
       r.woke = now;

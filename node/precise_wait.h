@@ -10,6 +10,14 @@
 // slices so that a cancel flag set by another thread ends them promptly (the
 // node must exit within a second of the master's death). The returned wake-up
 // error (woke − deadline, >= 0) is what the node records as wake_error_us.
+// With `realtime`, the calling thread runs under SCHED_FIFO (a low real-time
+// priority) for the wait only and gets its old policy back before returning:
+// on a loaded machine an ordinary thread can be scheduled a millisecond or
+// more after its timer fires, which misses the retrace. Only the wait is
+// raised, never the caller's work (a renderer's worker threads, created
+// outside the wait, keep the normal policy). Where the kernel refuses (no
+// CAP_SYS_NICE, RLIMIT_RTPRIO 0) the wait runs at normal priority and
+// WaitResult::realtime says so.
 // Thread safety: reentrant; the timer slack is set per calling thread.
 #pragma once
 
@@ -24,12 +32,16 @@ struct PreciseWaitOptions {
   sync::Duration spin = sync::Duration::zero();   // busy-wait this long at the end
   const std::atomic<bool>* cancel = nullptr;      // checked between slices
   sync::Duration slice = std::chrono::milliseconds(20);  // longest single sleep
+  bool realtime = false;                          // SCHED_FIFO for the wait, if allowed
 };
+
+inline constexpr int kRealtimeWaitPriority = 10;  // of 1..99: above normal threads, below the kernel's
 
 struct WaitResult {
   sync::TimePoint woke{};       // CLOCK_MONOTONIC when the wait ended
   sync::Duration error{};       // woke − deadline; >= 0 unless cancelled
   bool cancelled = false;
+  bool realtime = false;        // the wait ran under SCHED_FIFO
 };
 
 // Sets PR_SET_TIMERSLACK to 1 ns for the calling thread. Returns false when

@@ -1,5 +1,6 @@
 #include "node/precise_wait.h"
 
+#include <sched.h>
 #include <sys/prctl.h>
 
 #include <atomic>
@@ -73,6 +74,19 @@ TEST(PreciseWait, WaitingLowersTheThreadsTimerSlackToOneNanosecond) {
   std::thread t([] {
     (void)wait_until(SystemClock::read() + microseconds(10));
     EXPECT_EQ(prctl(PR_GET_TIMERSLACK, 0, 0, 0, 0), 1);
+  });
+  t.join();
+}
+
+TEST(PreciseWait, RealtimeWaitGivesTheThreadItsNormalPolicyBack) {
+  std::thread t([] {
+    PreciseWaitOptions o;
+    o.realtime = true;
+    const sync::TimePoint deadline = SystemClock::read() + microseconds(300);
+    const WaitResult r = wait_until(deadline, o);
+    EXPECT_GE(r.woke, deadline);
+    // Raised or refused, the caller's own work runs under its old policy.
+    EXPECT_EQ(sched_getscheduler(0), SCHED_OTHER);
   });
   t.join();
 }
