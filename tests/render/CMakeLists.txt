@@ -5,6 +5,7 @@ set(RENDER_GL_TESTS
   stitch_test.cpp
   obj_loader_test.cpp
   culling_test.cpp
+  pass_graph_test.cpp
   wall_renderer_test.cpp
   stitching_proof_test.cpp
   stereo_test.cpp
