@@ -39,6 +39,8 @@ struct NodeSlot {
 struct PendingFrame {
   std::vector<config::NodeId> expected;  // ascending
   std::vector<NodeFrameRecord> records;
+  std::vector<bool> got;                 // by NodeId: its record is in `records`
+  std::int64_t departures_then = 0;      // Impl::departures when it was made
   BarrierFacts facts;
 };
 
@@ -67,6 +69,7 @@ struct MasterCore::Impl {
   std::optional<std::int64_t> drain_frame;  // its Ready ends the run
   std::map<std::int64_t, PendingFrame> pending;
   bool diverged_reported = false;
+  std::int64_t departures = 0;  // nodes that stopped being active, ever
 
   const std::string& name(config::NodeId n) const { return config.nodes[n.value].name; }
   bool connected(config::NodeId n) const { return slots[n.value].state != MasterNodeState::kAbsent; }
@@ -151,6 +154,7 @@ struct MasterCore::Impl {
     }
     for (const auto n : step.late) {
       slots[n.value].state = MasterNodeState::kDropped;
+      ++departures;
       out.events.push_back(event(n, "late", "missed the barrier timeout"));
       out.events.push_back(event(n, "dropped", "late policy drop"));
       out.status.emplace_back(n, "dropped");
@@ -166,6 +170,7 @@ struct MasterCore::Impl {
                            to_ns(now)};
       for (const auto n : step.arrived) out.send.push_back({n, swap});
       PendingFrame p;
+      p.departures_then = departures;
       p.expected = step.arrived;
       if (step.last_arrival) p.facts.last_ready_true_ns = to_ns(*step.last_arrival);
       p.facts.nodes_in_barrier = step.nodes_in_barrier;
@@ -188,9 +193,10 @@ struct MasterCore::Impl {
       // One more FrameStart whose Ready brings this node's last records.
       s.drain_frame = f;
     } else {
-      auto& p = pending[f];
-      p.expected.push_back(n);
-      std::sort(p.expected.begin(), p.expected.end());
+      auto [it, fresh] = pending.try_emplace(f);
+      auto& p = it->second;
+      if (fresh) p.departures_then = departures;
+      p.expected.insert(std::lower_bound(p.expected.begin(), p.expected.end(), n), n);
       frames_released = std::max(frames_released, f + 1);
     }
     out.send.push_back({n, frame_start(f)});
@@ -251,16 +257,19 @@ struct MasterCore::Impl {
       if (it == pending.end()) continue;
       auto& p = it->second;
       if (!std::binary_search(p.expected.begin(), p.expected.end(), from)) continue;
-      const bool dup = std::any_of(p.records.begin(), p.records.end(),
-                                   [&](const NodeFrameRecord& x) { return x.node == from; });
-      if (!dup) p.records.push_back(r);
+      if (p.got.size() <= from.value) p.got.resize(slots.size(), false);
+      if (!p.got[from.value]) {
+        p.got[from.value] = true;
+        p.records.push_back(r);
+      }
     }
   }
 
   bool complete(const PendingFrame& p) const {
+    if (p.records.size() == p.expected.size()) return true;
+    if (p.departures_then == departures) return false;  // nobody left: some are still on the way
     for (const auto n : p.expected) {
-      const bool have = std::any_of(p.records.begin(), p.records.end(),
-                                    [&](const NodeFrameRecord& x) { return x.node == n; });
+      const bool have = n.value < p.got.size() && p.got[n.value];
       // A node that left (or was dropped) will not send it.
       if (!have && slots[n.value].state == MasterNodeState::kActive) return false;
     }
@@ -368,6 +377,7 @@ struct MasterCore::Impl {
     auto& s = slots[n.value];
     if (s.state == MasterNodeState::kAbsent) return;
     const bool was_in = s.state == MasterNodeState::kActive;
+    if (was_in) ++departures;
     NodeSlot fresh;
     fresh.ever_active = s.ever_active;
     fresh.next_frame = s.next_frame;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <map>
 #include <queue>
 #include <utility>
@@ -19,7 +20,8 @@ Duration us(double v) { return Duration(static_cast<std::int64_t>(std::llround(v
 Duration ms(double v) { return Duration(static_cast<std::int64_t>(std::llround(v * 1e6))); }
 
 enum class Kind : std::uint8_t {
-  kToMaster,      // a message (or a batch in tree mode) reaches the master
+  kToMaster,      // a message (or a batch in tree mode) reaches the master's interface
+  kMasterTake,    // the master takes the next message from its interface
   kDisconnect,    // the master notices a dead connection
   kToNode,        // a message reaches a node
   kTreeSwap,      // a Swap reaches a tree vertex (relayed onward)
@@ -105,6 +107,8 @@ struct Simulator::Impl {
   std::vector<std::map<std::int64_t, RelayFrame>> relays;
   std::int64_t tx_free = 0;  // master interface busy until
   std::int64_t rx_free = 0;
+  std::deque<Ev> inbox;      // arrived at the master, not yet handled (arrival order)
+  bool take_scheduled = false;
   std::optional<std::int64_t> master_wake;
   RecordSink* sink = nullptr;
   std::uint64_t processed = 0;
@@ -396,28 +400,43 @@ struct Simulator::Impl {
     return true;
   }
 
+  void deliver_to_master(const Ev& e) {
+    if (e.a == 1) {
+      auto items = std::move(batches[e.slot]);
+      free_batches.push_back(e.slot);
+      for (auto& [node, slot] : items) {
+        Message m = take(slot);
+        if (!done && nodes[node]->master_gen) master_receive(node, std::move(m));
+      }
+      return;
+    }
+    Message m = take(e.slot);
+    SimNode& sn = *nodes[e.node];
+    const bool is_hello = std::holds_alternative<msg::Hello>(m);
+    if (is_hello ? e.gen == sn.gen : sn.master_gen == e.gen) master_receive(e.node, std::move(m));
+  }
+
   void handle(const Ev& e) {
     switch (e.kind) {
-      case Kind::kToMaster: {
-        // The master's interface handles one message at a time.
-        if (rx_free > e.t) {
-          push({rx_free, 0, e.kind, e.node, e.gen, e.a, e.slot});
-          return;
+      case Kind::kToMaster:
+        // The master's interface handles one message at a time, in arrival order.
+        inbox.push_back(e);
+        if (!take_scheduled) {
+          take_scheduled = true;
+          push({std::max(e.t, rx_free), 0, Kind::kMasterTake, 0, 0, 0, 0});
         }
+        return;
+      case Kind::kMasterTake: {
+        take_scheduled = false;
+        if (inbox.empty()) return;
+        const Ev m = inbox.front();
+        inbox.pop_front();
         rx_free = e.t + to_ns(options.master_message_cost);
-        if (e.a == 1) {
-          auto items = std::move(batches[e.slot]);
-          free_batches.push_back(e.slot);
-          for (auto& [node, slot] : items) {
-            Message m = take(slot);
-            if (!done && nodes[node]->master_gen) master_receive(node, std::move(m));
-          }
-          return;
+        if (!inbox.empty()) {
+          take_scheduled = true;
+          push({std::max(inbox.front().t, rx_free), 0, Kind::kMasterTake, 0, 0, 0, 0});
         }
-        Message m = take(e.slot);
-        SimNode& sn = *nodes[e.node];
-        const bool is_hello = std::holds_alternative<msg::Hello>(m);
-        if (is_hello ? e.gen == sn.gen : sn.master_gen == e.gen) master_receive(e.node, std::move(m));
+        deliver_to_master(m);
         return;
       }
       case Kind::kDisconnect: {
