@@ -12,6 +12,7 @@ set(SYNC_WIRE_TESTS
 )
 set(SYNC_CORE_TESTS
   master_core_test.cpp
+  node_core_test.cpp
   sim_faults_test.cpp
   sim_simulator_test.cpp
   swap_barrier_test.cpp

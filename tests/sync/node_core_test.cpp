@@ -1,0 +1,190 @@
+#include "sync/node_core.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim_test_util.h"
+#include "sync/clock_sync.h"
+#include "sync/retrace_clock.h"
+
+namespace wallsync::sync {
+namespace {
+
+using config::NodeId;
+using sim::testing::make_config;
+
+constexpr NodeId kSelf{0};
+const std::int64_t kPeriodNs = 16'666'666;
+
+TimePoint at_us(std::int64_t us) { return from_ns(us * 1000); }
+
+template <typename T>
+std::vector<T> sent(const NodeOutput& out) {
+  std::vector<T> v;
+  for (const auto& m : out.send)
+    if (const auto* x = std::get_if<T>(&m)) v.push_back(*x);
+  return v;
+}
+
+msg::Welcome welcome() {
+  msg::Welcome w;
+  w.node_id = kSelf;
+  w.house_epoch_ns = 0;
+  w.house_period_fs = 16'666'666'666'667;
+  return w;
+}
+
+// Joins and runs clock sync against a master whose clock equals the node's
+// (50 us each way) until the core reports itself ready. Returns the local time.
+TimePoint join(NodeCore& core, TimePoint t) {
+  core.on_message(welcome(), t);
+  for (int i = 0; i < 200 && core.phase() != NodePhase::kRunning; ++i) {
+    t += std::chrono::milliseconds(250);
+    const auto out = core.on_wake(t);
+    for (const auto& req : sent<msg::TimeRequest>(out)) {
+      const std::int64_t t2 = req.t1_ns + 50'000;
+      core.on_message(msg::TimeResponse{req.t1_ns, t2, t2}, t + std::chrono::microseconds(100));
+    }
+  }
+  return t + std::chrono::microseconds(100);
+}
+
+TEST(NodeCoreTest, HelloNamesTheNodeItsTilesAndTheCluster) {
+  const auto c = make_config(2, 60.0, 1.0);
+  NodeCore core(c, NodeId{1});
+  const auto h = core.hello();
+  EXPECT_EQ(h.node_name, "n1");
+  EXPECT_EQ(h.cluster, "test");
+  EXPECT_EQ(h.tiles, (std::vector<std::string>{"r0c1"}));
+  EXPECT_EQ(h.protocol_version, kProtocolVersion);
+}
+
+TEST(NodeCoreTest, WelcomeStartsClockSyncAtTheConfiguredInterval) {
+  auto c = make_config(1, 60.0, 1.0);
+  c.sync.clock_sync_interval_ms = 250;
+  NodeCore core(c, kSelf);
+  const auto out = core.on_message(welcome(), at_us(1000));
+  const auto req = sent<msg::TimeRequest>(out);
+  ASSERT_EQ(req.size(), 1u);
+  EXPECT_EQ(req[0].t1_ns, 1'000'000);
+  ASSERT_TRUE(out.wake_at.has_value());
+  EXPECT_EQ(*out.wake_at, at_us(251'000));
+  EXPECT_EQ(core.phase(), NodePhase::kSyncing);
+  EXPECT_TRUE(sent<msg::TimeRequest>(core.on_wake(at_us(250'999))).empty());
+  EXPECT_EQ(sent<msg::TimeRequest>(core.on_wake(at_us(251'000))).size(), 1u);
+}
+
+TEST(NodeCoreTest, GenlockSteersAnOffPhaseDisplayOntoTheHouseSyncAndReportsLocked) {
+  auto c = make_config(1, 60.0, 1.0);
+  c.nodes[0].display_phase_ms = 7.0;  // far off the house retraces
+  c.nodes[0].display_drift_ppm = 300.0;
+  NodeCore core(c, kSelf);
+  const TimePoint t = join(core, at_us(0));
+  ASSERT_EQ(core.phase(), NodePhase::kRunning);
+  EXPECT_EQ(core.genlock_state(), static_cast<std::uint8_t>(GenlockState::kLocked));
+  const TimePoint r = core.nearest_retrace(t);
+  const std::int64_t phase = to_ns(r) - to_ns(core.house().time_of(core.house().nearest_index(r)));
+  EXPECT_LT(std::abs(phase), 200'000) << phase;  // within the lock threshold
+}
+
+struct Flow {
+  config::Config config = make_config(1, 60.0, 5.0);
+  Flow() { config.sync.genlock = false; }
+};
+
+TEST(NodeCoreTest, FrameFlowRendersSendsReadyAndPresentsOnTheTargetRetrace) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  TimePoint t = join(core, at_us(0));
+  ASSERT_EQ(core.phase(), NodePhase::kRunning);
+  auto out = core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  ASSERT_TRUE(out.render.has_value());
+  EXPECT_EQ(out.render->frame, FrameNumber{0});
+  const TimePoint rendered = t + std::chrono::milliseconds(5);
+  out = core.on_rendered(FrameNumber{0}, rendered, 2.5);
+  auto ready = sent<msg::Ready>(out);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_TRUE(ready[0].records.empty());
+  // Target: a house retrace comfortably ahead.
+  const std::int64_t target = core.house().index_at_or_after(rendered) + 2;
+  const TimePoint swap_at = rendered + std::chrono::microseconds(200);
+  out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, swap_at);
+  ASSERT_TRUE(out.present.has_value());
+  // Genlock off: the first local retrace at or after the target's local time.
+  const TimePoint target_local = core.clock_sync().to_local(core.house().time_of(target));
+  EXPECT_GE(out.present->at_local, target_local);
+  EXPECT_LT(out.present->at_local - target_local, Duration(kPeriodNs + 1));
+  const TimePoint retrace = out.present->at_local;
+  const TimePoint woke = retrace + std::chrono::microseconds(30);
+  core.on_presented(FrameNumber{0}, woke);
+  EXPECT_EQ(core.frames_presented(), 1);
+
+  // The record rides in the next Ready.
+  t = woke;
+  out = core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, t);
+  ASSERT_TRUE(out.render.has_value());
+  ready = sent<msg::Ready>(core.on_rendered(FrameNumber{1}, t + std::chrono::milliseconds(5), 0.0));
+  ASSERT_EQ(ready.size(), 1u);
+  ASSERT_EQ(ready[0].records.size(), 1u);
+  const auto& r = ready[0].records[0];
+  EXPECT_EQ(r.frame, FrameNumber{0});
+  EXPECT_NEAR(r.ms_render, 5.0, 1e-9);
+  EXPECT_NEAR(r.ms_gpu, 2.5, 1e-9);
+  EXPECT_NEAR(r.ms_barrier_wait, 0.2, 1e-9);
+  EXPECT_NEAR(r.ms_vsync_wait, to_ms(retrace - swap_at), 1e-9);
+  EXPECT_EQ(r.t_present_ns, to_ns(retrace));
+  EXPECT_NEAR(r.wake_error_us, 30.0, 1e-9);
+  EXPECT_EQ(r.missed_retraces, 0);
+  EXPECT_TRUE(std::isnan(r.ms_between_presents));
+}
+
+TEST(NodeCoreTest, ASwapThatArrivesAfterItsRetracePresentsOnTheNextAndCountsTheMiss) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  TimePoint t = join(core, at_us(0));
+  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  core.on_rendered(FrameNumber{0}, t + std::chrono::milliseconds(5), 0.0);
+  // The target's retrace passed 3 periods before the Swap arrives.
+  const TimePoint late = t + std::chrono::milliseconds(100);
+  const std::int64_t target = core.house().index_at_or_after(late) - 3;
+  const auto out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, late);
+  ASSERT_TRUE(out.present.has_value());
+  EXPECT_GE(out.present->at_local, late);
+  core.on_presented(FrameNumber{0}, out.present->at_local);
+  core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, out.present->at_local);
+  const auto ready = sent<msg::Ready>(core.on_rendered(FrameNumber{1}, out.present->at_local + std::chrono::milliseconds(5), 0.0));
+  ASSERT_EQ(ready.at(0).records.size(), 1u);
+  EXPECT_GE(ready[0].records[0].missed_retraces, 3);
+}
+
+TEST(NodeCoreTest, NextFrameWaitsForTheBackBufferUntilThePresent) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  TimePoint t = join(core, at_us(0));
+  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  core.on_rendered(FrameNumber{0}, t + std::chrono::milliseconds(5), 0.0);
+  const std::int64_t target = core.house().index_at_or_after(t) + 3;
+  const auto swap = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, t + std::chrono::milliseconds(6));
+  // FrameStart 1 comes right after Swap 0: it must not render yet.
+  const auto queued = core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, t + std::chrono::milliseconds(6));
+  EXPECT_FALSE(queued.render.has_value());
+  const auto after = core.on_presented(FrameNumber{0}, swap.present->at_local);
+  ASSERT_TRUE(after.render.has_value());
+  EXPECT_EQ(after.render->frame, FrameNumber{1});
+}
+
+TEST(NodeCoreTest, QuitAndRefuseEndTheNodeWithTheReason) {
+  const auto c = make_config(1, 60.0, 1.0);
+  NodeCore a(c, kSelf);
+  const auto out = a.on_message(msg::Refuse{"unknown node 'x'"}, at_us(0));
+  ASSERT_TRUE(out.quit.has_value());
+  EXPECT_NE(out.quit->find("unknown node 'x'"), std::string::npos);
+  EXPECT_EQ(a.phase(), NodePhase::kQuit);
+  NodeCore b(c, kSelf);
+  b.on_message(welcome(), at_us(0));
+  EXPECT_NE(b.on_message(msg::Quit{"run complete"}, at_us(5)).quit->find("run complete"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace wallsync::sync
