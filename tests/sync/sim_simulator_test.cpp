@@ -205,6 +205,35 @@ TEST(SimulatorTest, ScaledWallHasGeneratedNodesWithDrawnParametersInTheConfigRan
   EXPECT_TRUE(differ);
 }
 
+TEST(SimulatorTest, TreeTopologyPresentsEveryFrameOnOneRetraceWithLowerLatencyAtScale) {
+  SimOptions o;
+  o.frames = 120;
+  o.nodes = 256;
+  // A quiet LAN: 10 us of jitter, no spikes, so hop count and serialisation dominate.
+  auto quiet = noisy_wall(2);
+  quiet.simulation.link_jitter_us = 10.0;
+  quiet.simulation.spike_probability = 0.0;
+  const auto central = run(quiet, o);
+  o.topology = Topology::kTree;
+  o.tree_fanout = 8;
+  const auto tree = run(quiet, o);
+  ASSERT_EQ(tree.cluster.size(), 120u);
+  std::vector<double> central_us, tree_us;
+  for (const auto& c : tree.cluster) {
+    EXPECT_EQ(c.nodes_presented, 256u);
+    EXPECT_FALSE(c.split) << c.frame.value;
+    ASSERT_TRUE(c.barrier_latency_us.has_value());
+    tree_us.push_back(*c.barrier_latency_us);
+  }
+  for (const auto& c : central.cluster) central_us.push_back(c.barrier_latency_us.value_or(0.0));
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[v.size() / 2];
+  };
+  // 256 serialised Swaps at the master versus 8 per tree vertex (medians: spikes aside).
+  EXPECT_LT(median(tree_us), median(central_us));
+}
+
 // Issue 3: swaplock + genlock, 16 nodes, 10 simulated minutes: no split swap
 // once genlock has locked (the master admits nodes only when locked).
 TEST(SimulatorTest, SixteenNodesTenMinutesGenlockedHaveNoSplitSwaps) {
