@@ -15,6 +15,8 @@ set(INTEGRATION_NODE_TESTS
 )
 # The node engineer's integration tests (node_*_test.cpp).
 set(INTEGRATION_NODE_OWN_TESTS
+  node_connect_test.cpp
+  node_master_gone_test.cpp
 )
 if(TARGET wallsync-node)
   list(APPEND INTEGRATION_TESTS ${INTEGRATION_NODE_TESTS} ${INTEGRATION_NODE_OWN_TESTS})

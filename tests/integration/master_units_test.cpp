@@ -128,12 +128,12 @@ TEST(LaunchCommandTest, LoopbackNamesAreLocal) {
 }
 
 // A launcher whose "node executable" is /bin/sh running a script: the script
-// gets CONFIG --node NAME as $1..$3 and sleeps, standing in for a node.
+// gets --node NAME as $1 $2 (the "config" is the script itself) and sleeps, standing in for a node.
 class LauncherTest : public ::testing::Test {
  protected:
   void SetUp() override {
     script_ = dir_.str("fake_node.sh");
-    std::ofstream(script_) << "echo \"node $3 host=${FAKE_HOST:-local}\"\nexec sleep 30\n";
+    std::ofstream(script_) << "echo \"node $2 host=${FAKE_HOST:-local}\"\nexec sleep 30\n";
     ClusterSpec spec;
     spec.nodes = default_nodes(3);
     std::string toml = config_toml(spec);
@@ -141,7 +141,10 @@ class LauncherTest : public ::testing::Test {
     const std::string n2 = "name = \"n2\"\nhost = \"127.0.0.1\"";
     toml.replace(toml.find(n2), n2.size(), "name = \"n2\"\nhost = \"far-host\"");
     toml.replace(toml.find("[cluster]\n"), 10,
-                 "[cluster]\nlaunch_command = \"FAKE_HOST={host} {command}\"\n");
+                 "[cluster]\nlaunch_command = \"FAKE_HOST={host} {command}\"\ntoken = \"t\"\n");
+    // A remote node needs a master address it can reach (the launcher binds nothing).
+    const std::string host = "master_host = \"127.0.0.1\"";
+    toml.replace(toml.find(host), host.size(), "master_host = \"192.0.2.1\"");
     auto loaded = config::parse_config(toml, "launcher_test.toml");
     ASSERT_TRUE(loaded) << loaded.error().to_string();
     config_ = std::move(loaded).value();

@@ -66,6 +66,15 @@ class RecordingListener final : public master::ServerListener {
 
 class ServerTest : public ::testing::Test {
  protected:
+  // Runs f on the server's loop thread and waits for it.
+  template <typename F>
+  auto on_loop(F f) {
+    std::packaged_task<decltype(f())()> task(std::move(f));
+    auto result = task.get_future();
+    asio::post(io_, [&task] { task(); });
+    return result.get();
+  }
+
   void SetUp() override {
     ClusterSpec spec;
     spec.nodes = default_nodes(3);
@@ -91,15 +100,6 @@ class ServerTest : public ::testing::Test {
     work_.reset();
     io_.stop();
     thread_.join();
-  }
-
-  // Runs f on the server's loop thread and waits for it.
-  template <typename F>
-  auto on_loop(F f) {
-    std::packaged_task<decltype(f())()> task(std::move(f));
-    auto result = task.get_future();
-    asio::post(io_, [&task] { task(); });
-    return result.get();
   }
 
   sync::msg::Hello hello(int i) {

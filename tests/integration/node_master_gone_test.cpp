@@ -1,0 +1,69 @@
+// A node whose master goes away exits by itself, promptly, saying why
+// (DESIGN.md, "Failure semantics"): EOF when the master dies, silence when it
+// hangs.
+#include <signal.h>
+
+#include <gtest/gtest.h>
+
+#include "cluster_harness.h"
+
+namespace wallsync::integration {
+namespace {
+
+using namespace std::chrono_literals;
+
+class NodeMasterGone : public ::testing::Test {
+ protected:
+  void start(std::uint16_t port) {
+    spec_.port = port;
+    spec_.nodes = default_nodes(2);
+    config_ = write_config(dir_, spec_);
+    out_ = dir_.str("out");
+    master_ = std::make_unique<ChildProcess>(
+        std::vector<std::string>{wallsync_exe(), "master", config_, "--out", out_, "--seconds", "60",
+                                 "--no-progress"},
+        dir_.str("master.log"));
+    for (const auto& n : spec_.nodes) {
+      nodes_.push_back(std::make_unique<ChildProcess>(
+          std::vector<std::string>{node_exe(), config_, "--node", n.name}, dir_.str(n.name + ".log")));
+    }
+    ASSERT_TRUE(wait_until([&] { return max_frame_in(out_ + "/frames.csv") >= 30; }, 30s))
+        << master_->log();
+  }
+
+  TempDir dir_{"wallsync-node-gone"};
+  ClusterSpec spec_;
+  std::string config_, out_;
+  std::unique_ptr<ChildProcess> master_;
+  std::vector<std::unique_ptr<ChildProcess>> nodes_;
+};
+
+TEST_F(NodeMasterGone, KilledMasterEndsEveryNodeWithStatusOneAndTheReason) {
+  start(17453);
+  master_->signal(SIGKILL);
+  // The kernel closes a killed master's sockets, so the nodes see EOF at once
+  // (the 1 s contract); the bound here only catches a hang, the reason below
+  // shows it was the EOF path and not the slower silence timeout.
+  for (auto& node : nodes_) {
+    ASSERT_TRUE(node->wait_for(3s)) << node->log();
+    EXPECT_EQ(node->exit_code(), 1) << node->log();
+    EXPECT_NE(node->log().find("master 127.0.0.1:17453 gone (connection closed)"), std::string::npos)
+        << node->log();
+  }
+}
+
+TEST_F(NodeMasterGone, StoppedMasterCountsAsGoneAfterItsSilence) {
+  start(17454);
+  master_->signal(SIGSTOP);
+  for (auto& node : nodes_) {
+    ASSERT_TRUE(node->wait_for(10s)) << node->log();
+    EXPECT_EQ(node->exit_code(), 1) << node->log();
+    EXPECT_NE(node->log().find("master 127.0.0.1:17454 gone (no message for"), std::string::npos)
+        << node->log();
+  }
+  master_->signal(SIGKILL);
+  master_->signal(SIGCONT);
+}
+
+}  // namespace
+}  // namespace wallsync::integration
