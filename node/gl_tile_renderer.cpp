@@ -20,6 +20,10 @@ Result<std::unique_ptr<GlTileRenderer>> GlTileRenderer::create(const config::Con
     return make_error(ErrorCode::kInvalidInput, "node " + n.name + " drives no tiles", n.where);
   render::WallRendererOptions ro;
   ro.context = config.render.context;
+  // Software rasterisers (llvmpipe) bin commands and rasterise them later, so
+  // unserialised timestamps there measure binning; glFinish per pass makes
+  // ms_gpu and the per-pass records mean GPU work on every driver.
+  ro.serialize_passes = true;
   Result<std::unique_ptr<render::WallRenderer>> wall =
       render::WallRenderer::create(config, std::move(scene).value(), n.tiles, ro);
   if (!wall) return wall.error();

@@ -2,8 +2,9 @@
 // rendering interface (tile_renderer.h), for `render = "gl"` configs.
 //
 // It draws every tile (and eye) the node drives, reports CPU time as
-// ms_render, the sum of the passes' GPU timer queries as ms_gpu, and each
-// pass that ran (per tile; right-eye passes carry a ".right" suffix). When
+// ms_render, the sum of the passes' GPU times as ms_gpu (passes serialised,
+// see render/gpu_timer.h), and each pass that ran (per tile; right-eye
+// passes carry a ".right" suffix). When
 // the config's render.save_every_frames is N > 0, swap() saves the new front
 // buffers of every Nth frame as PNGs, overwriting the previous save:
 // <save_dir>/<tile>.png (and <tile>.right.png in stereo), so the launcher
