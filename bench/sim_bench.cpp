@@ -8,6 +8,7 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <string>
 #include <vector>
@@ -91,6 +92,51 @@ void BM_BarrierLatencyCentral(benchmark::State& state) { BM_BarrierLatency(state
 void BM_BarrierLatencyTree(benchmark::State& state) { BM_BarrierLatency(state, sync::sim::Topology::kTree); }
 BENCHMARK(BM_BarrierLatencyCentral)->RangeMultiplier(4)->Range(2, 4096)->Iterations(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_BarrierLatencyTree)->RangeMultiplier(4)->Range(2, 4096)->Iterations(1)->Unit(benchmark::kMillisecond);
+
+// Error against run time (timing.csv) over 10 simulated minutes, 8 nodes, for
+// three drift/jitter settings: range(0) = clock drift bound ppm, range(1) =
+// display drift bound ppm, range(2) = link jitter us (spikes of 5 ms at 0.1 %
+// when jitter >= 500 us). Counters: p99 and max of |error| after the first 30 s.
+void BM_TimingErrors(benchmark::State& state) {
+  auto base = make_wall(2);
+  const double clock_ppm = static_cast<double>(state.range(0));
+  const double display_ppm = static_cast<double>(state.range(1));
+  base.nodes[0].clock_drift_ppm = -clock_ppm;
+  base.nodes[1].clock_drift_ppm = clock_ppm;
+  base.nodes[0].display_drift_ppm = -display_ppm;
+  base.nodes[1].display_drift_ppm = display_ppm;
+  base.simulation.link_jitter_us = static_cast<double>(state.range(2));
+  if (state.range(2) >= 500) {
+    base.simulation.spike_probability = 0.001;
+    base.simulation.spike_ms = 5.0;
+  }
+  const auto config = sync::sim::scale_config(base, 8, 3);
+  sync::StreamingStats offset_us, phase_us;
+  for (auto _ : state) {
+    sync::sim::SimOptions o;
+    o.seconds = 600.0;
+    sync::sim::RecordCollector sink;
+    sync::sim::Simulator sim(config, o);
+    sim.run(sink);
+    for (const auto& t : sink.timing) {
+      if (t.t_s < 30.0) continue;
+      offset_us.add(std::abs(t.clock_offset_error_us));
+      phase_us.add(std::abs(t.genlock_phase_error_us));
+    }
+  }
+  const auto off = offset_us.summary();
+  const auto ph = phase_us.summary();
+  state.counters["offset_p99_us"] = off.p99;
+  state.counters["offset_max_us"] = off.max;
+  state.counters["phase_p99_us"] = ph.p99;
+  state.counters["phase_max_us"] = ph.max;
+}
+BENCHMARK(BM_TimingErrors)
+    ->Args({10, 20, 10})
+    ->Args({100, 300, 200})
+    ->Args({200, 800, 1000})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond);
 
 }  // namespace
 
