@@ -3,3 +3,7 @@
 # CPU oracles: Warnock visibility per depth limit, shadow-volume geometry, ray-cast shadows.
 add_executable(wallsync_bench_cpu warnock_bench.cpp)
 target_link_libraries(wallsync_bench_cpu PRIVATE wallsync_render benchmark::benchmark)
+
+# Timing core: simulator throughput and barrier latency versus node count.
+add_executable(wallsync_bench_sim sim_bench.cpp)
+target_link_libraries(wallsync_bench_sim PRIVATE wallsync_sync benchmark::benchmark)
