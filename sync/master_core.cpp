@@ -484,7 +484,15 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
   if (!s.started && s.first_join && now >= *s.first_join + s.options.start_timeout) {
     bool any = false;
     for (const auto& slot : s.slots) any = any || slot.state == MasterNodeState::kAdmitted;
-    if (any) s.start(now, out);
+    if (any) {
+      for (std::uint32_t i = 0; i < s.slots.size(); ++i) {
+        if (s.slots[i].state == MasterNodeState::kJoining)
+          out.events.push_back(s.event(config::NodeId{i}, "not_ready",
+                                       "clock sync or genlock had not converged at the start timeout; "
+                                       "it joins once it has"));
+      }
+      s.start(now, out);
+    }
   }
   if (s.config.sync.swaplock && s.barrier.is_open()) s.on_step(s.barrier.poll(now), now, out);
   s.set_wake(out);

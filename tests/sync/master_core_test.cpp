@@ -196,3 +196,31 @@ TEST(MasterCoreTest, AfterTheFrameLimitTheDrainFrameIsAnsweredWithQuit) {
 
 }  // namespace
 }  // namespace wallsync::sync
+
+namespace wallsync::sync {
+namespace {
+
+TEST(MasterCoreTest, StartTimeoutStartsWithTheLockedNodesAndNamesTheOthers) {
+  const auto c = sim::testing::make_config(2, 60.0, 1.0);
+  MasterOptions o;
+  o.start_timeout = std::chrono::seconds(10);
+  MasterCore m(c, o);
+  m.on_joined(NodeId{0}, from_ns(0));
+  m.on_joined(NodeId{1}, from_ns(0));
+  msg::GenlockReport locked;
+  locked.state = static_cast<std::uint8_t>(GenlockState::kLocked);
+  const auto first = m.on_message(NodeId{0}, locked, from_ns(1'000'000));
+  ASSERT_TRUE(first.wake_at.has_value());
+  EXPECT_EQ(*first.wake_at, from_ns(10'000'000'000));
+  EXPECT_FALSE(m.started());
+  const auto out = m.on_tick(from_ns(10'000'000'000));
+  EXPECT_TRUE(m.started());
+  ASSERT_EQ(out.send.size(), 1u);
+  EXPECT_EQ(out.send[0].to, NodeId{0});
+  ASSERT_EQ(out.events.size(), 1u);
+  EXPECT_EQ(out.events[0].kind, "not_ready");
+  EXPECT_EQ(out.events[0].node, NodeId{1});
+}
+
+}  // namespace
+}  // namespace wallsync::sync
