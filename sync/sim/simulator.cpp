@@ -4,11 +4,11 @@
 #include <cmath>
 #include <deque>
 #include <map>
-#include <queue>
 #include <utility>
 
 #include "sync/master_core.h"
 #include "sync/node_core.h"
+#include "sync/sim/event_queue.h"
 #include "sync/sim/rng.h"
 #include "sync/sim_clock.h"
 #include "sync/swap_barrier.h"
@@ -18,34 +18,6 @@ namespace {
 
 Duration us(double v) { return Duration(static_cast<std::int64_t>(std::llround(v * 1e3))); }
 Duration ms(double v) { return Duration(static_cast<std::int64_t>(std::llround(v * 1e6))); }
-
-enum class Kind : std::uint8_t {
-  kToMaster,      // a message (or a batch in tree mode) reaches the master's interface
-  kMasterTake,    // the master takes the next message from its interface
-  kDisconnect,    // the master notices a dead connection
-  kToNode,        // a message reaches a node
-  kTreeSwap,      // a Swap reaches a tree vertex (relayed onward)
-  kTreeReady,     // a batch of Readys reaches a tree vertex
-  kRelayTimeout,  // a tree vertex stops waiting for its subtree
-  kNodeWake,
-  kNodeRendered,
-  kNodePresent,
-  kNodeConnect,
-  kMasterWake,
-  kFault,
-  kFlush,
-};
-
-struct Ev {
-  std::int64_t t = 0;
-  std::uint64_t seq = 0;
-  Kind kind = Kind::kFlush;
-  std::uint32_t node = 0;
-  std::uint32_t gen = 0;
-  std::int64_t a = 0;    // frame, fault index, ...
-  std::uint32_t slot = 0;  // message or batch slot
-  bool operator>(const Ev& o) const { return t != o.t ? t > o.t : seq > o.seq; }
-};
 
 struct SimNode {
   SimNode(const Clock& base, const config::NodeConfig& c)
@@ -98,12 +70,7 @@ struct Simulator::Impl {
   FakeClock clock;  // virtual true time = master time
   std::vector<std::unique_ptr<SimNode>> nodes;
   std::optional<MasterCore> master;
-  std::priority_queue<Ev, std::vector<Ev>, std::greater<Ev>> queue;
-  std::uint64_t seq = 0;
-  std::vector<Message> messages;      // message slots
-  std::vector<std::uint32_t> free_slots;
-  std::vector<std::vector<std::pair<std::uint32_t, std::uint32_t>>> batches;  // (node, slot)
-  std::vector<std::uint32_t> free_batches;
+  EventQueue queue;
   std::vector<std::map<std::int64_t, RelayFrame>> relays;
   std::int64_t tx_free = 0;  // master interface busy until
   std::int64_t rx_free = 0;
@@ -117,35 +84,9 @@ struct Simulator::Impl {
   std::int64_t now() const { return to_ns(clock.now()); }
   bool tree_mode() const { return options.topology == Topology::kTree; }
 
-  void push(Ev e) {
-    e.seq = seq++;
-    queue.push(e);
-  }
-  std::uint32_t store(Message m) {
-    if (!free_slots.empty()) {
-      const std::uint32_t s = free_slots.back();
-      free_slots.pop_back();
-      messages[s] = std::move(m);
-      return s;
-    }
-    messages.push_back(std::move(m));
-    return static_cast<std::uint32_t>(messages.size() - 1);
-  }
-  Message take(std::uint32_t slot) {
-    Message m = std::move(messages[slot]);
-    free_slots.push_back(slot);
-    return m;
-  }
-  std::uint32_t store_batch(std::vector<std::pair<std::uint32_t, std::uint32_t>> b) {
-    if (!free_batches.empty()) {
-      const std::uint32_t s = free_batches.back();
-      free_batches.pop_back();
-      batches[s] = std::move(b);
-      return s;
-    }
-    batches.push_back(std::move(b));
-    return static_cast<std::uint32_t>(batches.size() - 1);
-  }
+  void push(Ev e) { queue.push(e); }
+  std::uint32_t store(Message m) { return queue.store(std::move(m)); }
+  Message take(std::uint32_t slot) { return queue.take(slot); }
 
   std::int64_t link_delay() {
     const auto& s = config.simulation;
@@ -293,10 +234,10 @@ struct Simulator::Impl {
 
   // --- tree relays ---------------------------------------------------------
 
-  void tree_ready(std::uint32_t vertex, std::vector<std::pair<std::uint32_t, std::uint32_t>> items,
+  void tree_ready(std::uint32_t vertex, Batch items,
                   std::int64_t t) {
     if (items.empty()) return;
-    const auto* first = std::get_if<msg::Ready>(&messages[items.front().second]);
+    const auto* first = std::get_if<msg::Ready>(&queue.peek(items.front().second));
     const std::int64_t frame = first ? first->frame.value : 0;
     auto& rf = relays[vertex][frame];
     const bool first_arrival = rf.seen == 0;
@@ -324,18 +265,18 @@ struct Simulator::Impl {
     if (it == relays[vertex].end() || it->second.forwarded) return;
     auto& rf = it->second;
     rf.forwarded = true;
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> items;
+    Batch items;
     for (std::size_t i = 0; i < rf.batch.size(); ++i) items.push_back({rf.batch[i], rf.slots[i]});
     rf.batch.clear();
     rf.slots.clear();
     forward_up(vertex, std::move(items), t);
   }
 
-  void forward_up(std::uint32_t vertex, std::vector<std::pair<std::uint32_t, std::uint32_t>> items,
+  void forward_up(std::uint32_t vertex, Batch items,
                   std::int64_t t) {
     const std::int64_t depart = t + to_ns(options.master_message_cost);
     const auto parent = tree.parent(vertex);
-    const std::uint32_t b = store_batch(std::move(items));
+    const std::uint32_t b = queue.store_batch(std::move(items));
     if (parent) {
       push({depart + link_delay(), 0, Kind::kTreeReady, static_cast<std::uint32_t>(*parent), 0, 0, b});
     } else {
@@ -402,8 +343,7 @@ struct Simulator::Impl {
 
   void deliver_to_master(const Ev& e) {
     if (e.a == 1) {
-      auto items = std::move(batches[e.slot]);
-      free_batches.push_back(e.slot);
+      auto items = queue.take_batch(e.slot);
       for (auto& [node, slot] : items) {
         Message m = take(slot);
         if (!done && nodes[node]->master_gen) master_receive(node, std::move(m));
@@ -449,7 +389,7 @@ struct Simulator::Impl {
       case Kind::kToNode: {
         SimNode& sn = *nodes[e.node];
         if (!sn.alive || sn.gen != e.gen) {
-          free_slots.push_back(e.slot);
+          queue.discard(e.slot);
           return;
         }
         if (deferred(e)) return;
@@ -461,8 +401,7 @@ struct Simulator::Impl {
         tree_swap(e.node, e.slot, e.t);
         return;
       case Kind::kTreeReady: {
-        auto items = std::move(batches[e.slot]);
-        free_batches.push_back(e.slot);
+        auto items = queue.take_batch(e.slot);
         tree_ready(e.node, std::move(items), e.t);
         return;
       }
