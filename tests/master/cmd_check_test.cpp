@@ -86,7 +86,7 @@ TEST(CheckCommandTest, BrokenConfigIsOneErrorLineAndExitTwo) {
   EXPECT_EQ(run.out, "");
   EXPECT_EQ(run.err, path +
                          ":5:14: error: display.refresh_hz = 0 is out of range, expected a "
-                         "number in (0, 1000] Hz\n");
+                         "number in [0.1, 1000] Hz\n");
   std::remove(path.c_str());
 }
 
