@@ -21,6 +21,7 @@ struct RunArgs {
   std::string host;
   int port = 0;
   double connect_timeout_s = 30.0;
+  std::string out_dir;  // the run's report folder (GL tile saves go to OUT/tiles)
 };
 
 std::string node_names(const config::Config& config) {
@@ -52,9 +53,11 @@ int run_node(const RunArgs& args) {
   options.port = static_cast<std::uint16_t>(args.port);
   options.connect_deadline = sync::Duration(static_cast<std::int64_t>(args.connect_timeout_s * 1e9));
   // Made on the frame thread: a GL context belongs to the thread that created it.
-  options.make_renderer = [&config, id = *self](const std::atomic<bool>* cancel)
+  GlTileRendererOptions gl;
+  if (!args.out_dir.empty()) gl.save_dir = args.out_dir + "/tiles";
+  options.make_renderer = [&config, id = *self, gl](const std::atomic<bool>* cancel)
       -> Result<std::unique_ptr<TileRenderer>> {
-    if (config.render.backend == config::RenderBackend::kGl) return make_gl_tile_renderer(config, id);
+    if (config.render.backend == config::RenderBackend::kGl) return make_gl_tile_renderer(config, id, gl);
     return std::unique_ptr<TileRenderer>(std::make_unique<NullTileRenderer>(config, id, cancel));
   };
   NodeProcess process(config, *self, std::move(options));
@@ -75,6 +78,8 @@ void add_run_command(CLI::App& app, int& exit_code) {
   app.add_option("--connect-timeout", args->connect_timeout_s,
                  "seconds to keep retrying while the master is not up (default 30)")
       ->check(CLI::Range(0.0, 1e6));
+  app.add_option("--out", args->out_dir,
+                 "the run's report folder; saved GL tiles go to OUT/tiles (default: the config's report.out_dir)");
   app.callback([&app, args, &exit_code] {
     if (!app.get_subcommands().empty()) return;
     exit_code = run_node(*args);
