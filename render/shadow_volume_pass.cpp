@@ -86,11 +86,18 @@ void VolumeBuffer::upload(const std::vector<ShadowVolume>& volumes) {
   glBindVertexArray(0);
 }
 
-void VolumeBuffer::draw(bool caps) const {
-  const std::size_t count = side_indices_ + (caps ? cap_indices_ : 0);
-  if (count == 0) return;
+void VolumeBuffer::draw_sides() const {
+  if (side_indices_ == 0) return;
   glBindVertexArray(vao_);
-  glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(count), GL_UNSIGNED_INT, nullptr);
+  glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(side_indices_), GL_UNSIGNED_INT, nullptr);
+  glBindVertexArray(0);
+}
+
+void VolumeBuffer::draw_caps() const {
+  if (cap_indices_ == 0) return;
+  glBindVertexArray(vao_);
+  glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(cap_indices_), GL_UNSIGNED_INT,
+                 reinterpret_cast<const void*>(side_indices_ * sizeof(std::uint32_t)));
   glBindVertexArray(0);
 }
 
@@ -122,8 +129,6 @@ bool run_volume_pass(const PassContext& ctx, const VolumeProgram& program, const
   glEnable(GL_DEPTH_CLAMP);
   glDisable(GL_CULL_FACE);
   glFrontFace(reflection.flip_winding ? GL_CW : GL_CCW);
-  glEnable(GL_POLYGON_OFFSET_FILL);
-  glPolygonOffset(1.0f, 2.0f);
   if (reflection.clip_plane != glm::vec4(0.0f)) glEnable(GL_CLIP_DISTANCE0);
   else glDisable(GL_CLIP_DISTANCE0);
   glEnable(GL_STENCIL_TEST);
@@ -145,7 +150,13 @@ bool run_volume_pass(const PassContext& ctx, const VolumeProgram& program, const
   p.set("u_reflect", reflection.matrix);
   glUniform4fv(glGetUniformLocation(p.id(), "u_clip_plane"), 1, &reflection.clip_plane.x);
   if (desc.samples_query != 0) glBeginQuery(GL_SAMPLES_PASSED, desc.samples_query);
-  volumes.draw(z_fail);
+  glDisable(GL_POLYGON_OFFSET_FILL);
+  volumes.draw_sides();
+  if (z_fail) {
+    glEnable(GL_POLYGON_OFFSET_FILL);
+    glPolygonOffset(1.0f, 2.0f);
+    volumes.draw_caps();
+  }
   if (desc.samples_query != 0) glEndQuery(GL_SAMPLES_PASSED);
 
   glStencilOp(GL_KEEP, GL_KEEP, GL_KEEP);

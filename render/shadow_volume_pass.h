@@ -7,8 +7,9 @@
 // instead of being clipped; colour and depth writes are off; both faces are
 // drawn in one pass with glStencilOpSeparate (INCR_WRAP / DECR_WRAP), so any
 // count, even past 255 overlapping volumes, nets out right modulo the
-// stencil bits in `count_mask`. A small polygon offset pushes the volume
-// behind the caster's own lit faces (the light cap coincides with them).
+// stencil bits in `count_mask`. A small polygon offset pushes the caps
+// behind the caster's own faces (the light cap coincides with the lit ones);
+// the sides get none, so unlit faces beside a silhouette stay inside.
 // An occlusion query counts the samples that passed the depth test.
 // Requires: a current GL context. Thread safety: none.
 #pragma once
@@ -37,7 +38,8 @@ class VolumeBuffer {
   VolumeBuffer& operator=(const VolumeBuffer&) = delete;
 
   void upload(const std::vector<ShadowVolume>& volumes);
-  void draw(bool caps) const;
+  void draw_sides() const;
+  void draw_caps() const;
   std::size_t cap_triangles() const { return cap_indices_ / 3; }
   std::size_t side_triangles() const { return side_indices_ / 3; }
   bool empty() const { return cap_indices_ + side_indices_ == 0; }

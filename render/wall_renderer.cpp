@@ -6,6 +6,7 @@
 
 #include "render/egl_context.h"
 #include "render/shading_pass.h"
+#include "render/stencil_pipeline.h"
 #include "render/view_setup.h"
 
 namespace wallsync::render {
@@ -51,6 +52,12 @@ Result<std::unique_ptr<WallRenderer>> WallRenderer::create(const config::Config&
   if (!gpu) return gpu.error();
   r->gpu_ = std::move(gpu).value();
   r->graph_ = make_default_pass_graph();
+  if (options.stencil_passes) {
+    Result<std::unique_ptr<StencilPipeline>> stencil = StencilPipeline::create(r->scene_);
+    if (!stencil) return stencil.error();
+    r->stencil_ = std::move(stencil).value();
+    r->graph_ = r->stencil_->graph();
+  }
   r->timer_.set_serialize(options.serialize_passes);
   for (const config::TileId id : tiles) {
     r->tiles_.push_back({id, config.tile(id).name, SwapChain({w, h, options.with_ids}, r->stereo_)});
@@ -63,6 +70,8 @@ WallRenderer::~WallRenderer() {
   // GL objects must die while their context is current, before the context.
   if (context_) context_->make_current();
   tiles_.clear();
+  graph_ = PassGraph();
+  stencil_.reset();
   gpu_ = SceneGpu();
 }
 

@@ -37,11 +37,14 @@
 
 namespace wallsync::render {
 
+class StencilPipeline;
+
 struct WallRendererOptions {
   config::ContextKind context = config::ContextKind::kHeadless;
   bool with_ids = false;          // add the primitive-ID attachment to every buffer
   bool capture_windows = false;   // window mode: keep a read-back of each presented window
   bool serialize_passes = false;  // glFinish around each pass: exact per-pass GPU times (gpu_timer.h)
+  bool stencil_passes = false;    // draw with the stencil pipeline (stencil_pipeline.h) as the pass graph
 };
 
 // What one view (tile × eye) did in a frame: the node's per-pass records.
@@ -96,6 +99,9 @@ class WallRenderer {
   // The graph passes come from; add or replace passes before rendering.
   PassGraph& pass_graph() { return graph_; }
   const Scene& scene() const { return scene_; }
+  // With options.stencil_passes: the pipeline behind the pass graph (its
+  // per-light records and captures); null otherwise.
+  StencilPipeline* stencil_pipeline() { return stencil_.get(); }
   GlContext& context() { return *context_; }
 
  private:
@@ -116,6 +122,7 @@ class WallRenderer {
   WindowContext* windows_ = nullptr;  // context_ when in window mode
   Scene scene_;
   SceneGpu gpu_;
+  std::unique_ptr<StencilPipeline> stencil_;  // the graph's passes call into it
   PassGraph graph_;
   GpuTimer timer_;
   std::vector<TileTarget> tiles_;

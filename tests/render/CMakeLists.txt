@@ -11,6 +11,13 @@ set(RENDER_GL_TESTS
   stereo_test.cpp
   window_context_test.cpp
   test_configs.cpp
+  stencil_test_util.cpp
+  gl_shadow_volume_test.cpp
+  gl_shadow_fallback_test.cpp
+  gl_pass_culling_test.cpp
+  gl_mirror_test.cpp
+  gl_warnock_vs_gl_test.cpp
+  gl_shadow_stitching_test.cpp
 )
 set(RENDER_CPU_TESTS
   mesh_topology_test.cpp

@@ -9,8 +9,6 @@
 // oracle edge band is widened to 2 px here and the bar is 99 %.
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <string>
 
 #include <gtest/gtest.h>
 #include <glm/gtc/matrix_transform.hpp>
@@ -130,7 +128,6 @@ void expect_fallback_shadows(Scene scene, CasterPath expected_path) {
   const StencilCapture* cap = testing::find_capture(s.captures, 0);
   ASSERT_TRUE(cap);
   const GroundCheck g = check_ground(rig, c, s.color, *cap);
-  if (std::getenv("WALLSYNC_DUMP")) (void)write_png(s.color, std::string(std::getenv("WALLSYNC_DUMP")) + "/" + ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".png");
   EXPECT_GT(g.compared, kW * kH / 4);
   EXPECT_GT(g.shadowed, g.compared / 50);
   EXPECT_GE(g.fraction(), 0.99);

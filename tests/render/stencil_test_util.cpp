@@ -85,7 +85,7 @@ StencilRig make_rig(const config::Config& config, Scene scene, StencilOptions op
 MaskAgreement compare_with_oracle(const StencilCapture& capture, const StencilPipeline& pipeline,
                                   const Scene& scene, double scene_time_s, const glm::mat4& view,
                                   const glm::mat4& projection, const std::vector<std::uint8_t>* region,
-                                  bool all_casters) {
+                                  bool all_casters, const RayCastOptions& options) {
   std::vector<MeshInstance> placed = scene.instances;
   std::vector<std::uint8_t> include(placed.size(), 0);
   for (std::size_t i = 0; i < placed.size(); ++i) {
@@ -100,7 +100,7 @@ MaskAgreement compare_with_oracle(const StencilCapture& capture, const StencilPi
                                 : ShadowLight::point(glm::dvec3(l.position));
   const ShadowOracleImage oracle =
       raycast_shadows(capture.depth, capture.width, capture.height, glm::dmat4(view), glm::dmat4(projection),
-                      {light}, casters, {}, capture.ids.empty() ? nullptr : &capture.ids);
+                      {light}, casters, options, capture.ids.empty() ? nullptr : &capture.ids);
   const std::vector<std::uint8_t> mask = capture.shadow_mask();
   MaskAgreement a;
   for (std::size_t i = 0; i < mask.size(); ++i) {

@@ -8,6 +8,7 @@
 #include <glm/vec3.hpp>
 
 #include "config/config.h"
+#include "render/raycast_shadows.h"
 #include "render/scene.h"
 #include "render/stencil_pipeline.h"
 #include "render/wall_renderer.h"
@@ -52,7 +53,7 @@ struct MaskAgreement {
 MaskAgreement compare_with_oracle(const StencilCapture& capture, const StencilPipeline& pipeline,
                                   const Scene& scene, double scene_time_s, const glm::mat4& view,
                                   const glm::mat4& projection, const std::vector<std::uint8_t>* region = nullptr,
-                                  bool all_casters = false);
+                                  bool all_casters = false, const RayCastOptions& options = {});
 
 // The first capture of `light` at mirror `level` (aborts the test if none).
 const StencilCapture* find_capture(const std::vector<StencilCapture>& captures, std::size_t light, int level = 0);

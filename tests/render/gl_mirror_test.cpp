@@ -1,0 +1,149 @@
+// Stencil-masked planar mirrors: the reflection appears only inside the
+// mirror, shadows seen in the mirror are right, the stencil level bits and
+// the shadow counts stay apart, and recursion stops at mirror_depth.
+#include <algorithm>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "render/view_setup.h"
+#include "tests/render/stencil_test_util.h"
+
+namespace wallsync::render {
+namespace {
+
+constexpr std::uint32_t kW = 160, kH = 90;
+
+// A mirror standing at z = -3 facing +z, a box and a sphere in front of it,
+// a light above the viewer: the viewer sees the objects' shadows both
+// directly and in the mirror.
+Scene mirror_scene(int depth) {
+  Scene s = testing::ground_scene();
+  testing::add_box(s, {0.6f, 0.5f, -1.5f}, glm::vec3(0.8f));
+  testing::add_sphere(s, {-0.8f, 0.6f, -1.0f}, 0.4f);
+  testing::add_point_light(s, {1.5f, 4.0f, 0.5f});
+  s.mirrors.push_back(Mirror{{0.0f, 1.2f, -3.0f}, {0.0f, 0.0f, 1.0f}, {0.0f, 1.0f, 0.0f}, 4.0f, 2.4f});
+  s.mirror_depth = depth;
+  assign_primitive_ids(s);
+  return s;
+}
+
+config::Config mirror_view(std::uint32_t scale = 1) {
+  return testing::look_at_config({0.3, 1.8, 2.5}, {0, 0.8, -3}, 75, scale * kW, scale * kH);
+}
+
+struct Shot {
+  FrameTiming timing;
+  std::vector<StencilCapture> captures;
+  Image color;
+};
+
+Shot shoot(testing::StencilRig& rig) {
+  Shot s;
+  Result<FrameTiming> t = rig.renderer->render(0.0);
+  EXPECT_TRUE(t.ok()) << (t.ok() ? "" : t.error().to_string());
+  if (t.ok()) s.timing = *t;
+  rig.renderer->swap();
+  s.color = rig.renderer->read_front(0);
+  s.captures = rig.pipeline->take_captures();
+  return s;
+}
+
+std::vector<std::uint8_t> level_region(const StencilCapture& c, int level) {
+  std::vector<std::uint8_t> r(c.stencil.size());
+  for (std::size_t i = 0; i < r.size(); ++i)
+    r[i] = ((c.stencil[i] & kMirrorLevelMask) >> kMirrorLevelShift) == static_cast<std::uint32_t>(level);
+  return r;
+}
+
+TEST(GlMirror, ShadowsSeenInTheMirrorMatchTheOracle) {
+  StencilOptions o;
+  o.capture = true;
+  // Twice the pixels: the mirror covers a fifth of the view.
+  const config::Config c = mirror_view(2);
+  testing::StencilRig rig = testing::make_rig(c, mirror_scene(1), o);
+  ASSERT_TRUE(rig.renderer);
+  const Shot s = shoot(rig);
+  const ViewSetup setup = tile_view_setup(c, config::TileId{0}, config::Eye::kCenter);
+  const Scene& scene = rig.renderer->scene();
+
+  // Direct view, counted in the low six bits because a mirror is in view.
+  const StencilCapture* direct = testing::find_capture(s.captures, 0, 0);
+  ASSERT_TRUE(direct);
+  EXPECT_EQ(direct->count_mask, kMirrorCountMask);
+  const testing::MaskAgreement a =
+      testing::compare_with_oracle(*direct, *rig.pipeline, scene, 0.0, setup.view, setup.projection);
+  std::printf("direct: %ld compared, %ld shadowed, agreement %.4f\n", a.compared, a.shadowed, a.fraction());
+  EXPECT_GT(a.shadowed, 100);
+  EXPECT_GE(a.fraction(), 0.995);
+
+  // In the mirror: the reflected world's depth seen by the eye is the real
+  // world seen through view * reflection; only level-1 pixels count.
+  const StencilCapture* mirrored = testing::find_capture(s.captures, 0, 1);
+  ASSERT_TRUE(mirrored);
+  const std::vector<std::uint8_t> region = level_region(*mirrored, 1);
+  long in_mirror = 0;
+  for (std::uint8_t v : region) in_mirror += v;
+  EXPECT_GT(in_mirror, long(4 * kW * kH) / 8);
+  const glm::mat4 reflect = reflection_matrix(scene.mirrors[0].center, scene.mirrors[0].normal);
+  const testing::MaskAgreement m = testing::compare_with_oracle(*mirrored, *rig.pipeline, scene, 0.0,
+                                                                setup.view * reflect, setup.projection, &region);
+  std::printf("mirror: %ld in mirror, %ld compared, %ld shadowed, agreement %.4f (stencil only %ld, oracle only %ld, on casters %ld)\n",
+              in_mirror, m.compared, m.shadowed, m.fraction(), m.gl_only, m.oracle_only, m.disagree_on_casters);
+  EXPECT_GT(m.compared, in_mirror / 4);  // the rest shows the sky above the reflected horizon
+  EXPECT_GT(m.shadowed, 20);
+  EXPECT_GE(m.fraction(), 0.995);
+
+  const std::vector<std::string>& passes = s.timing.views.at(0).passes;
+  EXPECT_EQ(passes.back(), "mirrors");
+}
+
+TEST(GlMirror, TheReflectionAppearsOnlyInsideTheMirror) {
+  const config::Config c = mirror_view();
+  testing::StencilRig with = testing::make_rig(c, mirror_scene(1));
+  testing::StencilRig plain = testing::make_rig(c, mirror_scene(0));  // depth 0: an opaque surface
+  ASSERT_TRUE(with.renderer && plain.renderer);
+  StencilOptions o;
+  o.capture = true;
+  testing::StencilRig probe = testing::make_rig(c, mirror_scene(1), o);
+  ASSERT_TRUE(probe.renderer);
+  const Shot a = shoot(with), b = shoot(plain), p = shoot(probe);
+  const StencilCapture* lvl = testing::find_capture(p.captures, 0, 1);
+  ASSERT_TRUE(lvl);
+  const std::vector<std::uint8_t> region = level_region(*lvl, 1);
+  long inside_changed = 0, outside_changed = 0, inside = 0;
+  for (int y = 0; y < a.color.height; ++y)
+    for (int x = 0; x < a.color.width; ++x) {
+      const std::size_t i = std::size_t(y) * std::size_t(a.color.width) + std::size_t(x);
+      const bool differs = channel_difference(a.color.at(x, y), b.color.at(x, y)) > 2;
+      if (region[i]) {
+        ++inside;
+        inside_changed += differs;
+      } else {
+        outside_changed += differs;
+      }
+    }
+  std::printf("inside %ld, changed inside %ld, changed outside %ld\n", inside, inside_changed, outside_changed);
+  EXPECT_GT(inside_changed, inside / 4);  // the reflected box, sphere and ground show
+  EXPECT_LE(outside_changed, 0);           // nothing leaks out of the stencil mask
+}
+
+TEST(GlMirror, FacingMirrorsRecurseToTheConfiguredDepth) {
+  for (int depth = 1; depth <= 3; ++depth) {
+    Scene s = mirror_scene(depth);
+    // A second mirror behind the viewer, facing the first.
+    s.mirrors.push_back(Mirror{{0.0f, 1.2f, 4.0f}, {0.0f, 0.0f, -1.0f}, {0.0f, 1.0f, 0.0f}, 6.0f, 3.0f});
+    assign_primitive_ids(s);
+    StencilOptions o;
+    o.capture = true;
+    testing::StencilRig rig = testing::make_rig(mirror_view(), std::move(s), o);
+    ASSERT_TRUE(rig.renderer);
+    const Shot shot = shoot(rig);
+    int deepest = 0;
+    for (const StencilCapture& c : shot.captures) deepest = std::max(deepest, c.mirror_level);
+    EXPECT_EQ(deepest, depth) << "mirror_depth " << depth;
+  }
+}
+
+}  // namespace
+}  // namespace wallsync::render

@@ -1,0 +1,92 @@
+// The stitching proof with the stencil pipeline on (shadow volumes, the
+// ground's shadow map, multi-light shading, mirrors): the stitched tiles equal
+// the full-wall reference, so shadows cross tile seams without cracks.
+//
+// Same rules as stitching_proof_test.cpp: pixels within 1 px of a primitive
+// edge are not compared. A shadow boundary is not a primitive edge: its
+// pixels are compared, and where the boundary passes within rounding of a
+// pixel centre the two projections may put it on either side. Those flips
+// are a few pixels along each boundary, so up to 0.5 % of the compared
+// pixels may differ by more than the 2-level tolerance of plain shading.
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "config/wall_geometry.h"
+#include "render/builtin_scene.h"
+#include "render/stitch.h"
+#include "render/wall_renderer.h"
+#include "tests/render/test_configs.h"
+
+namespace wallsync::render {
+namespace {
+
+constexpr int kTolerance = 2;
+constexpr double kMaxMismatchFraction = 0.005;
+
+std::vector<std::uint32_t> stitch_ids(const config::Config& c, const std::vector<std::vector<std::uint32_t>>& tiles) {
+  const auto cw = static_cast<std::size_t>(c.wall.canvas_width_px);
+  std::vector<std::uint32_t> out(cw * static_cast<std::size_t>(c.wall.canvas_height_px), 0xFFFFFFFFu);
+  for (std::uint32_t i = 0; i < tiles.size(); ++i) {
+    const config::PixelRect r = config::tile_pixel_rect(c, config::TileId{i});
+    for (std::int64_t y = 0; y < r.height; ++y)
+      for (std::int64_t x = 0; x < r.width; ++x)
+        out[std::size_t(r.y + y) * cw + std::size_t(r.x + x)] = tiles[i][std::size_t(y * r.width + x)];
+  }
+  return out;
+}
+
+void prove_stitching_with_shadows(const config::Config& c, double t) {
+  Result<Scene> scene = make_builtin_scene("courtyard");
+  ASSERT_TRUE(scene.ok());
+  WallRendererOptions o;
+  o.with_ids = true;
+  o.stencil_passes = true;
+  Result<std::unique_ptr<WallRenderer>> made = WallRenderer::create(c, std::move(scene).value(), {}, o);
+  ASSERT_TRUE(made.ok()) << made.error().to_string();
+  WallRenderer& r = **made;
+  ASSERT_NE(r.stencil_pipeline(), nullptr);
+  Result<FrameTiming> timing = r.render(t);
+  ASSERT_TRUE(timing.ok()) << timing.error().to_string();
+  int volume_passes = 0;
+  for (const ViewRecord& v : timing->views)
+    for (const std::string& p : v.passes) volume_passes += p.rfind("shadow_volume", 0) == 0;
+  EXPECT_GT(volume_passes, 0);
+  r.swap();
+  for (int eye = 0; eye < r.eye_count(); ++eye) {
+    const config::Eye which = r.eye_count() == 1 ? config::Eye::kCenter
+                                                 : (eye == 0 ? config::Eye::kLeft : config::Eye::kRight);
+    std::vector<Image> tiles;
+    std::vector<std::vector<std::uint32_t>> tile_ids;
+    for (std::size_t i = 0; i < r.tile_count(); ++i) {
+      tiles.push_back(r.read_front(i, eye));
+      tile_ids.push_back(r.read_front_ids(i, eye));
+    }
+    Result<Image> stitched = stitch_tiles(c, tiles);
+    ASSERT_TRUE(stitched.ok()) << stitched.error().to_string();
+    std::vector<std::uint32_t> ref_ids;
+    Result<Image> reference = r.render_canvas(t, which, nullptr, &ref_ids);
+    ASSERT_TRUE(reference.ok()) << reference.error().to_string();
+    const testing::Comparison cmp = testing::compare_away_from_edges(c, *stitched, *reference,
+                                                                     stitch_ids(c, tile_ids), ref_ids, kTolerance);
+    std::printf("eye %d: %ld compared, %ld near an edge, %ld mismatched, max difference %d\n", eye, cmp.compared,
+                cmp.near_edge, cmp.mismatched, cmp.max_difference);
+    EXPECT_GT(cmp.compared, (cmp.compared + cmp.near_edge) / 2);
+    EXPECT_LE(double(cmp.mismatched), kMaxMismatchFraction * double(cmp.compared)) << "eye " << eye;
+  }
+}
+
+TEST(GlShadowStitching, TwoByTwoTilesEqualTheReferenceWithEveryStencilPass) {
+  prove_stitching_with_shadows(testing::load_example("local-2x2.toml", 160, 90), 1.25);
+}
+
+TEST(GlShadowStitching, ThreeByTwoWithBezelsEqualsTheReferenceWithShadows) {
+  prove_stitching_with_shadows(testing::load_example("local-3x2-bezels-stereo.toml", 160, 90), 3.5);
+}
+
+TEST(GlShadowStitching, CaveTilesEqualTheCanvasReferenceWithShadows) {
+  prove_stitching_with_shadows(testing::load_example("cave-3wall.toml", 128, 128), 0.75);
+}
+
+}  // namespace
+}  // namespace wallsync::render
