@@ -107,7 +107,8 @@ struct NodeCore::Impl {
 
   void on_time_response(const msg::TimeResponse& m, TimePoint now, NodeOutput& out) {
     TimeSample s{from_ns(m.t1_ns), from_ns(m.t2_ns), from_ns(m.t3_ns), now};
-    clock.add_sample(s);
+    // A clock step invalidates the servo's history as well as the clock estimate.
+    if (clock.add_sample(s) == SampleVerdict::kStepDetected) servo.reset();
     if (!clock.synchronized()) return;
     if (genlock) {
       const TimePoint t_ret = display.retrace_time(display.nearest_index(now));
