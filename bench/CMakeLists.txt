@@ -7,3 +7,7 @@ target_link_libraries(wallsync_bench_cpu PRIVATE wallsync_render benchmark::benc
 # Timing core: simulator throughput and barrier latency versus node count.
 add_executable(wallsync_bench_sim sim_bench.cpp)
 target_link_libraries(wallsync_bench_sim PRIVATE wallsync_sync benchmark::benchmark)
+
+# Stencil pipeline: per-pass GPU ms, z-pass versus z-fail, volume fill, culling saving.
+add_executable(wallsync_bench_stencil stencil_bench.cpp)
+target_link_libraries(wallsync_bench_stencil PRIVATE wallsync_render benchmark::benchmark)

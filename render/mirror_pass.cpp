@@ -91,20 +91,20 @@ void MirrorPass::draw_quad(const PassContext& ctx, const glm::mat4& model, const
   glBindVertexArray(0);
 }
 
-void MirrorPass::run(const PassContext& ctx, const ReflectedSceneDrawer& draw_scene) const {
+void MirrorPass::run(const PassContext& ctx, const ReflectedSceneDrawer& draw_scene, bool every_mirror) const {
   drawn_ = 0;
   const int depth = std::clamp(ctx.frame.scene->mirror_depth, 0, kMaxMirrorLevels);
   if (depth == 0) return;
-  draw_level(ctx, Reflection{}, depth, draw_scene);
+  draw_level(ctx, Reflection{}, depth, draw_scene, every_mirror);
 }
 
 void MirrorPass::draw_level(const PassContext& ctx, const Reflection& parent, int levels_left,
-                            const ReflectedSceneDrawer& draw_scene) const {
+                            const ReflectedSceneDrawer& draw_scene, bool every_mirror) const {
   const Scene& scene = *ctx.frame.scene;
   const glm::vec3 clear = scene.clear_color;
   const glm::ivec4 vp = ctx.view.setup.viewport;
   for (std::size_t k = 0; k < scene.mirrors.size(); ++k) {
-    if (parent.level == 0 && !ctx.view.mirror_visible[k]) continue;
+    if (parent.level == 0 && !every_mirror && !ctx.view.mirror_visible[k]) continue;
     const Mirror& mirror = scene.mirrors[k];
     // The mirror as it appears in the parent's (reflected) world.
     const glm::mat4 model = parent.matrix * mirror_model(mirror);
@@ -157,7 +157,7 @@ void MirrorPass::draw_level(const PassContext& ctx, const Reflection& parent, in
     ++drawn_;
 
     // 4. Mirrors inside the reflection.
-    if (levels_left > 1) draw_level(ctx, child, levels_left - 1, draw_scene);
+    if (levels_left > 1) draw_level(ctx, child, levels_left - 1, draw_scene, every_mirror);
 
     // 5. The surface on top; level back to the parent's.
     ctx.target.bind();

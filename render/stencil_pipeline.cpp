@@ -357,7 +357,8 @@ PassGraph StencilPipeline::graph() {
              run_mirror_surface_pass(ctx);  // no reflections configured: plain surfaces
              return;
            }
-           mirrors_->run(ctx, [this](const PassContext& c, const Reflection& r) { draw_reflected(c, r); });
+           mirrors_->run(ctx, [this](const PassContext& c, const Reflection& r) { draw_reflected(c, r); },
+                         options_.force_all_passes);
          }});
   return g;
 }

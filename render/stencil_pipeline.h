@@ -46,7 +46,7 @@ enum class VolumeChoice { kAuto, kZFail, kZPass };
 
 struct StencilOptions {
   VolumeChoice volume_method = VolumeChoice::kAuto;  // force one method (tests, benchmarks)
-  bool force_all_passes = false;  // ignore the `needed` predicates (the culling benchmark)
+  bool force_all_passes = false;  // ignore the `needed` predicates and reflect every mirror (the culling benchmark)
   bool capture = false;           // read depth and stencil back after every volume pass
   bool count_samples = true;      // occlusion queries around volume and lit passes
   int shadow_map_size = 1024;

@@ -5,9 +5,9 @@
 // Same rules as stitching_proof_test.cpp: pixels within 1 px of a primitive
 // edge are not compared. A shadow boundary is not a primitive edge: its
 // pixels are compared, and where the boundary passes within rounding of a
-// pixel centre the two projections may put it on either side. Those flips
-// are a few pixels along each boundary, so up to 0.5 % of the compared
-// pixels may differ by more than the 2-level tolerance of plain shading.
+// pixel centre the two projections could put it on either side; none is
+// expected (volumes are rasterised with the same rules as the receivers), so
+// the bar stays the base proof's: at most 0.1 % beyond the 2-level tolerance.
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -22,7 +22,7 @@ namespace wallsync::render {
 namespace {
 
 constexpr int kTolerance = 2;
-constexpr double kMaxMismatchFraction = 0.005;
+constexpr double kMaxMismatchFraction = 0.001;
 
 std::vector<std::uint32_t> stitch_ids(const config::Config& c, const std::vector<std::vector<std::uint32_t>>& tiles) {
   const auto cw = static_cast<std::size_t>(c.wall.canvas_width_px);

@@ -129,8 +129,8 @@ TEST(GlShadowVolume, NearPlaneCuttingAVolumeBoundaryStillMatches) {
   expect_agrees(agreement(rig, c, *cap, "near plane cut"));
 }
 
-constexpr float kTorusTilt = 0.5f;  // radians about x
-constexpr float kLightLift = 0.1f;  // the light 10 cm above the ring's centre: inside its box
+constexpr float kTorusTilt = 1.2f;  // radians about x
+constexpr float kLightLift = 0.05f;  // the light 5 cm off the ring's centre: inside its box
 
 TEST(GlShadowVolume, LightInsideAnOccludersBoundingBox) {
   // The light floats in the hole of a torus: inside its box, outside the solid.
