@@ -6,6 +6,7 @@ set(NODE_GL_TESTS
 # Frame loop, client, precise waiting.
 set(NODE_TESTS
   client_test.cpp
+  cmd_run_test.cpp
   node_process_test.cpp
   null_tile_renderer_test.cpp
   precise_wait_test.cpp

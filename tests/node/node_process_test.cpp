@@ -83,51 +83,11 @@ sync::msg::Welcome welcome_now(const sync::HouseSync& house) {
   return w;
 }
 
-// Plays the master's part of `frames` frames (MasterCore's order: Swap f, then
-// FrameStart f+1), answering every TimeRequest with master time = CLOCK_MONOTONIC.
-struct FrameScript {
-  std::map<std::int64_t, sync::NodeFrameRecord> records;  // by frame
-  std::map<std::int64_t, std::int64_t> targets;           // frame -> house retrace
-  bool joined = false;
-  bool eof_after_quit = false;
-  std::string failure;
-
-  void run(ScriptedMaster& m, int frames) {
-    const sync::HouseSync house = sync::HouseSync::from_refresh(60.0, SystemClock::read());
-    if (!m.accept()) return void(failure = "no connection");
-    joined = m.join(kToken, welcome_now(house)).mac_ok;
-    if (!joined) return void(failure = "join failed");
-    std::int64_t started = 0;
-    for (;;) {
-      std::optional<sync::Message> msg = m.read();
-      if (!msg) return void(failure = "node went silent");
-      if (const auto* tr = std::get_if<sync::msg::TimeRequest>(&*msg)) {
-        const std::int64_t t = sync::to_ns(SystemClock::read());
-        m.write(sync::msg::TimeResponse{tr->t1_ns, t, t});
-      } else if (std::get_if<sync::msg::GenlockReport>(&*msg) && started == 0) {
-        m.write(sync::msg::FrameStart{sync::FrameNumber{started = 1}, 0, {}});
-      } else if (const auto* ready = std::get_if<sync::msg::Ready>(&*msg)) {
-        for (const auto& r : ready->records) records[r.frame.value] = r;
-        if (ready->frame.value > frames) {  // the drain frame: its records are in
-          m.write(sync::msg::Quit{"run complete"});
-          eof_after_quit = m.wait_eof();
-          return;
-        }
-        const sync::TimePoint now = SystemClock::read();
-        const std::int64_t target = house.index_at_or_after(now + milliseconds(5));
-        targets[ready->frame.value] = target;
-        m.write(sync::msg::Swap{ready->frame, target, sync::to_ns(now)});
-        m.write(sync::msg::FrameStart{sync::FrameNumber{++started}, started * 16'666'667, {}});
-      }
-    }
-  }
-};
-
 TEST(NodeProcess, PresentsEachFrameOnItsTargetRetraceAndShipsTheRecords) {
   const config::Config c = one_node();
   ScriptedMaster master;
-  FrameScript script;
-  std::thread t([&] { script.run(master, 4); });
+  testing::FrameScript script;
+  std::thread t([&] { script.run(master, kToken, 4); });
   LogFile log;
   NodeProcess node(c, config::NodeId{0}, options_for(master.port(), log.f));
   const int rc = node.run();

@@ -10,6 +10,9 @@
 
 #include <cstdlib>
 
+#include "node/system_clock.h"
+#include "sync/house_sync.h"
+
 namespace wallsync::node::testing {
 namespace {
 
@@ -120,6 +123,41 @@ ScriptedMaster::JoinResult ScriptedMaster::join(const std::string& token32,
                                            reinterpret_cast<const unsigned char*>(token32.data())) == 0;
   write(r.mac_ok ? sync::Message(welcome) : sync::Message(sync::msg::Refuse{"bad token"}));
   return r;
+}
+
+void FrameScript::run(ScriptedMaster& m, const std::string& token32, int frames) {
+  const sync::HouseSync house = sync::HouseSync::from_refresh(60.0, SystemClock::read());
+  if (!m.accept(std::chrono::milliseconds(20000))) return void(failure = "no connection");
+  sync::msg::Welcome w;
+  w.node_id = config::NodeId{0};
+  w.house_epoch_ns = house.epoch_ns;
+  w.house_period_fs = house.period_fs;
+  w.join_frame = sync::FrameNumber{1};
+  joined = m.join(token32, w).mac_ok;
+  if (!joined) return void(failure = "join failed");
+  std::int64_t started = 0;
+  for (;;) {
+    std::optional<sync::Message> msg = m.read(std::chrono::milliseconds(20000));
+    if (!msg) return void(failure = "node went silent");
+    if (const auto* tr = std::get_if<sync::msg::TimeRequest>(&*msg)) {
+      const std::int64_t t = sync::to_ns(SystemClock::read());
+      m.write(sync::msg::TimeResponse{tr->t1_ns, t, t});
+    } else if (std::get_if<sync::msg::GenlockReport>(&*msg) && started == 0) {
+      m.write(sync::msg::FrameStart{sync::FrameNumber{started = 1}, 0, {}});
+    } else if (const auto* ready = std::get_if<sync::msg::Ready>(&*msg)) {
+      for (const auto& r : ready->records) records[r.frame.value] = r;
+      if (ready->frame.value > frames) {  // the drain frame: its records are in
+        m.write(sync::msg::Quit{"run complete"});
+        eof_after_quit = m.wait_eof();
+        return;
+      }
+      const sync::TimePoint now = SystemClock::read();
+      const std::int64_t target = house.index_at_or_after(now + std::chrono::milliseconds(5));
+      targets[ready->frame.value] = target;
+      m.write(sync::msg::Swap{ready->frame, target, sync::to_ns(now)});
+      m.write(sync::msg::FrameStart{sync::FrameNumber{++started}, started * 16'666'667, {}});
+    }
+  }
 }
 
 }  // namespace wallsync::node::testing

@@ -7,6 +7,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -62,6 +63,20 @@ class ScriptedMaster {
   int conn_fd_ = -1;
   std::uint16_t port_ = 0;
   std::vector<std::uint8_t> rx_;
+};
+
+// Plays the master's part of a whole run for one node (MasterCore's order:
+// Swap f, then FrameStart f+1; one more FrameStart drains the last records and
+// its Ready is answered with Quit), answering every TimeRequest with master
+// time = CLOCK_MONOTONIC. House sync at 60 Hz from the join.
+struct FrameScript {
+  std::map<std::int64_t, sync::NodeFrameRecord> records;  // by frame
+  std::map<std::int64_t, std::int64_t> targets;           // frame -> house retrace
+  bool joined = false;
+  bool eof_after_quit = false;
+  std::string failure;  // empty when the script ran to the end
+
+  void run(ScriptedMaster& m, const std::string& token32, int frames);
 };
 
 }  // namespace wallsync::node::testing
