@@ -66,9 +66,11 @@ GroundCheck check_ground(const testing::StencilRig& rig, const config::Config& c
   const ShadowCasters casters(scene.meshes, placed);
   const ViewSetup setup = tile_view_setup(c, config::TileId{0}, config::Eye::kCenter);
   const Light& l = scene.lights.at(0);
+  const ShadowLight light = l.kind == config::LightKind::kDirectional
+                                ? ShadowLight::directional(glm::dvec3(l.direction))
+                                : ShadowLight::point(glm::dvec3(l.position));
   const ShadowOracleImage oracle = raycast_shadows(cap.depth, cap.width, cap.height, glm::dmat4(setup.view),
-                                                   glm::dmat4(setup.projection), {ShadowLight::point(glm::dvec3(l.position))},
-                                                   casters, {}, &cap.ids);
+                                                   glm::dmat4(setup.projection), {light}, casters, {}, &cap.ids);
   const std::uint32_t ground_first = scene.instances[0].first_primitive_id;
   const int ambient = int(std::lround(scene.ambient.r * scene.instances[0].material.diffuse.r * 255.0f));
   GroundCheck g;
@@ -135,6 +137,13 @@ void expect_fallback_shadows(Scene scene, CasterPath expected_path) {
 
 TEST(GlShadowFallback, AnOpenMeshCastsThroughTheShadowMap) {
   expect_fallback_shadows(scene_with(open_box(), {-0.8f, 1.2f, 0.0f}), CasterPath::kShadowMap);
+}
+
+TEST(GlShadowFallback, AnOpenMeshUnderADirectionalLightCastsThroughTheFlatMap) {
+  Scene s = scene_with(open_box(), {-0.8f, 1.2f, 0.0f});
+  s.lights.clear();
+  testing::add_directional_light(s, {-1.2f, -1.0f, 0.8f});
+  expect_fallback_shadows(std::move(s), CasterPath::kShadowMap);
 }
 
 TEST(GlShadowFallback, DegenerateTrianglesNeverCrashAndStillShadow) {

@@ -110,8 +110,15 @@ TEST(GlShadowVolume, CameraInsideAVolumeZFailAgreesWhileZPassDoesNot) {
   const StencilCapture* pass_cap = testing::find_capture(b.captures, 0);
   ASSERT_TRUE(fail_cap && pass_cap);
   EXPECT_EQ(fail_cap->method, VolumeMethod::kZFail);  // the safety test refuses z-pass
+  // The record of this tile and light: the method, and the volume pass's
+  // samples passed (occlusion query) next to the pixels the light shaded.
   ASSERT_EQ(a.records.size(), 1u);
+  EXPECT_EQ(a.records[0].view, "t");
+  EXPECT_TRUE(a.records[0].volume_pass);
   EXPECT_EQ(a.records[0].method, VolumeMethod::kZFail);
+  EXPECT_GT(a.records[0].volume_samples, 0u);
+  EXPECT_GT(a.records[0].lit_samples, 0u);
+  EXPECT_LT(a.records[0].lit_samples, std::uint64_t{kW} * kH);  // the roof's shadow is not lit
   expect_agrees(agreement(zfail, c, *fail_cap, "inside"));
   const MaskAgreement wrong = agreement(zpass, c, *pass_cap, "inside, forced z-pass");
   EXPECT_LT(wrong.fraction(), 0.8);  // z-pass counts from the eye, which starts inside: inverted
