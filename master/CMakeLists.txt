@@ -13,6 +13,7 @@ set(MASTER_CLI_SOURCES
   cmd_check.cpp
   cmd_launch.cpp
   cmd_master.cpp
+  cmd_report.cpp
   main.cpp
   run_command.cpp
 )
@@ -23,6 +24,7 @@ if(MASTER_SOURCES)
   target_link_libraries(wallsync_master PUBLIC nlohmann_json::nlohmann_json)  # report_writer
 endif()
 add_executable(wallsync ${MASTER_CLI_SOURCES})
+set_source_files_properties(cmd_report.cpp PROPERTIES COMPILE_DEFINITIONS WALLSYNC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(wallsync PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(wallsync PRIVATE wallsync_config CLI11::CLI11)
 if(TARGET wallsync_master)

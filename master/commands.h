@@ -18,6 +18,7 @@ void add_check_command(CLI::App& app, int& exit_code);
 void add_master_command(CLI::App& app, int& exit_code);
 void add_launch_command(CLI::App& app, int& exit_code);
 void add_simulate_command(CLI::App& app, int& exit_code);
+void add_report_command(CLI::App& app, int& exit_code);
 
 // `wallsync check CONFIG`: loads and validates the config, prints the wall
 // layout to `out` and returns 0, or prints the one-line error to `err` and returns 2.

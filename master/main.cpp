@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   wallsync::master::add_master_command(app, exit_code);
   wallsync::master::add_launch_command(app, exit_code);
   wallsync::master::add_simulate_command(app, exit_code);
+  wallsync::master::add_report_command(app, exit_code);
   if (reject_unknown_command(app, argc, argv)) return 2;
   try {
     app.parse(argc, argv);

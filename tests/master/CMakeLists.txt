@@ -1,6 +1,7 @@
 # Runs the built `wallsync` executable as a user would.
 add_executable(master_test
   cmd_check_test.cpp
+  cmd_report_test.cpp
 )
 target_link_libraries(master_test PRIVATE GTest::gtest_main)
 target_compile_definitions(master_test PRIVATE

@@ -1,0 +1,114 @@
+// `wallsync report DIR`: turns a run folder into DIR/report.html with plots.
+//
+// The plotting lives in scripts/plot_report.py (matplotlib); this command
+// checks DIR, finds the script, runs `/usr/bin/python3 plot_report.py DIR`
+// directly (posix_spawn, no shell, so no quoting of DIR can go wrong) and
+// forwards its exit status: 0 done, 2 bad input, 1 anything else. The script
+// prints its own one-line errors. The script is looked for next to the
+// executable first (an installed copy matches the binary), then in
+// share/wallsync beside its bin folder, then in the source tree the binary was
+// built from (WALLSYNC_SOURCE_DIR). WALLSYNC_PYTHON, when set, names another
+// interpreter (a system whose python3 with matplotlib lives elsewhere).
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "master/commands.h"
+
+#ifndef WALLSYNC_SOURCE_DIR
+#error "WALLSYNC_SOURCE_DIR must name the source tree (set in master/CMakeLists.txt)"
+#endif
+
+namespace wallsync::master {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr const char* kDefaultPython = "/usr/bin/python3";
+constexpr const char* kScriptName = "plot_report.py";
+
+std::vector<fs::path> script_candidates() {
+  std::vector<fs::path> paths;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    paths.push_back(exe.parent_path() / kScriptName);
+    paths.push_back(exe.parent_path().parent_path() / "share" / "wallsync" / kScriptName);
+  }
+  paths.push_back(fs::path(WALLSYNC_SOURCE_DIR) / "scripts" / kScriptName);
+  return paths;
+}
+
+int fail(const std::string& message, int status) {
+  std::cerr << "wallsync report: error: " << message << "\n";
+  return status;
+}
+
+int run_report(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return fail(dir + ": no such folder", 2);
+
+  std::string script;
+  std::string looked;
+  for (const fs::path& candidate : script_candidates()) {
+    if (fs::is_regular_file(candidate, ec)) {
+      script = candidate.string();
+      break;
+    }
+    looked += (looked.empty() ? "" : ", ") + candidate.string();
+  }
+  if (script.empty()) return fail(std::string("cannot find ") + kScriptName + " (looked at " + looked + ")", 1);
+
+  const char* python_env = std::getenv("WALLSYNC_PYTHON");
+  const std::string python = python_env && *python_env ? python_env : kDefaultPython;
+  if (::access(python.c_str(), X_OK) != 0) {
+    return fail(python + " is missing or not executable (" + std::strerror(errno) +
+                    "); the report needs python3 with matplotlib (Debian: python3-matplotlib)",
+                1);
+  }
+
+  // A folder named "-x" must not read as an option.
+  const std::string dir_arg = dir.front() == '-' ? "./" + dir : dir;
+  std::vector<std::string> args = {python, script, dir_arg};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+
+  pid_t pid = 0;
+  const int spawn_error = ::posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ);
+  if (spawn_error != 0) return fail("cannot run " + python + ": " + std::strerror(spawn_error), 1);
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) return fail(std::string("waiting for ") + kScriptName + ": " + std::strerror(errno), 1);
+  }
+  if (WIFSIGNALED(status)) {
+    return fail(std::string(kScriptName) + " was killed by signal " + std::to_string(WTERMSIG(status)), 1);
+  }
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  if (code == 0 || code == 2) return code;
+  // Exit 1 is the script's own failure, already explained on stderr; other
+  // statuses come from the interpreter itself.
+  if (code != 1) return fail(std::string(kScriptName) + " exited with status " + std::to_string(code), 1);
+  return 1;
+}
+
+}  // namespace
+
+void add_report_command(CLI::App& app, int& exit_code) {
+  CLI::App* cmd = app.add_subcommand("report", "Turn a run's records into DIR/report.html with plots");
+  auto dir = std::make_shared<std::string>();
+  cmd->add_option("DIR", *dir, "run folder (frames.csv, cluster.csv, timing.csv, summary.json)")->required();
+  cmd->callback([dir, &exit_code] { exit_code = run_report(*dir); });
+}
+
+}  // namespace wallsync::master

@@ -1,0 +1,247 @@
+// `wallsync report DIR` as a user runs it: a simulated run turned into a
+// standalone report.html, and every kind of bad input answered with one line
+// and the right exit status.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Outcome {
+  int status = -1;
+  std::string out;
+  std::string err;
+};
+
+std::string slurp(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+void write(const fs::path& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+fs::path scratch() {
+  static const fs::path root =
+      fs::path(testing::TempDir()) / ("wallsync_report_test_" + std::to_string(::getpid()));
+  return root;
+}
+
+std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+
+// Runs `ENV wallsync ARGS` through the shell; ENV and ARGS are trusted test strings.
+Outcome wallsync(const std::string& args, const std::string& env = "") {
+  const fs::path out = scratch() / "stdout.txt";
+  const fs::path err = scratch() / "stderr.txt";
+  const std::string command =
+      env + " '" + WALLSYNC_EXE + "' " + args + " >" + quoted(out) + " 2>" + quoted(err);
+  Outcome run;
+  const int raw = std::system(command.c_str());
+  run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+  run.out = slurp(out);
+  run.err = slurp(err);
+  return run;
+}
+
+std::size_t count_lines(const std::string& text) {
+  std::size_t n = 0;
+  for (char c : text) n += c == '\n';
+  return n;
+}
+
+std::size_t count(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (std::size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// Length of the base64 data URI of <img id="plot-ID" ...>, 0 when there is none.
+// (Searched by hand: std::regex recurses per character and overflows on long URIs.)
+std::size_t embedded_png_chars(const std::string& html, const std::string& id) {
+  const std::size_t img = html.find("<img id=\"plot-" + id + "\"");
+  if (img == std::string::npos) return 0;
+  const std::string prefix = "src=\"data:image/png;base64,";
+  const std::size_t src = html.find(prefix, img);
+  if (src == std::string::npos || src > html.find('>', img)) return 0;
+  const std::size_t begin = src + prefix.size();
+  const std::size_t end = html.find_first_not_of(
+      "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/=", begin);
+  if (end == std::string::npos || html[end] != '"') return 0;
+  return end - begin;
+}
+
+const char* const kPlots[] = {"frame_interval",     "barrier_wait",        "vsync_wait",
+                              "swap_skew",          "barrier_latency",     "clock_offset_error",
+                              "genlock_phase_error", "genlock_state"};
+
+class ReportCommandTest : public testing::Test {
+ protected:
+  // One simulated run and its report, shared: the plotting is the slow part.
+  static void SetUpTestSuite() {
+    fs::remove_all(scratch());
+    fs::create_directories(scratch());
+    const Outcome sim = wallsync("simulate '" WALLSYNC_SOURCE_DIR
+                                 "/config/examples/local-2x2.toml' --frames 120 --out " +
+                                 quoted(run_dir()));
+    ASSERT_EQ(sim.status, 0) << sim.err;
+    // Copied before the report so the bad-input tests start from bare records.
+    fs::copy(run_dir(), records_dir(), fs::copy_options::recursive);
+    report() = wallsync("report " + quoted(run_dir()));
+  }
+  static void TearDownTestSuite() { fs::remove_all(scratch()); }
+
+  static fs::path run_dir() { return scratch() / "run"; }
+  static fs::path records_dir() { return scratch() / "records"; }
+
+  // A fresh copy of the simulated run's records, to damage.
+  static fs::path copy_of_records(const std::string& name) {
+    const fs::path dir = scratch() / name;
+    fs::remove_all(dir);
+    fs::copy(records_dir(), dir, fs::copy_options::recursive);
+    return dir;
+  }
+
+  static Outcome& report() {
+    static Outcome outcome;
+    return outcome;
+  }
+};
+
+TEST_F(ReportCommandTest, SimulatedRunGivesStandaloneHtmlWithEveryPlotAndNode) {
+  ASSERT_EQ(report().status, 0) << report().err;
+  EXPECT_EQ(report().err, "");
+  const std::string html = slurp(run_dir() / "report.html");
+  ASSERT_FALSE(html.empty());
+  for (const char* plot : kPlots) {
+    EXPECT_GT(embedded_png_chars(html, plot), 1000u) << plot;
+    EXPECT_TRUE(fs::file_size(run_dir() / "plots" / (std::string(plot) + ".png")) > 1000) << plot;
+  }
+  EXPECT_EQ(count(html, "<img "), std::size(kPlots));
+  EXPECT_EQ(html.find("not drawn"), std::string::npos);
+  // Each node has a row in the node table and in each metric table.
+  for (const char* node : {"n0", "n1", "n2", "n3"}) {
+    EXPECT_GE(count(html, std::string("<tr><td>") + node + "</td>"), 4u) << node;
+  }
+  EXPECT_NE(html.find("120 frames released"), std::string::npos);
+  EXPECT_NE(html.find("0 split swaps"), std::string::npos);
+  // Nothing outside the file: no external images, scripts or style sheets.
+  EXPECT_EQ(html.find("src=\"http"), std::string::npos);
+  EXPECT_EQ(html.find("<link"), std::string::npos);
+}
+
+TEST_F(ReportCommandTest, MissingFolderExitsTwoNamingIt) {
+  const Outcome run = wallsync("report " + quoted(scratch() / "no-such-run"));
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find("no-such-run: no such folder"), std::string::npos) << run.err;
+}
+
+TEST_F(ReportCommandTest, FolderWithoutFilesExitsTwoNamingTheMissingFile) {
+  const fs::path dir = scratch() / "empty-folder";
+  fs::create_directories(dir);
+  const Outcome run = wallsync("report " + quoted(dir));
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find((dir / "frames.csv").string() + ": error: missing"), std::string::npos)
+      << run.err;
+  EXPECT_FALSE(fs::exists(dir / "report.html"));
+}
+
+TEST_F(ReportCommandTest, OneMissingFileIsNamed) {
+  const fs::path dir = copy_of_records("no-timing");
+  fs::remove(dir / "timing.csv");
+  const Outcome run = wallsync("report " + quoted(dir));
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.err.find("timing.csv: error: missing"), std::string::npos) << run.err;
+}
+
+TEST_F(ReportCommandTest, MalformedFramesRowExitsTwoNamingFileAndLine) {
+  const fs::path dir = copy_of_records("bad-frames-row");
+  std::string frames = slurp(dir / "frames.csv");
+  // Line 5 is the fourth record: make its frame number unreadable.
+  std::size_t at = 0;
+  for (int line = 1; line < 5; ++line) at = frames.find('\n', at) + 1;
+  const std::size_t comma = frames.find(',', at);
+  frames.replace(comma + 1, frames.find(',', comma + 1) - comma - 1, "x7");
+  write(dir / "frames.csv", frames);
+  const Outcome run = wallsync("report " + quoted(dir));
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find((dir / "frames.csv").string() + ":5: error: column frame"),
+            std::string::npos)
+      << run.err;
+  EXPECT_FALSE(fs::exists(dir / "report.html"));
+}
+
+TEST_F(ReportCommandTest, ShortRowAndBrokenJsonAreNamedWithTheirLine) {
+  const fs::path dir = copy_of_records("short-row");
+  write(dir / "cluster.csv", slurp(dir / "cluster.csv") + "120,1.0,0\n");
+  Outcome run = wallsync("report " + quoted(dir));
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.err.find("cluster.csv:122: error: 3 cells, expected 6"), std::string::npos)
+      << run.err;
+
+  const fs::path json_dir = copy_of_records("broken-json");
+  write(json_dir / "summary.json", "{\n  \"schema\": \"wallsync.summary/1\",\n  \"nodes\": {\n");
+  run = wallsync("report " + quoted(json_dir));
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  EXPECT_TRUE(std::regex_search(run.err, std::regex("summary\\.json:4:[0-9]+: error: not valid JSON")))
+      << run.err;
+}
+
+TEST_F(ReportCommandTest, HeaderOnlyRunStillGivesReportSayingItIsEmpty) {
+  const fs::path dir = scratch() / "header-only";
+  fs::create_directories(dir);
+  for (const char* name : {"frames.csv", "cluster.csv", "timing.csv", "events.csv"}) {
+    const std::string text = slurp(records_dir() / name);
+    write(dir / name, text.substr(0, text.find('\n') + 1));
+  }
+  const std::string none = R"({"p50": null, "p95": null, "p99": null, "max": null, "mean": null})";
+  write(dir / "summary.json", R"({"schema": "wallsync.summary/1", "nodes": {}, "cluster": {)"
+                              R"("frames": 0, "swap_skew_us": )" + none +
+                                  R"(, "barrier_latency_us": )" + none +
+                                  R"(, "split_swaps": 0, "events": []}})");
+  const Outcome run = wallsync("report " + quoted(dir));
+  ASSERT_EQ(run.status, 0) << run.err;
+  const std::string html = slurp(dir / "report.html");
+  EXPECT_NE(html.find("This run is empty"), std::string::npos);
+  EXPECT_EQ(count(html, "<img "), 0u);
+  EXPECT_NE(html.find("Frame interval: not drawn"), std::string::npos);
+}
+
+TEST_F(ReportCommandTest, MissingInterpreterExitsOneWithOneLine) {
+  const Outcome run =
+      wallsync("report " + quoted(records_dir()), "WALLSYNC_PYTHON=/nonexistent/python3");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find("/nonexistent/python3 is missing"), std::string::npos) << run.err;
+}
+
+TEST_F(ReportCommandTest, MissingMatplotlibExitsOneWithOneLine) {
+  // A matplotlib package that fails to import, found first on the path.
+  const fs::path shadow = scratch() / "no-matplotlib" / "matplotlib";
+  fs::create_directories(shadow);
+  write(shadow / "__init__.py", "raise ImportError('No module named matplotlib')\n");
+  const fs::path dir = copy_of_records("no-matplotlib-run");
+  const Outcome run = wallsync("report " + quoted(dir), "PYTHONPATH=" + quoted(shadow.parent_path()));
+  EXPECT_EQ(run.status, 1);
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find("python3-matplotlib"), std::string::npos) << run.err;
+  EXPECT_FALSE(fs::exists(dir / "report.html"));
+}
+
+}  // namespace
