@@ -101,10 +101,11 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
       connect_failed(ec);
       return;
     }
-    asio::async_connect(socket, endpoints,
-                        [self = shared_from_this()](const asio::error_code& e, const tcp::endpoint&) {
-                          self->on_connected(e);
-                        });
+    asio::async_connect(
+        socket, endpoints,
+        [self = shared_from_this()](const asio::error_code& e, const tcp::endpoint&) {
+          self->on_connected(e);
+        });
   }
 
   void connect_failed(const asio::error_code& ec) {
@@ -115,9 +116,9 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     const sync::Duration delay = backoff.next();
     const auto now = std::chrono::steady_clock::now();
     if (now + delay > connect_until) {
-      fail(make_error(ErrorCode::kUnavailable,
-                      "master " + peer + " not reachable after " +
-                          std::to_string(backoff.attempts()) + " attempts (" + last_connect_error + ")"));
+      fail(make_error(ErrorCode::kUnavailable, "master " + peer + " not reachable after " +
+                                                   std::to_string(backoff.attempts()) +
+                                                   " attempts (" + last_connect_error + ")"));
       return;
     }
     if (!said_waiting) {
@@ -145,9 +146,9 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     deadline_timer.async_wait([self = shared_from_this()](const asio::error_code& e) {
       if (e) return;
       if (self->state == State::kAwaitChallenge || self->state == State::kAwaitWelcome) {
-        self->fail(make_error(ErrorCode::kTimeout, "no answer to the join from master " + self->peer +
-                                                       " within " +
-                                                       seconds_text(self->options.handshake_timeout)));
+        self->fail(make_error(ErrorCode::kTimeout,
+                              "no answer to the join from master " + self->peer + " within " +
+                                  seconds_text(self->options.handshake_timeout)));
       }
     });
     read();
@@ -167,7 +168,8 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
       if (state == State::kJoined) {
         fail(make_error(ErrorCode::kIo, eof ? "connection closed" : ec.message()));
       } else {
-        fail(make_error(ErrorCode::kIo, "master " + peer + " closed the connection during the join" +
+        fail(make_error(ErrorCode::kIo, "master " + peer +
+                                            " closed the connection during the join" +
                                             (eof ? std::string() : " (" + ec.message() + ")")));
       }
       return;
@@ -204,16 +206,17 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
       auth.mac = compute_join_mac(options.token, ch->nonce, options.hello.node_name);
       send(auth);
       state = State::kAwaitWelcome;
-    } else if (const auto* w = std::get_if<sync::msg::Welcome>(&m); w && state == State::kAwaitWelcome) {
+    } else if (const auto* w = std::get_if<sync::msg::Welcome>(&m);
+               w && state == State::kAwaitWelcome) {
       state = State::kJoined;
       arm_silence_check(options.silence_timeout);
       JoinHandler handler = std::move(on_join);
       on_join = nullptr;
       if (handler) handler(*w);
     } else {
-      fail(make_error(ErrorCode::kProtocol,
-                      std::string("unexpected ") + sync::type_name(sync::type_of(m)) +
-                          " from master " + peer + " during the join"));
+      fail(make_error(ErrorCode::kProtocol, std::string("unexpected ") +
+                                                sync::type_name(sync::type_of(m)) +
+                                                " from master " + peer + " during the join"));
     }
   }
 
@@ -309,7 +312,9 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
 Client::Client(asio::io_context& io, ClientOptions options)
     : impl_(std::make_shared<Impl>(io, std::move(options))) {}
 
-Client::~Client() { impl_->close(); }
+Client::~Client() {
+  impl_->close();
+}
 
 void Client::start(JoinHandler on_join, MessageHandler on_message, CloseHandler on_close) {
   Impl& s = *impl_;
@@ -317,21 +322,32 @@ void Client::start(JoinHandler on_join, MessageHandler on_message, CloseHandler 
   s.on_join = std::move(on_join);
   s.on_message = std::move(on_message);
   s.on_close = std::move(on_close);
-  s.connect_until = std::chrono::steady_clock::now() +
-                    std::chrono::duration_cast<std::chrono::steady_clock::duration>(s.options.connect_deadline);
+  s.connect_until =
+      std::chrono::steady_clock::now() +
+      std::chrono::duration_cast<std::chrono::steady_clock::duration>(s.options.connect_deadline);
   s.connect();
 }
 
-void Client::send(const sync::Message& message) { impl_->send(message); }
+void Client::send(const sync::Message& message) {
+  impl_->send(message);
+}
 
 void Client::close_after_flush(sync::Duration grace, std::function<void()> done) {
   impl_->close_after_flush(grace, std::move(done));
 }
 
-void Client::close() { impl_->close(); }
+void Client::close() {
+  impl_->close();
+}
 
-bool Client::joined() const { return impl_->state == Impl::State::kJoined; }
-int Client::connect_attempts() const { return impl_->backoff.attempts() + (impl_->state == Impl::State::kIdle ? 0 : 1); }
-const std::string& Client::peer() const { return impl_->peer; }
+bool Client::joined() const {
+  return impl_->state == Impl::State::kJoined;
+}
+int Client::connect_attempts() const {
+  return impl_->backoff.attempts() + (impl_->state == Impl::State::kIdle ? 0 : 1);
+}
+const std::string& Client::peer() const {
+  return impl_->peer;
+}
 
 }  // namespace wallsync::node

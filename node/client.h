@@ -50,7 +50,10 @@ class Backoff {
   explicit Backoff(BackoffPolicy policy = {}) : policy_(policy) {}
   // The delay to wait before the next attempt; each call grows the next one.
   sync::Duration next();
-  void reset() { attempts_ = 0; current_ = sync::Duration::zero(); }
+  void reset() {
+    attempts_ = 0;
+    current_ = sync::Duration::zero();
+  }
   int attempts() const { return attempts_; }
 
  private:
@@ -75,7 +78,7 @@ struct ClientOptions {
   sync::Duration connect_deadline = std::chrono::seconds(30);  // from start()
   sync::Duration handshake_timeout = std::chrono::seconds(3);  // connected → Welcome
   sync::Duration silence_timeout = std::chrono::seconds(2);    // joined: master gone
-  std::function<void(const std::string&)> log;  // progress lines; may be empty
+  std::function<void(const std::string&)> log;                 // progress lines; may be empty
 };
 
 class Client {

@@ -32,8 +32,9 @@ std::string node_names(const config::Config& config) {
 
 int run_node(const RunArgs& args) {
   if (args.config_path.empty() || args.node_name.empty()) {
-    std::fprintf(stderr,
-                 "wallsync-node: error: CONFIG and --node NAME are required (see wallsync-node --help)\n");
+    std::fprintf(
+        stderr,
+        "wallsync-node: error: CONFIG and --node NAME are required (see wallsync-node --help)\n");
     return 2;
   }
   auto loaded = config::load_config(args.config_path);
@@ -44,20 +45,23 @@ int run_node(const RunArgs& args) {
   const config::Config& config = *loaded;
   const auto self = config.find_node(args.node_name);
   if (!self) {
-    std::fprintf(stderr, "%s: error: unknown node '%s', expected one of %s\n", args.config_path.c_str(),
-                 args.node_name.c_str(), node_names(config).c_str());
+    std::fprintf(stderr, "%s: error: unknown node '%s', expected one of %s\n",
+                 args.config_path.c_str(), args.node_name.c_str(), node_names(config).c_str());
     return 2;
   }
   NodeRunOptions options;
   options.host = args.host;
   options.port = static_cast<std::uint16_t>(args.port);
-  options.connect_deadline = sync::Duration(static_cast<std::int64_t>(args.connect_timeout_s * 1e9));
+  options.connect_deadline =
+      sync::Duration(static_cast<std::int64_t>(args.connect_timeout_s * 1e9));
   // Made on the frame thread: a GL context belongs to the thread that created it.
   GlTileRendererOptions gl;
   if (!args.out_dir.empty()) gl.save_dir = args.out_dir + "/tiles";
-  options.make_renderer = [&config, id = *self, gl](const std::atomic<bool>* cancel)
-      -> Result<std::unique_ptr<TileRenderer>> {
-    if (config.render.backend == config::RenderBackend::kGl) return make_gl_tile_renderer(config, id, gl);
+  options.make_renderer =
+      [&config, id = *self,
+       gl](const std::atomic<bool>* cancel) -> Result<std::unique_ptr<TileRenderer>> {
+    if (config.render.backend == config::RenderBackend::kGl)
+      return make_gl_tile_renderer(config, id, gl);
     return std::unique_ptr<TileRenderer>(std::make_unique<NullTileRenderer>(config, id, cancel));
   };
   NodeProcess process(config, *self, std::move(options));
@@ -72,14 +76,16 @@ void add_run_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<RunArgs>();
   app.add_option("CONFIG", args->config_path, "cluster config file (TOML)");
   app.add_option("--node", args->node_name, "the node of the config to run");
-  app.add_option("--host", args->host, "master address (default: the config's cluster.master_host)");
+  app.add_option("--host", args->host,
+                 "master address (default: the config's cluster.master_host)");
   app.add_option("--port", args->port, "master port (default: the config's cluster.master_port)")
       ->check(CLI::Range(1, 65535));
   app.add_option("--connect-timeout", args->connect_timeout_s,
                  "seconds to keep retrying while the master is not up (default 30)")
       ->check(CLI::Range(0.0, 1e6));
   app.add_option("--out", args->out_dir,
-                 "the run's report folder; saved GL tiles go to OUT/tiles (default: the config's report.out_dir)");
+                 "the run's report folder; saved GL tiles go to OUT/tiles (default: the config's "
+                 "report.out_dir)");
   app.callback([&app, args, &exit_code] {
     if (!app.get_subcommands().empty()) return;
     exit_code = run_node(*args);

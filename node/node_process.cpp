@@ -50,7 +50,8 @@ struct NodeProcess::Impl {
         self(id),
         options(std::move(opts)),
         name(cfg.node(id).name),
-        local(base, ms(cfg.node(id).clock_offset_ms), cfg.node(id).clock_drift_ppm, sync::TimePoint{}),
+        local(base, ms(cfg.node(id).clock_offset_ms), cfg.node(id).clock_drift_ppm,
+              sync::TimePoint{}),
         core(cfg, id, make_core_options()),
         wake_timer(io),
         signals(io) {}
@@ -139,7 +140,8 @@ struct NodeProcess::Impl {
     apply(core.on_rendered(frame, done_local, ms_gpu));
   }
 
-  void on_presented(sync::FrameNumber frame, sync::TimePoint woke_local, sync::Duration wake_error) {
+  void on_presented(sync::FrameNumber frame, sync::TimePoint woke_local,
+                    sync::Duration wake_error) {
     if (exit_code >= 0) return;
     if (++presented == 1) log("presenting from frame " + std::to_string(frame.value));
     const double error_us = sync::to_us(wake_error);
@@ -184,7 +186,8 @@ struct NodeProcess::Impl {
                               : Result<std::unique_ptr<TileRenderer>>(
                                     std::make_unique<NullTileRenderer>(config, self, &cancel));
     if (!made) {
-      asio::post(io, [this, e = made.error()] { end(1, "cannot start the renderer: " + e.message); });
+      asio::post(io,
+                 [this, e = made.error()] { end(1, "cannot start the renderer: " + e.message); });
     } else {
       std::unique_ptr<TileRenderer> renderer = std::move(made).value();
       run_jobs(*renderer);
@@ -279,7 +282,8 @@ struct NodeProcess::Impl {
     co.connect_deadline = options.connect_deadline;
     co.handshake_timeout =
         std::chrono::milliseconds(config.cluster.handshake_timeout_ms) + std::chrono::seconds(1);
-    const sync::Duration by_interval = std::chrono::milliseconds(8 * config.sync.clock_sync_interval_ms);
+    const sync::Duration by_interval =
+        std::chrono::milliseconds(8 * config.sync.clock_sync_interval_ms);
     co.silence_timeout = options.silence_timeout.value_or(
         std::max<sync::Duration>(std::chrono::seconds(2), by_interval));
     co.log = [this](const std::string& line) { log(line); };
@@ -304,9 +308,11 @@ struct NodeProcess::Impl {
     if (presented > 0 && exit_code != 2) {
       char line[160];
       std::snprintf(line, sizeof line,
-                    "%lld frames presented; wake-up error mean %.1f us, max %.1f us, %lld past the %lld us latch window",
-                    static_cast<long long>(presented), wake_error_sum_us / static_cast<double>(presented),
-                    wake_error_max_us, static_cast<long long>(late_wakes),
+                    "%lld frames presented; wake-up error mean %.1f us, max %.1f us, %lld past the "
+                    "%lld us latch window",
+                    static_cast<long long>(presented),
+                    wake_error_sum_us / static_cast<double>(presented), wake_error_max_us,
+                    static_cast<long long>(late_wakes),
                     static_cast<long long>(sync::to_us(sync::NodeCore::kLatchWindow)));
       log(line);
     }
@@ -321,7 +327,11 @@ NodeProcess::~NodeProcess() {
   if (impl_->frame_thread.joinable()) impl_->stop_frame_thread();
 }
 
-int NodeProcess::run() { return impl_->run(); }
-std::int64_t NodeProcess::frames_presented() const { return impl_->presented; }
+int NodeProcess::run() {
+  return impl_->run();
+}
+std::int64_t NodeProcess::frames_presented() const {
+  return impl_->presented;
+}
 
 }  // namespace wallsync::node

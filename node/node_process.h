@@ -50,7 +50,7 @@ struct NodeRunOptions {
   std::optional<sync::Duration> silence_timeout;
   RendererFactory make_renderer;  // empty: the null renderer
   std::FILE* log = stderr;
-  bool handle_signals = true;     // SIGINT/SIGTERM end the run in order
+  bool handle_signals = true;  // SIGINT/SIGTERM end the run in order
 };
 
 class NodeProcess {

@@ -43,19 +43,22 @@ double NullTileRenderer::cost_ms(const config::NodeConfig& node, std::int64_t fr
 
 Result<RenderTiming> NullTileRenderer::render(const FrameInput& in) {
   const sync::TimePoint start = SystemClock::read();
-  const auto cost = sync::Duration(static_cast<std::int64_t>(std::llround(cost_ms(node_, in.frame) * 1e6)));
+  const auto cost =
+      sync::Duration(static_cast<std::int64_t>(std::llround(cost_ms(node_, in.frame) * 1e6)));
   PreciseWaitOptions wait;
   wait.cancel = cancel_;
   const WaitResult woke = wait_until(start + cost, wait);
   RenderTiming timing;
   timing.ms_render = sync::to_ms(woke.woke - start);
-  for (const std::string& tile : tiles_) timing.passes.push_back(PassTiming{"simulated", tile, 0.0});
+  for (const std::string& tile : tiles_)
+    timing.passes.push_back(PassTiming{"simulated", tile, 0.0});
   back_ = in.frame;
   return timing;
 }
 
+// The old front becomes the new back buffer; its contents are stale until the next render.
 void NullTileRenderer::swap() {
-  std::swap(front_, back_);
+  front_ = back_;
   back_.reset();
 }
 

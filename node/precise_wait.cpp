@@ -57,7 +57,9 @@ class RealtimeScope {
 
 }  // namespace
 
-bool set_minimal_timer_slack() { return prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL) == 0; }
+bool set_minimal_timer_slack() {
+  return prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL) == 0;
+}
 
 WaitResult wait_until(sync::TimePoint deadline_mono, const PreciseWaitOptions& options) {
   thread_local const bool slack_set = set_minimal_timer_slack();

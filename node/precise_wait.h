@@ -29,19 +29,20 @@
 namespace wallsync::node {
 
 struct PreciseWaitOptions {
-  sync::Duration spin = sync::Duration::zero();   // busy-wait this long at the end
-  const std::atomic<bool>* cancel = nullptr;      // checked between slices
+  sync::Duration spin = sync::Duration::zero();          // busy-wait this long at the end
+  const std::atomic<bool>* cancel = nullptr;             // checked between slices
   sync::Duration slice = std::chrono::milliseconds(20);  // longest single sleep
-  bool realtime = false;                          // SCHED_FIFO for the wait, if allowed
+  bool realtime = false;                                 // SCHED_FIFO for the wait, if allowed
 };
 
-inline constexpr int kRealtimeWaitPriority = 10;  // of 1..99: above normal threads, below the kernel's
+inline constexpr int kRealtimeWaitPriority =
+    10;  // of 1..99: above normal threads, below the kernel's
 
 struct WaitResult {
-  sync::TimePoint woke{};       // CLOCK_MONOTONIC when the wait ended
-  sync::Duration error{};       // woke − deadline; >= 0 unless cancelled
+  sync::TimePoint woke{};  // CLOCK_MONOTONIC when the wait ended
+  sync::Duration error{};  // woke − deadline; >= 0 unless cancelled
   bool cancelled = false;
-  bool realtime = false;        // the wait ran under SCHED_FIFO
+  bool realtime = false;  // the wait ran under SCHED_FIFO
 };
 
 // Sets PR_SET_TIMERSLACK to 1 ns for the calling thread. Returns false when

@@ -25,13 +25,15 @@ TEST(NodeConnect, NodesStartedBeforeTheMasterRetryAndJoinOnceItIsUp) {
         std::vector<std::string>{node_exe(), config, "--node", n.name}, dir.str(n.name + ".log")));
   }
   // Until the master is up every attempt is refused; the nodes must still be there.
-  ASSERT_TRUE(wait_until([&] { return nodes[0]->log().find("not up yet") != std::string::npos; }, 10s))
+  ASSERT_TRUE(
+      wait_until([&] { return nodes[0]->log().find("not up yet") != std::string::npos; }, 10s))
       << nodes[0]->log();
   std::this_thread::sleep_for(1500ms);
   for (auto& node : nodes) EXPECT_FALSE(node->wait_for(0ms)) << node->log();
 
-  ChildProcess master({wallsync_exe(), "master", config, "--out", out, "--frames", "120", "--no-progress"},
-                      dir.str("master.log"));
+  ChildProcess master(
+      {wallsync_exe(), "master", config, "--out", out, "--frames", "120", "--no-progress"},
+      dir.str("master.log"));
   ASSERT_TRUE(master.wait_for(60s)) << master.log();
   EXPECT_EQ(master.exit_code(), 0) << master.log();
   for (auto& node : nodes) {
@@ -53,10 +55,12 @@ TEST(NodeConnect, NodeGivesUpWithStatusOneWhenNoMasterComes) {
   spec.port = 17451;
   spec.nodes = default_nodes(1);
   const std::string config = write_config(dir, spec);
-  ChildProcess node({node_exe(), config, "--node", "n0", "--connect-timeout", "0.5"}, dir.str("n0.log"));
+  ChildProcess node({node_exe(), config, "--node", "n0", "--connect-timeout", "0.5"},
+                    dir.str("n0.log"));
   ASSERT_TRUE(node.wait_for(10s)) << node.log();
   EXPECT_EQ(node.exit_code(), 1);
-  EXPECT_NE(node.log().find("master 127.0.0.1:17451 not reachable"), std::string::npos) << node.log();
+  EXPECT_NE(node.log().find("master 127.0.0.1:17451 not reachable"), std::string::npos)
+      << node.log();
 }
 
 TEST(NodeConnect, UnknownNodeNameIsBadUsageNamingTheConfig) {

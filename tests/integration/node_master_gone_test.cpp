@@ -20,12 +20,13 @@ class NodeMasterGone : public ::testing::Test {
     config_ = write_config(dir_, spec_);
     out_ = dir_.str("out");
     master_ = std::make_unique<ChildProcess>(
-        std::vector<std::string>{wallsync_exe(), "master", config_, "--out", out_, "--seconds", "60",
-                                 "--no-progress"},
+        std::vector<std::string>{wallsync_exe(), "master", config_, "--out", out_, "--seconds",
+                                 "60", "--no-progress"},
         dir_.str("master.log"));
     for (const auto& n : spec_.nodes) {
       nodes_.push_back(std::make_unique<ChildProcess>(
-          std::vector<std::string>{node_exe(), config_, "--node", n.name}, dir_.str(n.name + ".log")));
+          std::vector<std::string>{node_exe(), config_, "--node", n.name},
+          dir_.str(n.name + ".log")));
     }
     ASSERT_TRUE(wait_until([&] { return max_frame_in(out_ + "/frames.csv") >= 30; }, 30s))
         << master_->log();
@@ -47,7 +48,8 @@ TEST_F(NodeMasterGone, KilledMasterEndsEveryNodeWithStatusOneAndTheReason) {
   for (auto& node : nodes_) {
     ASSERT_TRUE(node->wait_for(3s)) << node->log();
     EXPECT_EQ(node->exit_code(), 1) << node->log();
-    EXPECT_NE(node->log().find("master 127.0.0.1:17453 gone (connection closed)"), std::string::npos)
+    EXPECT_NE(node->log().find("master 127.0.0.1:17453 gone (connection closed)"),
+              std::string::npos)
         << node->log();
   }
 }

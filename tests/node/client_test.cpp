@@ -5,8 +5,8 @@
 #include <optional>
 #include <thread>
 
-#include <asio.hpp>
 #include <gtest/gtest.h>
+#include <asio.hpp>
 
 #include "scripted_master.h"
 

@@ -79,7 +79,8 @@ TEST(NodeRunCommand, NullBackendRunsTheFramesAndEndsWithTheMastersQuit) {
   testing::ScriptedMaster master;
   testing::FrameScript script;
   NodeRun r;
-  std::thread node([&] { r = run_node(config + " --node solo --port " + std::to_string(master.port()), dir); });
+  std::thread node(
+      [&] { r = run_node(config + " --node solo --port " + std::to_string(master.port()), dir); });
   script.run(master, kToken, 3);
   node.join();
   ASSERT_TRUE(script.failure.empty()) << script.failure << "\n" << r.err;
@@ -95,7 +96,9 @@ TEST(GlNodeRunCommand, GlBackendRendersTheFramesAndSavesTheTileIntoOut) {
   testing::FrameScript script;
   NodeRun r;
   std::thread node([&] {
-    r = run_node(config + " --node solo --port " + std::to_string(master.port()) + " --out " + dir + "/out", dir);
+    r = run_node(
+        config + " --node solo --port " + std::to_string(master.port()) + " --out " + dir + "/out",
+        dir);
   });
   script.run(master, kToken, 3);
   node.join();

@@ -34,7 +34,8 @@ rows = 1
 columns = 1
 [sync]
 genlock = false
-swaplock = )" + (swaplock ? "true" : "false") + R"(
+swaplock = )" + (swaplock ? "true" : "false") +
+                           R"(
 clock_sync_interval_ms = 20
 [[node]]
 name = "solo"
@@ -101,8 +102,8 @@ TEST(NodeProcess, PresentsEachFrameOnItsTargetRetraceAndShipsTheRecords) {
   for (const auto& [frame, r] : script.records) {
     SCOPED_TRACE("frame " + std::to_string(frame));
     EXPECT_EQ(r.node, config::NodeId{0});
-    EXPECT_GE(r.wake_error_us, 0.0);              // precise wait never wakes early
-    EXPECT_GE(r.ms_render, 2.0 - 1e-6);           // the null renderer's render_ms
+    EXPECT_GE(r.wake_error_us, 0.0);     // precise wait never wakes early
+    EXPECT_GE(r.ms_render, 2.0 - 1e-6);  // the null renderer's render_ms
     EXPECT_GE(r.ms_vsync_wait, 0.0);
     EXPECT_GE(r.ms_barrier_wait, 0.0);
     EXPECT_GE(r.missed_retraces, 0);
@@ -140,8 +141,9 @@ TEST(NodeProcess, MasterClosingTheConnectionEndsTheNodeWithStatusOne) {
   t.join();
   EXPECT_EQ(rc, 1);
   const std::string text = log.text();
-  EXPECT_NE(text.find("master 127.0.0.1:" + std::to_string(master.port()) + " gone (connection closed)"),
-            std::string::npos)
+  EXPECT_NE(
+      text.find("master 127.0.0.1:" + std::to_string(master.port()) + " gone (connection closed)"),
+      std::string::npos)
       << text;
 }
 
@@ -184,7 +186,8 @@ TEST(NodeProcess, RendererThatCannotStartEndsTheNodeWithTheReason) {
   };
   NodeProcess node(c, config::NodeId{0}, o);
   EXPECT_EQ(node.run(), 1);
-  EXPECT_NE(log.text().find("cannot start the renderer: no GL context"), std::string::npos) << log.text();
+  EXPECT_NE(log.text().find("cannot start the renderer: no GL context"), std::string::npos)
+      << log.text();
 }
 
 }  // namespace

@@ -25,13 +25,17 @@ genlock = false
 [[node]]
 name = "a"
 tiles = ["r0c0"]
-render_ms = )" + std::to_string(render_ms) + R"(
-render_jitter_ms = )" + std::to_string(jitter_ms) + R"(
+render_ms = )" + std::to_string(render_ms) +
+                           R"(
+render_jitter_ms = )" + std::to_string(jitter_ms) +
+                           R"(
 [[node]]
 name = "b"
 tiles = ["r0c1"]
-render_ms = )" + std::to_string(render_ms) + R"(
-render_jitter_ms = )" + std::to_string(jitter_ms) + "\n";
+render_ms = )" + std::to_string(render_ms) +
+                           R"(
+render_jitter_ms = )" + std::to_string(jitter_ms) +
+                           "\n";
   Result<config::Config> c = config::parse_config(text, "test.toml");
   if (!c) {
     ADD_FAILURE() << c.error().to_string();

@@ -17,8 +17,9 @@ using std::chrono::microseconds;
 using std::chrono::milliseconds;
 
 TEST(PreciseWait, NeverWakesBeforeTheDeadlineAndReportsTheWakeError) {
-  for (const sync::Duration ahead : {sync::Duration(microseconds(50)), sync::Duration(microseconds(700)),
-                                     sync::Duration(milliseconds(3))}) {
+  for (const sync::Duration ahead :
+       {sync::Duration(microseconds(50)), sync::Duration(microseconds(700)),
+        sync::Duration(milliseconds(3))}) {
     const sync::TimePoint deadline = SystemClock::read() + ahead;
     const WaitResult r = wait_until(deadline);
     EXPECT_FALSE(r.cancelled);

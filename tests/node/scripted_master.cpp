@@ -25,7 +25,8 @@ int make_listener(std::uint16_t port, std::uint16_t* bound) {
   a.sin_family = AF_INET;
   a.sin_port = htons(port);
   a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 || ::listen(fd, 8) != 0) std::abort();
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 || ::listen(fd, 8) != 0)
+    std::abort();
   socklen_t len = sizeof a;
   ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
   *bound = ntohs(a.sin_port);
@@ -39,7 +40,9 @@ bool wait_readable(int fd, std::chrono::milliseconds timeout) {
 
 }  // namespace
 
-ScriptedMaster::ScriptedMaster(std::uint16_t port) { listen_fd_ = make_listener(port, &port_); }
+ScriptedMaster::ScriptedMaster(std::uint16_t port) {
+  listen_fd_ = make_listener(port, &port_);
+}
 
 ScriptedMaster::~ScriptedMaster() {
   close_connection();
@@ -77,7 +80,9 @@ std::optional<sync::Message> ScriptedMaster::read(Ms timeout) {
   }
 }
 
-bool ScriptedMaster::write(const sync::Message& m) { return write_bytes(sync::encode(m)); }
+bool ScriptedMaster::write(const sync::Message& m) {
+  return write_bytes(sync::encode(m));
+}
 
 bool ScriptedMaster::write_bytes(std::span<const std::uint8_t> bytes) {
   std::size_t done = 0;
@@ -119,8 +124,9 @@ ScriptedMaster::JoinResult ScriptedMaster::join(const std::string& token32,
   if (!auth || token32.size() != crypto_auth_hmacsha256_KEYBYTES) return r;
   std::vector<std::uint8_t> signed_bytes(challenge.nonce.begin(), challenge.nonce.end());
   signed_bytes.insert(signed_bytes.end(), r.hello->node_name.begin(), r.hello->node_name.end());
-  r.mac_ok = crypto_auth_hmacsha256_verify(auth->mac.data(), signed_bytes.data(), signed_bytes.size(),
-                                           reinterpret_cast<const unsigned char*>(token32.data())) == 0;
+  r.mac_ok =
+      crypto_auth_hmacsha256_verify(auth->mac.data(), signed_bytes.data(), signed_bytes.size(),
+                                    reinterpret_cast<const unsigned char*>(token32.data())) == 0;
   write(r.mac_ok ? sync::Message(welcome) : sync::Message(sync::msg::Refuse{"bad token"}));
   return r;
 }
