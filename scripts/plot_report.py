@@ -98,14 +98,40 @@ class Plots:
         return fig, None
 
     def frame_interval(self):
-        fig, why = self.per_node_lines(
-            "Frame interval per node (ms_between_presents)", self.f, self.by_node, "frame",
-            "ms_between_presents", "frame", "ms", "no frame intervals in frames.csv")
+        if len(self.by_node) > MAX_LEGEND_NODES:
+            fig, why = self.frame_interval_band()
+        else:
+            fig, why = self.per_node_lines(
+                "Frame interval per node (ms_between_presents)", self.f, self.by_node, "frame",
+                "ms_between_presents", "frame", "ms", "no frame intervals in frames.csv")
         marks = sorted({e["frame"] for e in self.run.events})
         if fig is not None and len(marks) <= 40:  # more would hide the data
             for frame in marks:
                 fig.axes[0].axvline(frame, color="grey", linestyle=":", linewidth=0.8)
         return fig, why
+
+    def frame_interval_band(self):
+        """Many nodes: per frame the minimum, median and maximum over the nodes."""
+        np = self.np
+        frames = np.asarray(self.f["frame"], dtype=np.int64)
+        interval = np.asarray(self.f["ms_between_presents"], dtype=float)
+        keep = np.isfinite(interval)
+        if not keep.any():
+            return None, "no frame intervals in frames.csv"
+        frames, interval = frames[keep], interval[keep]
+        order = np.lexsort((interval, frames))
+        frames, interval = frames[order], interval[order]
+        starts = np.flatnonzero(np.r_[True, frames[1:] != frames[:-1]])
+        ends = np.r_[starts[1:], len(frames)]
+        x = frames[starts].astype(float)
+        median = interval[(starts + ends - 1) // 2]  # sorted within a frame
+        fig, ax = self._figure(f"Frame interval over {len(self.by_node)} nodes "
+                               "(ms_between_presents)", "frame", "ms")
+        self._line(ax, x, interval[ends - 1], color="#d62728", label="max")
+        self._line(ax, x, median, color="#1f77b4", label="median")
+        self._line(ax, x, interval[starts], color="#2ca02c", label="min")
+        ax.legend(fontsize="small")
+        return fig, None
 
     def distribution(self, key, title):
         np = self.np
@@ -282,6 +308,11 @@ def render_html(run, plots):
                      [[fmt(cluster.get("frames", run.cluster_rows)),
                        fmt(cluster["split_swaps"])]], 0))
     out.append(f"<h2>Events ({len(run.events)})</h2>")
+    kinds = {}
+    for e in run.events:
+        kinds[e["kind"]] = kinds.get(e["kind"], 0) + 1
+    if kinds:
+        out.append("<p>" + ", ".join(f"{html.escape(k)}: {n}" for k, n in kinds.items()) + "</p>")
     if run.events:
         out.append(table(["frame", "node", "kind", "detail"],
                          [[fmt(e["frame"]), html.escape(e["node"] or "-"),

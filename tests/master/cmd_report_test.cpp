@@ -89,21 +89,19 @@ const char* const kPlots[] = {"frame_interval",     "barrier_wait",        "vsyn
 
 class ReportCommandTest : public testing::Test {
  protected:
-  // One simulated run and its report, shared: the plotting is the slow part.
+  // One simulated run's records, shared; each test reports on its own copy.
+  // (CTest runs each test in its own process, so this stays cheap: the
+  // simulation takes milliseconds, the plotting is what costs.)
   static void SetUpTestSuite() {
     fs::remove_all(scratch());
     fs::create_directories(scratch());
     const Outcome sim = wallsync("simulate '" WALLSYNC_SOURCE_DIR
                                  "/config/examples/local-2x2.toml' --frames 120 --out " +
-                                 quoted(run_dir()));
+                                 quoted(records_dir()));
     ASSERT_EQ(sim.status, 0) << sim.err;
-    // Copied before the report so the bad-input tests start from bare records.
-    fs::copy(run_dir(), records_dir(), fs::copy_options::recursive);
-    report() = wallsync("report " + quoted(run_dir()));
   }
   static void TearDownTestSuite() { fs::remove_all(scratch()); }
 
-  static fs::path run_dir() { return scratch() / "run"; }
   static fs::path records_dir() { return scratch() / "records"; }
 
   // A fresh copy of the simulated run's records, to damage.
@@ -114,20 +112,20 @@ class ReportCommandTest : public testing::Test {
     return dir;
   }
 
-  static Outcome& report() {
-    static Outcome outcome;
-    return outcome;
-  }
 };
 
 TEST_F(ReportCommandTest, SimulatedRunGivesStandaloneHtmlWithEveryPlotAndNode) {
-  ASSERT_EQ(report().status, 0) << report().err;
-  EXPECT_EQ(report().err, "");
-  const std::string html = slurp(run_dir() / "report.html");
+  const fs::path run_dir = copy_of_records("run");
+  const Outcome report = wallsync("report " + quoted(run_dir));
+  ASSERT_EQ(report.status, 0) << report.err;
+  EXPECT_EQ(report.err, "");
+  EXPECT_NE(report.out.find("report.html (8 plots, 4 nodes, 120 frames)"), std::string::npos)
+      << report.out;
+  const std::string html = slurp(run_dir / "report.html");
   ASSERT_FALSE(html.empty());
   for (const char* plot : kPlots) {
     EXPECT_GT(embedded_png_chars(html, plot), 1000u) << plot;
-    EXPECT_TRUE(fs::file_size(run_dir() / "plots" / (std::string(plot) + ".png")) > 1000) << plot;
+    EXPECT_TRUE(fs::file_size(run_dir / "plots" / (std::string(plot) + ".png")) > 1000) << plot;
   }
   EXPECT_EQ(count(html, "<img "), std::size(kPlots));
   EXPECT_EQ(html.find("not drawn"), std::string::npos);
@@ -140,6 +138,45 @@ TEST_F(ReportCommandTest, SimulatedRunGivesStandaloneHtmlWithEveryPlotAndNode) {
   // Nothing outside the file: no external images, scripts or style sheets.
   EXPECT_EQ(html.find("src=\"http"), std::string::npos);
   EXPECT_EQ(html.find("<link"), std::string::npos);
+}
+
+void replace_once(std::string& text, const std::string& from, const std::string& to) {
+  const std::size_t at = text.find(from);
+  ASSERT_NE(at, std::string::npos) << from;
+  text.replace(at, from.size(), to);
+}
+
+TEST_F(ReportCommandTest, RunWithoutGenlockReportsItsSplitSwapsAndTheDroppedNode) {
+  // Free-running displays that drift apart split frames across retraces; a
+  // node slower than the barrier timeout is dropped and rejoins, again and again.
+  std::string config = slurp(WALLSYNC_SOURCE_DIR "/config/examples/local-2x2.toml");
+  replace_once(config, "genlock = true", "genlock = false");
+  replace_once(config, "display_drift_ppm = 35.0", "display_drift_ppm = 1000.0");
+  replace_once(config, "render_ms = 6.0", "render_ms = 130.0");
+  const fs::path config_path = scratch() / "no-genlock.toml";
+  write(config_path, config);
+  const fs::path dir = scratch() / "no-genlock-run";
+  const Outcome sim =
+      wallsync("simulate " + quoted(config_path) + " --frames 120 --out " + quoted(dir));
+  ASSERT_EQ(sim.status, 0) << sim.err;
+  const Outcome run = wallsync("report " + quoted(dir));
+  ASSERT_EQ(run.status, 0) << run.err;
+
+  const std::string cluster = slurp(dir / "cluster.csv");
+  std::size_t splits = 0;
+  std::istringstream rows(cluster);
+  std::string row;
+  std::getline(rows, row);  // header
+  while (std::getline(rows, row)) {
+    const std::size_t second = row.find(',', row.find(',') + 1);
+    splits += row.compare(second + 1, 2, "1,") == 0;
+  }
+  ASSERT_GT(splits, 0u);
+  const std::string html = slurp(dir / "report.html");
+  EXPECT_NE(html.find(", " + std::to_string(splits) + " split swaps,"), std::string::npos);
+  EXPECT_NE(html.find("<tr><td>n3</td><td><span class=\"bad\">"), std::string::npos);
+  EXPECT_NE(html.find("<td>late policy drop</td>"), std::string::npos);
+  EXPECT_GT(embedded_png_chars(html, "swap_skew"), 1000u);
 }
 
 TEST_F(ReportCommandTest, MissingFolderExitsTwoNamingIt) {
