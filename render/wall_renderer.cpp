@@ -103,6 +103,7 @@ Result<FrameTiming> WallRenderer::render(double scene_time_s, const glm::dvec3& 
   }
   timing.passes = timer_.collect();  // waits for the GPU: the frame is complete
   for (const GpuTime& p : timing.passes) timing.ms_gpu += p.ms_gpu;
+  if (stencil_) timing.lights = stencil_->take_records();
   if (const GLenum err = glGetError(); err != GL_NO_ERROR) {
     char code[16];
     std::snprintf(code, sizeof code, "0x%04x", err);
@@ -168,6 +169,7 @@ Result<Image> WallRenderer::render_canvas(double scene_time_s, config::Eye eye, 
   }
   local.passes = timer_.collect();
   for (const GpuTime& p : local.passes) local.ms_gpu += p.ms_gpu;
+  if (stencil_) local.lights = stencil_->take_records();
   Image out = canvas.read_color();
   if (ids != nullptr) *ids = canvas.read_ids();
   if (timing != nullptr) *timing = std::move(local);

@@ -33,11 +33,10 @@
 #include "render/pass_graph.h"
 #include "render/scene.h"
 #include "render/scene_gpu.h"
+#include "render/stencil_pipeline.h"
 #include "render/window_context.h"
 
 namespace wallsync::render {
-
-class StencilPipeline;
 
 struct WallRendererOptions {
   config::ContextKind context = config::ContextKind::kHeadless;
@@ -60,6 +59,9 @@ struct FrameTiming {
   double ms_gpu = 0.0;     // sum of the passes' GPU times
   std::vector<GpuTime> passes;
   std::vector<ViewRecord> views;
+  // With options.stencil_passes: per view and light, z-pass or z-fail and the
+  // volume pass's samples passed next to the pixels the light shaded.
+  std::vector<LightPassRecord> lights;
 };
 
 // Called after each pass of each view (tests use it to look at buffers mid-frame).

@@ -52,6 +52,9 @@ void prove_stitching_with_shadows(const config::Config& c, double t) {
   for (const ViewRecord& v : timing->views)
     for (const std::string& p : v.passes) volume_passes += p.rfind("shadow_volume", 0) == 0;
   EXPECT_GT(volume_passes, 0);
+  // The frame's light records name a tile, a light and the volume method.
+  ASSERT_FALSE(timing->lights.empty());
+  for (const LightPassRecord& l : timing->lights) EXPECT_FALSE(l.view.empty());
   r.swap();
   for (int eye = 0; eye < r.eye_count(); ++eye) {
     const config::Eye which = r.eye_count() == 1 ? config::Eye::kCenter
