@@ -78,6 +78,7 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
   SteadyTime last_rx{};
   std::string last_connect_error;
   bool said_waiting = false;
+  int attempts = 0;  // connection attempts started
   JoinHandler on_join;
   MessageHandler on_message;
   CloseHandler on_close;
@@ -92,6 +93,7 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
   }
 
   void connect() {
+    ++attempts;
     state = State::kConnecting;
     tcp::resolver resolver(io);
     asio::error_code ec;
@@ -117,8 +119,8 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     const auto now = std::chrono::steady_clock::now();
     if (now + delay > connect_until) {
       fail(make_error(ErrorCode::kUnavailable, "master " + peer + " not reachable after " +
-                                                   std::to_string(backoff.attempts()) +
-                                                   " attempts (" + last_connect_error + ")"));
+                                                   std::to_string(attempts) + " attempts (" +
+                                                   last_connect_error + ")"));
       return;
     }
     if (!said_waiting) {
@@ -344,7 +346,7 @@ bool Client::joined() const {
   return impl_->state == Impl::State::kJoined;
 }
 int Client::connect_attempts() const {
-  return impl_->backoff.attempts() + (impl_->state == Impl::State::kIdle ? 0 : 1);
+  return impl_->attempts;
 }
 const std::string& Client::peer() const {
   return impl_->peer;

@@ -215,6 +215,10 @@ TEST(Client, GivesUpAfterTheConnectDeadlineNamingTheMaster) {
             std::string::npos)
       << out.join->error().message;
   EXPECT_GE(client.connect_attempts(), 2);
+  EXPECT_NE(out.join->error().message.find("after " + std::to_string(client.connect_attempts()) +
+                                           " attempts"),
+            std::string::npos)
+      << out.join->error().message;
   ASSERT_EQ(lines.size(), 1u);  // one "not up yet" line, not one per attempt
   EXPECT_NE(lines[0].find("not up yet"), std::string::npos);
 }
