@@ -4,11 +4,13 @@
 // checks DIR, finds the script, runs `/usr/bin/python3 plot_report.py DIR`
 // directly (posix_spawn, no shell, so no quoting of DIR can go wrong) and
 // forwards its exit status: 0 done, 2 bad input, 1 anything else. The script
-// prints its own one-line errors. The script is looked for next to the
-// executable first (an installed copy matches the binary), then in
-// share/wallsync beside its bin folder, then in the source tree the binary was
-// built from (WALLSYNC_SOURCE_DIR). WALLSYNC_PYTHON, when set, names another
-// interpreter (a system whose python3 with matplotlib lives elsewhere).
+// prints its own one-line errors. The script (with report_records.py beside
+// it) is looked for next to the executable first, then in share/wallsync
+// beside the executable's bin folder (an installed copy matches the binary),
+// then in the source tree the binary was built from (WALLSYNC_SOURCE_DIR).
+// WALLSYNC_PYTHON, when set, names another interpreter (a system whose
+// python3 with matplotlib lives elsewhere).
+// Thread safety: called from main() only (it waits for the child process).
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -67,7 +69,8 @@ int run_report(const std::string& dir) {
     }
     looked += (looked.empty() ? "" : ", ") + candidate.string();
   }
-  if (script.empty()) return fail(std::string("cannot find ") + kScriptName + " (looked at " + looked + ")", 1);
+  if (script.empty())
+    return fail(std::string("cannot find ") + kScriptName + " (looked at " + looked + ")", 1);
 
   const char* python_env = std::getenv("WALLSYNC_PYTHON");
   const std::string python = python_env && *python_env ? python_env : kDefaultPython;
@@ -85,29 +88,35 @@ int run_report(const std::string& dir) {
   argv.push_back(nullptr);
 
   pid_t pid = 0;
-  const int spawn_error = ::posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ);
+  const int spawn_error =
+      ::posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ);
   if (spawn_error != 0) return fail("cannot run " + python + ": " + std::strerror(spawn_error), 1);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) return fail(std::string("waiting for ") + kScriptName + ": " + std::strerror(errno), 1);
+    if (errno != EINTR)
+      return fail(std::string("waiting for ") + kScriptName + ": " + std::strerror(errno), 1);
   }
   if (WIFSIGNALED(status)) {
-    return fail(std::string(kScriptName) + " was killed by signal " + std::to_string(WTERMSIG(status)), 1);
+    return fail(
+        std::string(kScriptName) + " was killed by signal " + std::to_string(WTERMSIG(status)), 1);
   }
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
   if (code == 0 || code == 2) return code;
   // Exit 1 is the script's own failure, already explained on stderr; other
   // statuses come from the interpreter itself.
-  if (code != 1) return fail(std::string(kScriptName) + " exited with status " + std::to_string(code), 1);
+  if (code != 1)
+    return fail(std::string(kScriptName) + " exited with status " + std::to_string(code), 1);
   return 1;
 }
 
 }  // namespace
 
 void add_report_command(CLI::App& app, int& exit_code) {
-  CLI::App* cmd = app.add_subcommand("report", "Turn a run's records into DIR/report.html with plots");
+  CLI::App* cmd =
+      app.add_subcommand("report", "Turn a run's records into DIR/report.html with plots");
   auto dir = std::make_shared<std::string>();
-  cmd->add_option("DIR", *dir, "run folder (frames.csv, cluster.csv, timing.csv, summary.json)")->required();
+  cmd->add_option("DIR", *dir, "run folder (frames.csv, cluster.csv, timing.csv, summary.json)")
+      ->required();
   cmd->callback([dir, &exit_code] { exit_code = run_report(*dir); });
 }
 

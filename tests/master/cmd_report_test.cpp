@@ -40,7 +40,9 @@ fs::path scratch() {
   return root;
 }
 
-std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+std::string quoted(const fs::path& p) {
+  return "'" + p.string() + "'";
+}
 
 // Runs `ENV wallsync ARGS` through the shell; ENV and ARGS are trusted test strings.
 Outcome wallsync(const std::string& args, const std::string& env = "") {
@@ -83,8 +85,8 @@ std::size_t embedded_png_chars(const std::string& html, const std::string& id) {
   return end - begin;
 }
 
-const char* const kPlots[] = {"frame_interval",     "barrier_wait",        "vsync_wait",
-                              "swap_skew",          "barrier_latency",     "clock_offset_error",
+const char* const kPlots[] = {"frame_interval",      "barrier_wait",    "vsync_wait",
+                              "swap_skew",           "barrier_latency", "clock_offset_error",
                               "genlock_phase_error", "genlock_state"};
 
 class ReportCommandTest : public testing::Test {
@@ -111,7 +113,6 @@ class ReportCommandTest : public testing::Test {
     fs::copy(records_dir(), dir, fs::copy_options::recursive);
     return dir;
   }
-
 };
 
 TEST_F(ReportCommandTest, SimulatedRunGivesStandaloneHtmlWithEveryPlotAndNode) {
@@ -236,7 +237,8 @@ TEST_F(ReportCommandTest, ShortRowAndBrokenJsonAreNamedWithTheirLine) {
   run = wallsync("report " + quoted(json_dir));
   EXPECT_EQ(run.status, 2);
   EXPECT_EQ(count_lines(run.err), 1u) << run.err;
-  EXPECT_TRUE(std::regex_search(run.err, std::regex("summary\\.json:4:[0-9]+: error: not valid JSON")))
+  EXPECT_TRUE(
+      std::regex_search(run.err, std::regex("summary\\.json:4:[0-9]+: error: not valid JSON")))
       << run.err;
 }
 
@@ -249,8 +251,8 @@ TEST_F(ReportCommandTest, HeaderOnlyRunStillGivesReportSayingItIsEmpty) {
   }
   const std::string none = R"({"p50": null, "p95": null, "p99": null, "max": null, "mean": null})";
   write(dir / "summary.json", R"({"schema": "wallsync.summary/1", "nodes": {}, "cluster": {)"
-                              R"("frames": 0, "swap_skew_us": )" + none +
-                                  R"(, "barrier_latency_us": )" + none +
+                              R"("frames": 0, "swap_skew_us": )" +
+                                  none + R"(, "barrier_latency_us": )" + none +
                                   R"(, "split_swaps": 0, "events": []}})");
   const Outcome run = wallsync("report " + quoted(dir));
   ASSERT_EQ(run.status, 0) << run.err;
@@ -274,7 +276,8 @@ TEST_F(ReportCommandTest, MissingMatplotlibExitsOneWithOneLine) {
   fs::create_directories(shadow);
   write(shadow / "__init__.py", "raise ImportError('No module named matplotlib')\n");
   const fs::path dir = copy_of_records("no-matplotlib-run");
-  const Outcome run = wallsync("report " + quoted(dir), "PYTHONPATH=" + quoted(shadow.parent_path()));
+  const Outcome run =
+      wallsync("report " + quoted(dir), "PYTHONPATH=" + quoted(shadow.parent_path()));
   EXPECT_EQ(run.status, 1);
   EXPECT_EQ(count_lines(run.err), 1u) << run.err;
   EXPECT_NE(run.err.find("python3-matplotlib"), std::string::npos) << run.err;
