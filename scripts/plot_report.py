@@ -365,7 +365,14 @@ def make_report(folder):
     plots = []
     for pid, title, fig, why in Plots(run, np, plt).all():
         png = None
-        if fig is not None:
+        if fig is None:  # an earlier report's picture would contradict this one
+            try:
+                os.remove(os.path.join(plot_dir, pid + ".png"))
+            except FileNotFoundError:
+                pass
+            except OSError as e:
+                raise RuntimeError(f"cannot remove {plot_dir}/{pid}.png: {e.strerror}") from None
+        else:
             fig.tight_layout()
             buffer = io.BytesIO()
             fig.savefig(buffer, format="png", dpi=100)
