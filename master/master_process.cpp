@@ -302,6 +302,6 @@ std::size_t MasterProcess::connected_count() const {
   }
   return n;
 }
-const RunSummary MasterProcess::summary() const { return impl_->writer->stats().summary(); }
+RunSummary MasterProcess::summary() const { return impl_->writer->stats().summary(); }
 
 }  // namespace wallsync::master

@@ -59,7 +59,7 @@ class MasterProcess {
   int run();
   std::uint16_t port() const;
   std::size_t connected_count() const;  // joined node connections
-  const RunSummary summary() const;
+  RunSummary summary() const;
 
  private:
   struct Impl;

@@ -54,7 +54,10 @@ struct ClusterSpec {
   double refresh_hz = 60.0;
   bool swaplock = true;
   bool genlock = true;
-  int barrier_timeout_ms = 100;
+  // Long enough that a node descheduled for a while on a loaded 2-core CI
+  // machine (stalls of ~100 ms were seen at load 10) is not dropped; tests of
+  // the late policy set their own.
+  int barrier_timeout_ms = 1000;
   std::string late_policy = "drop";
   int handshake_timeout_ms = 2000;
   std::vector<NodeSpec> nodes;  // node i drives tile r0c{i} of a 1 x N grid

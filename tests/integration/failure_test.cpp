@@ -21,8 +21,9 @@ class FailureTest : public ::testing::Test {
 
   // Starts `wallsync launch` over `nodes` nodes and waits until frame ~100 is in frames.csv.
   void launch_and_reach_frame(std::uint16_t port, int nodes, const std::string& run_length,
-                              std::int64_t frame) {
+                              std::int64_t frame, int barrier_timeout_ms = 1000) {
     spec_.port = port;
+    spec_.barrier_timeout_ms = barrier_timeout_ms;
     spec_.nodes = default_nodes(nodes);
     config_ = write_config(dir_, spec_);
     out_ = dir_.str("out");
@@ -75,11 +76,11 @@ TEST_F(FailureTest, KilledNodeIsDroppedOthersPresentEveryFrameAndARestartRejoins
 }
 
 TEST_F(FailureTest, StoppedNodeIsDroppedAfterTheBarrierTimeoutAndRejoinsAfterSigcont) {
-  launch_and_reach_frame(17431, 3, "480", 100);
+  launch_and_reach_frame(17431, 3, "480", 100, /*barrier_timeout_ms=*/300);
   const pid_t victim = node_pid("n1");
   const std::int64_t at_stop = max_frame_in(out_ + "/frames.csv");
   kill(victim, SIGSTOP);
-  std::this_thread::sleep_for(1s);
+  std::this_thread::sleep_for(1500ms);  // five barrier timeouts
   kill(victim, SIGCONT);
   ASSERT_TRUE(launch_->wait_for(90s)) << launch_->log();
   ASSERT_EQ(launch_->exit_code(), 0) << launch_->log();

@@ -227,3 +227,44 @@ TEST_F(ServerTest, MessageOtherThanHelloFirstIsRefused) {
 
 }  // namespace
 }  // namespace wallsync::integration
+
+namespace wallsync::integration {
+namespace {
+
+class NullListener final : public master::ServerListener {
+ public:
+  Result<config::NodeId> check_hello(const sync::msg::Hello&) override {
+    return make_error(ErrorCode::kRefused, "no");
+  }
+  void on_joined(config::NodeId) override {}
+  void on_message(config::NodeId, const sync::Message&) override {}
+  void on_disconnected(config::NodeId, const std::string&) override {}
+};
+
+// The loader already rejects this config; the server checks again on the
+// address it resolved, so a Config built any other way cannot slip through.
+TEST(ServerStartTest, NonLoopbackAddressWithoutTokenRefusesToListen) {
+  ClusterSpec spec;
+  spec.nodes = default_nodes(1);
+  auto loaded = config::parse_config(config_toml(spec), "bind_test.toml");
+  ASSERT_TRUE(loaded) << loaded.error().to_string();
+  config::Config cfg = std::move(loaded).value();
+  cfg.cluster.master_host = "0.0.0.0";
+  cfg.cluster.token.clear();
+  asio::io_context io;
+  NullListener listener;
+  master::ServerOptions options;
+  options.any_port = true;
+  master::Server server(io, cfg, listener, options);
+  const Status s = server.start();
+  ASSERT_FALSE(s);
+  EXPECT_EQ(s.error().code, ErrorCode::kInvalidInput);
+  EXPECT_NE(s.error().message.find("without a cluster token"), std::string::npos) << s.error().message;
+  // With a token the same address is fine.
+  cfg.cluster.token = "t";
+  master::Server with_token(io, cfg, listener, options);
+  EXPECT_TRUE(with_token.start());
+}
+
+}  // namespace
+}  // namespace wallsync::integration
