@@ -1,4 +1,6 @@
 # Google Benchmark executables (configured only when benchmark is installed).
+add_executable(wallsync_bench_render render_bench.cpp)
+target_link_libraries(wallsync_bench_render PRIVATE wallsync_render benchmark::benchmark)
 
 # CPU oracles: Warnock visibility per depth limit, shadow-volume geometry, ray-cast shadows.
 add_executable(wallsync_bench_cpu warnock_bench.cpp)
