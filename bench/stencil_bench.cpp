@@ -41,8 +41,8 @@ config::Config grid_wall(int rows, int columns, std::uint32_t width_px, std::uin
 }
 
 // One tile 1 m in front of `eye` looking at `target`, fov_deg wide.
-config::Config look_at(const glm::dvec3& eye, const glm::dvec3& target, double fov_deg, std::uint32_t w,
-                       std::uint32_t h) {
+config::Config look_at(const glm::dvec3& eye, const glm::dvec3& target, double fov_deg,
+                       std::uint32_t w, std::uint32_t h) {
   const glm::dvec3 dir = glm::normalize(target - eye);
   const glm::dvec3 right = glm::normalize(glm::cross(dir, glm::dvec3(0, 1, 0)));
   const glm::dvec3 up = glm::cross(right, dir);
@@ -81,7 +81,8 @@ Scene three_casters() {
   s.add_instance(2, glm::translate(glm::mat4(1.0f), glm::vec3(-1.6f, 0.8f, 0.6f)), Material{});
   s.meshes.push_back(make_torus("torus", 0.5f, 0.15f, 48, 24));
   s.add_instance(3, glm::translate(glm::mat4(1.0f), glm::vec3(1.5f, 1.2f, -0.6f)), Material{});
-  s.lights.push_back(Light{config::LightKind::kPoint, {2.5f, 3.5f, 2.0f}, {0, -1, 0}, glm::vec3(1.0f), 0.8f, true});
+  s.lights.push_back(Light{
+      config::LightKind::kPoint, {2.5f, 3.5f, 2.0f}, {0, -1, 0}, glm::vec3(1.0f), 0.8f, true});
   assign_primitive_ids(s);
   return s;
 }
@@ -102,7 +103,8 @@ Rig make(const config::Config& c, Scene scene, const StencilOptions& options) {
   Rig rig;
   rig.renderer = std::move(r).value();
   rig.renderer->context().make_current();
-  Result<std::unique_ptr<StencilPipeline>> p = StencilPipeline::create(rig.renderer->scene(), options);
+  Result<std::unique_ptr<StencilPipeline>> p =
+      StencilPipeline::create(rig.renderer->scene(), options);
   if (!p) {
     std::fprintf(stderr, "%s\n", p.error().to_string().c_str());
     std::exit(1);
@@ -113,7 +115,8 @@ Rig make(const config::Config& c, Scene scene, const StencilOptions& options) {
 }
 
 void BM_StencilPasses(benchmark::State& state) {
-  Rig rig = make(grid_wall(1, 1, static_cast<std::uint32_t>(state.range(0)), static_cast<std::uint32_t>(state.range(1))),
+  Rig rig = make(grid_wall(1, 1, static_cast<std::uint32_t>(state.range(0)),
+                           static_cast<std::uint32_t>(state.range(1))),
                  courtyard(), {});
   std::map<std::string, double> pass_ms;
   double gpu_ms = 0.0, wall_ms = 0.0, t = 0.0;
@@ -131,7 +134,11 @@ void BM_StencilPasses(benchmark::State& state) {
   state.counters["gpu_ms"] = gpu_ms / n;
   state.counters["frame_ms"] = wall_ms / n;
 }
-BENCHMARK(BM_StencilPasses)->Args({480, 270})->Args({960, 540})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_StencilPasses)
+    ->Args({480, 270})
+    ->Args({960, 540})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_VolumeMethod(benchmark::State& state) {
   StencilOptions o;

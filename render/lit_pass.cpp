@@ -129,8 +129,10 @@ void begin_lit_state(const PassContext& ctx, const LitProgram& lit, const Reflec
   glCullFace(GL_BACK);
   glFrontFace(reflection.flip_winding ? GL_CW : GL_CCW);
   glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
-  if (reflection.clip_plane != glm::vec4(0.0f)) glEnable(GL_CLIP_DISTANCE0);
-  else glDisable(GL_CLIP_DISTANCE0);
+  if (reflection.clip_plane != glm::vec4(0.0f))
+    glEnable(GL_CLIP_DISTANCE0);
+  else
+    glDisable(GL_CLIP_DISTANCE0);
   const ShaderProgram& p = lit.program();
   p.use();
   p.set("u_view_projection", ctx.view.view_projection);
@@ -141,8 +143,8 @@ void begin_lit_state(const PassContext& ctx, const LitProgram& lit, const Reflec
   p.set("u_light_on", 0);
 }
 
-void draw_instances(const PassContext& ctx, const ShaderProgram& p, const glm::mat4& reflect, bool cull,
-                    bool with_material) {
+void draw_instances(const PassContext& ctx, const ShaderProgram& p, const glm::mat4& reflect,
+                    bool cull, bool with_material) {
   const Scene& scene = *ctx.frame.scene;
   for (std::size_t i = 0; i < scene.instances.size(); ++i) {
     if (cull && !ctx.view.instance_visible[i]) continue;
@@ -174,8 +176,8 @@ void draw_ambient(const PassContext& ctx, const LitProgram& lit, const Reflectio
   draw_instances(ctx, lit.program(), reflection.matrix, reflection.level == 0, true);
 }
 
-void draw_lit(const PassContext& ctx, const LitProgram& lit, const Reflection& reflection, std::size_t light,
-              const StencilGate& stencil, const ShadowMapBinding& map) {
+void draw_lit(const PassContext& ctx, const LitProgram& lit, const Reflection& reflection,
+              std::size_t light, const StencilGate& stencil, const ShadowMapBinding& map) {
   begin_lit_state(ctx, lit, reflection);
   glDepthFunc(GL_EQUAL);
   glDepthMask(GL_FALSE);
@@ -186,7 +188,7 @@ void draw_lit(const PassContext& ctx, const LitProgram& lit, const Reflection& r
   const ShaderProgram& p = lit.program();
   const Light& l = ctx.frame.scene->lights.at(light);
   const glm::vec4 real = l.kind == config::LightKind::kDirectional ? glm::vec4(l.direction, 0.0f)
-                                                                    : glm::vec4(l.position, 1.0f);
+                                                                   : glm::vec4(l.position, 1.0f);
   // A direction reflects without translation; a position with it.
   const glm::vec4 reflected = reflection.matrix * real;
   p.set("u_light_on", 1);

@@ -23,10 +23,10 @@
 namespace wallsync::render {
 
 struct Reflection {
-  glm::mat4 matrix{1.0f};       // world -> reflected world (identity: no mirror)
-  glm::vec4 clip_plane{0.0f};   // keep dot(plane, (p_reflected, 1)) >= 0; zero: no clipping
-  bool flip_winding = false;    // odd number of reflections
-  int level = 0;                // mirror recursion level (stencil level bits)
+  glm::mat4 matrix{1.0f};      // world -> reflected world (identity: no mirror)
+  glm::vec4 clip_plane{0.0f};  // keep dot(plane, (p_reflected, 1)) >= 0; zero: no clipping
+  bool flip_winding = false;   // odd number of reflections
+  int level = 0;               // mirror recursion level (stencil level bits)
 };
 
 // Which stencil values the lit pass accepts: (stencil & mask) == ref.
@@ -63,12 +63,12 @@ void draw_ambient(const PassContext& ctx, const LitProgram& lit, const Reflectio
                   const StencilGate& stencil);
 
 // Adds light `light` where depth equals and the stencil gate passes.
-void draw_lit(const PassContext& ctx, const LitProgram& lit, const Reflection& reflection, std::size_t light,
-              const StencilGate& stencil, const ShadowMapBinding& map);
+void draw_lit(const PassContext& ctx, const LitProgram& lit, const Reflection& reflection,
+              std::size_t light, const StencilGate& stencil, const ShadowMapBinding& map);
 
 // Every instance drawn with the current program's u_model/u_normal_matrix,
 // instance-visible ones only when `cull` (mirror views do not cull).
-void draw_instances(const PassContext& ctx, const ShaderProgram& p, const glm::mat4& reflect, bool cull,
-                    bool with_material);
+void draw_instances(const PassContext& ctx, const ShaderProgram& p, const glm::mat4& reflect,
+                    bool cull, bool with_material);
 
 }  // namespace wallsync::render

@@ -45,7 +45,9 @@ glm::vec4 transform_plane(const glm::mat4& a, const glm::vec4& plane) {
   return glm::transpose(glm::inverse(a)) * plane;
 }
 
-std::uint32_t level_bits(int level) { return static_cast<std::uint32_t>(level) << kMirrorLevelShift; }
+std::uint32_t level_bits(int level) {
+  return static_cast<std::uint32_t>(level) << kMirrorLevelShift;
+}
 
 // Sets the count bits of every pixel in the current scissor (the lighting
 // that used them is finished).
@@ -84,14 +86,17 @@ void MirrorPass::draw_quad(const PassContext& ctx, const glm::mat4& model, const
   glUniform4fv(glGetUniformLocation(flat_.id(), "u_clip_plane"), 1, &clip.clip_plane.x);
   glUniform4fv(glGetUniformLocation(flat_.id(), "u_color"), 1, &color.x);
   flat_.set("u_id", id);
-  if (clip.clip_plane != glm::vec4(0.0f)) glEnable(GL_CLIP_DISTANCE0);
-  else glDisable(GL_CLIP_DISTANCE0);
+  if (clip.clip_plane != glm::vec4(0.0f))
+    glEnable(GL_CLIP_DISTANCE0);
+  else
+    glDisable(GL_CLIP_DISTANCE0);
   glBindVertexArray(ctx.gpu.mirror_quad().vao);
   glDrawElements(GL_TRIANGLES, ctx.gpu.mirror_quad().index_count, GL_UNSIGNED_INT, nullptr);
   glBindVertexArray(0);
 }
 
-void MirrorPass::run(const PassContext& ctx, const ReflectedSceneDrawer& draw_scene, bool every_mirror) const {
+void MirrorPass::run(const PassContext& ctx, const ReflectedSceneDrawer& draw_scene,
+                     bool every_mirror) const {
   drawn_ = 0;
   const int depth = std::clamp(ctx.frame.scene->mirror_depth, 0, kMaxMirrorLevels);
   if (depth == 0) return;

@@ -47,15 +47,16 @@ class MirrorPass {
   // Requires: the scene's own lighting of the main view is finished.
   // `every_mirror`: also reflect mirrors outside the frustum (what a renderer
   // without culling does; for measuring the saving).
-  void run(const PassContext& ctx, const ReflectedSceneDrawer& draw_scene, bool every_mirror = false) const;
+  void run(const PassContext& ctx, const ReflectedSceneDrawer& draw_scene,
+           bool every_mirror = false) const;
   // How many mirror reflections the last run() drew (all levels).
   int reflections_drawn() const { return drawn_; }
 
  private:
   void draw_level(const PassContext& ctx, const Reflection& parent, int levels_left,
                   const ReflectedSceneDrawer& draw_scene, bool every_mirror) const;
-  void draw_quad(const PassContext& ctx, const glm::mat4& model, const Reflection& clip, glm::vec4 color,
-                 std::uint32_t id) const;
+  void draw_quad(const PassContext& ctx, const glm::mat4& model, const Reflection& clip,
+                 glm::vec4 color, std::uint32_t id) const;
   ShaderProgram flat_;
   mutable int drawn_ = 0;
 };

@@ -82,7 +82,9 @@ Result<ShadowMap> ShadowMap::create(int size) {
   return m;
 }
 
-ShadowMap::~ShadowMap() { release(); }
+ShadowMap::~ShadowMap() {
+  release();
+}
 
 ShadowMap::ShadowMap(ShadowMap&& other) noexcept
     : size_(other.size_),
@@ -117,7 +119,8 @@ void ShadowMap::release() {
 }
 
 void ShadowMap::render(const FrameState& frame, const SceneGpu& gpu, const Light& light,
-                       const std::vector<std::size_t>& casters, const std::vector<CasterBounds>& bounds) {
+                       const std::vector<std::size_t>& casters,
+                       const std::vector<CasterBounds>& bounds) {
   const Scene& scene = *frame.scene;
   const bool point = light.kind == config::LightKind::kPoint;
   glm::dvec3 lo = bounds.at(0).lo, hi = bounds.at(0).hi;
@@ -180,7 +183,8 @@ void ShadowMap::render(const FrameState& frame, const SceneGpu& gpu, const Light
     const glm::dvec3 d = glm::normalize(glm::dvec3(light.direction));
     const glm::dvec3 up = std::abs(d.y) < 0.9 ? glm::dvec3(0, 1, 0) : glm::dvec3(1, 0, 0);
     const glm::dmat4 view = glm::lookAt(centre - d * (2.0 * radius), centre, up);
-    const glm::dmat4 proj = glm::ortho(-radius, radius, -radius, radius, 0.5 * radius, 3.5 * radius);
+    const glm::dmat4 proj =
+        glm::ortho(-radius, radius, -radius, radius, 0.5 * radius, 3.5 * radius);
     binding_.light_view_projection = glm::mat4(proj * view);
     glBindFramebuffer(GL_FRAMEBUFFER, fbos_[6]);
     draw_casters(binding_.light_view_projection);

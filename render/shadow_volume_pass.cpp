@@ -25,7 +25,9 @@ void main() { o_color = vec4(1.0); }
 
 }  // namespace
 
-VolumeBuffer::~VolumeBuffer() { release(); }
+VolumeBuffer::~VolumeBuffer() {
+  release();
+}
 
 VolumeBuffer::VolumeBuffer(VolumeBuffer&& other) noexcept
     : vao_(std::exchange(other.vao_, 0)),
@@ -61,7 +63,8 @@ void VolumeBuffer::upload(const std::vector<ShadowVolume>& volumes) {
     const std::vector<glm::vec4> f = to_float_vertices(v);
     vertices.insert(vertices.end(), f.begin(), f.end());
     const std::size_t cap_end = 3 * (v.light_cap_triangles + v.dark_cap_triangles);
-    for (std::size_t i = 0; i < v.indices.size(); ++i) (i < cap_end ? caps : sides).push_back(base + v.indices[i]);
+    for (std::size_t i = 0; i < v.indices.size(); ++i)
+      (i < cap_end ? caps : sides).push_back(base + v.indices[i]);
   }
   cap_indices_ = caps.size();
   side_indices_ = sides.size();
@@ -79,10 +82,11 @@ void VolumeBuffer::upload(const std::vector<ShadowVolume>& volumes) {
   }
   glBindVertexArray(vao_);
   glBindBuffer(GL_ARRAY_BUFFER, vertices_);
-  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(glm::vec4)), vertices.data(),
+  glBufferData(GL_ARRAY_BUFFER, static_cast<GLsizeiptr>(vertices.size() * sizeof(glm::vec4)),
+               vertices.data(), GL_DYNAMIC_DRAW);
+  glBufferData(GL_ELEMENT_ARRAY_BUFFER,
+               static_cast<GLsizeiptr>(sides.size() * sizeof(std::uint32_t)), sides.data(),
                GL_DYNAMIC_DRAW);
-  glBufferData(GL_ELEMENT_ARRAY_BUFFER, static_cast<GLsizeiptr>(sides.size() * sizeof(std::uint32_t)),
-               sides.data(), GL_DYNAMIC_DRAW);
   glBindVertexArray(0);
 }
 
@@ -109,8 +113,9 @@ Result<VolumeProgram> VolumeProgram::create() {
   return out;
 }
 
-bool run_volume_pass(const PassContext& ctx, const VolumeProgram& program, const VolumeBuffer& volumes,
-                     const Reflection& reflection, const VolumePassDesc& desc) {
+bool run_volume_pass(const PassContext& ctx, const VolumeProgram& program,
+                     const VolumeBuffer& volumes, const Reflection& reflection,
+                     const VolumePassDesc& desc) {
   ctx.target.bind();
   const glm::ivec4 vp = ctx.view.setup.viewport;
   glViewport(vp.x, vp.y, vp.z, vp.w);
@@ -129,11 +134,15 @@ bool run_volume_pass(const PassContext& ctx, const VolumeProgram& program, const
   glEnable(GL_DEPTH_CLAMP);
   glDisable(GL_CULL_FACE);
   glFrontFace(reflection.flip_winding ? GL_CW : GL_CCW);
-  if (reflection.clip_plane != glm::vec4(0.0f)) glEnable(GL_CLIP_DISTANCE0);
-  else glDisable(GL_CLIP_DISTANCE0);
+  if (reflection.clip_plane != glm::vec4(0.0f))
+    glEnable(GL_CLIP_DISTANCE0);
+  else
+    glDisable(GL_CLIP_DISTANCE0);
   glEnable(GL_STENCIL_TEST);
-  if (desc.gate.enabled) glStencilFunc(GL_EQUAL, static_cast<GLint>(desc.gate.ref), desc.gate.mask);
-  else glStencilFunc(GL_ALWAYS, 0, 0xFF);
+  if (desc.gate.enabled)
+    glStencilFunc(GL_EQUAL, static_cast<GLint>(desc.gate.ref), desc.gate.mask);
+  else
+    glStencilFunc(GL_ALWAYS, 0, 0xFF);
   const bool z_fail = desc.method == VolumeMethod::kZFail;
   if (z_fail) {
     // Count the volume faces behind the visible surface: exits +1, entries -1.
@@ -171,8 +180,8 @@ bool run_volume_pass(const PassContext& ctx, const VolumeProgram& program, const
 ScissorRect volume_scissor(const ViewState& view, const ShadowLight& light,
                            const std::vector<CasterBounds>& casters) {
   const glm::ivec4 vp = view.setup.viewport;
-  ScissorRect r = shadow_scissor(glm::dmat4(view.setup.view), glm::dmat4(view.setup.projection), vp.z, vp.w,
-                                 light, casters);
+  ScissorRect r = shadow_scissor(glm::dmat4(view.setup.view), glm::dmat4(view.setup.projection),
+                                 vp.z, vp.w, light, casters);
   if (r.empty()) return r;
   r.x += vp.x;
   r.y += vp.y;

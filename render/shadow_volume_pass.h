@@ -67,15 +67,16 @@ struct VolumePassDesc {
   // here: the light's shadow bounds united with whatever the previous light
   // left non-zero, so every count outside is already zero.
   ScissorRect scissor;
-  std::uint32_t count_mask = 0xFF;     // stencil bits holding the counts
-  StencilGate gate;                    // where the volume may count (mirror levels), or disabled
-  GLuint samples_query = 0;            // GL_SAMPLES_PASSED around the draw; 0: none
+  std::uint32_t count_mask = 0xFF;  // stencil bits holding the counts
+  StencilGate gate;                 // where the volume may count (mirror levels), or disabled
+  GLuint samples_query = 0;         // GL_SAMPLES_PASSED around the draw; 0: none
 };
 
 // Clears the count bits inside the scissor and counts the volumes into them.
 // Returns whether anything was drawn (and so whether the query holds a result).
-bool run_volume_pass(const PassContext& ctx, const VolumeProgram& program, const VolumeBuffer& volumes,
-                     const Reflection& reflection, const VolumePassDesc& desc);
+bool run_volume_pass(const PassContext& ctx, const VolumeProgram& program,
+                     const VolumeBuffer& volumes, const Reflection& reflection,
+                     const VolumePassDesc& desc);
 
 // The scissor of `light`'s shadows in the target (the view's viewport offset
 // applied, clipped to the viewport).

@@ -14,8 +14,9 @@ namespace {
 constexpr std::size_t kMaxPendingRecords = 8192;  // nobody collecting: keep memory bounded
 
 ShadowLight to_shadow_light(const Light& l) {
-  return l.kind == config::LightKind::kDirectional ? ShadowLight::directional(glm::dvec3(l.direction))
-                                                   : ShadowLight::point(glm::dvec3(l.position));
+  return l.kind == config::LightKind::kDirectional
+             ? ShadowLight::directional(glm::dvec3(l.direction))
+             : ShadowLight::point(glm::dvec3(l.position));
 }
 
 // Grown by a hair: a flat caster (a ground plane) has a degenerate box, which
@@ -23,19 +24,23 @@ ShadowLight to_shadow_light(const Light& l) {
 // makes the decisions more conservative.
 CasterBounds padded_bounds(const Mesh& mesh, const glm::dmat4& model) {
   CasterBounds b = world_bounds(mesh, model);
-  const double pad = 1e-4 * glm::length(b.hi - b.lo) + 1e-9 * (glm::length(b.hi) + glm::length(b.lo)) + 1e-12;
+  const double pad =
+      1e-4 * glm::length(b.hi - b.lo) + 1e-9 * (glm::length(b.hi) + glm::length(b.lo)) + 1e-12;
   b.lo -= glm::dvec3(pad);
   b.hi += glm::dvec3(pad);
   return b;
 }
 
-int eye_index(const ViewState& view) { return view.setup.eye == config::Eye::kRight ? 1 : 0; }
+int eye_index(const ViewState& view) {
+  return view.setup.eye == config::Eye::kRight ? 1 : 0;
+}
 
 ScissorRect unite(const ScissorRect& a, const ScissorRect& b) {
   if (a.empty()) return b;
   if (b.empty()) return a;
   const int x0 = std::min(a.x, b.x), y0 = std::min(a.y, b.y);
-  const int x1 = std::max(a.x + a.width, b.x + b.width), y1 = std::max(a.y + a.height, b.y + b.height);
+  const int x1 = std::max(a.x + a.width, b.x + b.width),
+            y1 = std::max(a.y + a.height, b.y + b.height);
   return {x0, y0, x1 - x0, y1 - y0};
 }
 
@@ -53,7 +58,7 @@ std::vector<std::uint8_t> StencilCapture::shadow_mask() const {
 }
 
 Result<std::unique_ptr<StencilPipeline>> StencilPipeline::create(const Scene& scene,
-                                                                const StencilOptions& options) {
+                                                                 const StencilOptions& options) {
   std::unique_ptr<StencilPipeline> p(new StencilPipeline());
   p->options_ = options;
   p->scene_ = &scene;
@@ -79,18 +84,22 @@ Result<std::unique_ptr<StencilPipeline>> StencilPipeline::create(const Scene& sc
     }
     const ManifoldCheck check = check_closed_manifold(*topo);
     std::string problem;
-    if (!check.closed) problem = "mesh '" + mesh.name + "': " + check.message;
-    else if (mesh.alpha_tested) problem = "mesh '" + mesh.name + "': alpha-tested";
+    if (!check.closed)
+      problem = "mesh '" + mesh.name + "': " + check.message;
+    else if (mesh.alpha_tested)
+      problem = "mesh '" + mesh.name + "': alpha-tested";
     p->mesh_problems_.push_back(problem);
     closed.push_back(problem.empty() ? 1 : 0);
     p->topologies_.push_back(std::move(topo).value());
   }
   for (const MeshInstance& inst : scene.instances) {
     CasterPath path = CasterPath::kNone;
-    if (inst.casts_shadows && inst.mesh < scene.meshes.size() && !scene.meshes[inst.mesh].indices.empty())
+    if (inst.casts_shadows && inst.mesh < scene.meshes.size() &&
+        !scene.meshes[inst.mesh].indices.empty())
       path = closed[inst.mesh] ? CasterPath::kVolume : CasterPath::kShadowMap;
     // A mesh whose indices are invalid cannot be drawn into a map either.
-    if (path == CasterPath::kShadowMap && p->topologies_[inst.mesh].triangles.empty()) path = CasterPath::kNone;
+    if (path == CasterPath::kShadowMap && p->topologies_[inst.mesh].triangles.empty())
+      path = CasterPath::kNone;
     p->paths_.push_back(path);
   }
   p->lights_.resize(scene.lights.size());
@@ -103,7 +112,8 @@ Result<std::unique_ptr<StencilPipeline>> StencilPipeline::create(const Scene& sc
 }
 
 StencilPipeline::~StencilPipeline() {
-  if (!query_pool_.empty()) glDeleteQueries(static_cast<GLsizei>(query_pool_.size()), query_pool_.data());
+  if (!query_pool_.empty())
+    glDeleteQueries(static_cast<GLsizei>(query_pool_.size()), query_pool_.data());
 }
 
 void StencilPipeline::prepare(const FrameState& frame) {
@@ -128,7 +138,8 @@ void StencilPipeline::prepare(const FrameState& frame) {
         const Mesh& mesh = scene.meshes[scene.instances[i].mesh];
         const glm::dmat4 model(frame.models[i]);
         if (paths_[i] == CasterPath::kVolume) {
-          volumes.push_back(build_shadow_volume(topologies_[scene.instances[i].mesh], model, lf.light));
+          volumes.push_back(
+              build_shadow_volume(topologies_[scene.instances[i].mesh], model, lf.light));
           lf.volume_bounds.push_back(padded_bounds(mesh, model));
         } else if (paths_[i] == CasterPath::kShadowMap) {
           lf.map_casters.push_back(i);
@@ -145,8 +156,9 @@ bool StencilPipeline::volume_needed(const PassContext& ctx, std::size_t light) {
   const LightFrame& lf = lights_[light];
   if (options_.force_all_passes) return true;
   if (!lf.casts || lf.volume_bounds.empty()) return false;
-  return shadows_may_touch_frustum(glm::dmat4(ctx.view.setup.view), glm::dmat4(ctx.view.setup.projection),
-                                   lf.light, lf.volume_bounds);
+  return shadows_may_touch_frustum(glm::dmat4(ctx.view.setup.view),
+                                   glm::dmat4(ctx.view.setup.projection), lf.light,
+                                   lf.volume_bounds);
 }
 
 bool StencilPipeline::map_needed(const PassContext& ctx, std::size_t light) {
@@ -154,8 +166,8 @@ bool StencilPipeline::map_needed(const PassContext& ctx, std::size_t light) {
   const LightFrame& lf = lights_[light];
   if (options_.force_all_passes) return true;
   if (!lf.casts || lf.map_casters.empty()) return false;
-  return shadows_may_touch_frustum(glm::dmat4(ctx.view.setup.view), glm::dmat4(ctx.view.setup.projection),
-                                   lf.light, lf.map_bounds);
+  return shadows_may_touch_frustum(glm::dmat4(ctx.view.setup.view),
+                                   glm::dmat4(ctx.view.setup.projection), lf.light, lf.map_bounds);
 }
 
 GLuint StencilPipeline::next_query() {
@@ -182,14 +194,16 @@ void StencilPipeline::run_shadow_map(const PassContext& ctx, std::size_t light) 
   LightFrame& lf = lights_[light];
   if (lf.map_casters.empty()) return;
   if (!lf.map_ready) {  // once per frame, whichever view needs it first
-    lf.map.render(ctx.frame, ctx.gpu, ctx.frame.scene->lights[light], lf.map_casters, lf.map_bounds);
+    lf.map.render(ctx.frame, ctx.gpu, ctx.frame.scene->lights[light], lf.map_casters,
+                  lf.map_bounds);
     lf.map_ready = true;
   }
   if (light < view_map_used_.size()) view_map_used_[light] = 1;
 }
 
 std::size_t StencilPipeline::record_for(const PassContext& ctx, std::size_t light, int level) {
-  if (level == 0 && light < view_record_.size() && view_record_[light] != kNoRecord) return view_record_[light];
+  if (level == 0 && light < view_record_.size() && view_record_[light] != kNoRecord)
+    return view_record_[light];
   PendingRecord r;
   r.record.view = ctx.view.setup.name;
   r.record.eye = eye_index(ctx.view);
@@ -200,7 +214,8 @@ std::size_t StencilPipeline::record_for(const PassContext& ctx, std::size_t ligh
   return pending_.size() - 1;
 }
 
-void StencilPipeline::run_volume(const PassContext& ctx, std::size_t light, const Reflection& reflection) {
+void StencilPipeline::run_volume(const PassContext& ctx, std::size_t light,
+                                 const Reflection& reflection) {
   prepare(ctx.frame);
   const LightFrame& lf = lights_[light];
   VolumePassDesc desc;
@@ -210,17 +225,21 @@ void StencilPipeline::run_volume(const PassContext& ctx, std::size_t light, cons
   } else if (options_.volume_method == VolumeChoice::kZPass) {
     desc.method = VolumeMethod::kZPass;
   } else {
-    const auto corners = near_plane_corners(glm::dmat4(ctx.view.setup.view), glm::dmat4(ctx.view.setup.projection));
-    desc.method = z_pass_safe(corners, lf.light, lf.volume_bounds) ? VolumeMethod::kZPass : VolumeMethod::kZFail;
+    const auto corners =
+        near_plane_corners(glm::dmat4(ctx.view.setup.view), glm::dmat4(ctx.view.setup.projection));
+    desc.method = z_pass_safe(corners, lf.light, lf.volume_bounds) ? VolumeMethod::kZPass
+                                                                   : VolumeMethod::kZFail;
   }
   const bool with_mirrors = ctx.view.mirrors_visible > 0 && ctx.frame.scene->mirror_depth > 0;
   desc.count_mask = (mirrored || with_mirrors) ? kMirrorCountMask : 0xFFu;
   if (mirrored) {
     desc.scissor = whole_view(ctx.view);
-    desc.gate = {true, static_cast<std::uint32_t>(reflection.level) << kMirrorLevelShift, kMirrorLevelMask};
+    desc.gate = {true, static_cast<std::uint32_t>(reflection.level) << kMirrorLevelShift,
+                 kMirrorLevelMask};
   } else {
-    const ScissorRect bounds = lf.volume_bounds.empty() ? ScissorRect{}
-                                                        : volume_scissor(ctx.view, lf.light, lf.volume_bounds);
+    const ScissorRect bounds = lf.volume_bounds.empty()
+                                   ? ScissorRect{}
+                                   : volume_scissor(ctx.view, lf.light, lf.volume_bounds);
     desc.scissor = unite(dirty_, bounds);
     dirty_ = bounds;
   }
@@ -237,16 +256,21 @@ void StencilPipeline::run_volume(const PassContext& ctx, std::size_t light, cons
   if (options_.capture) capture(ctx, light, reflection, desc.method, desc.count_mask);
 }
 
-void StencilPipeline::run_lit(const PassContext& ctx, std::size_t light, const Reflection& reflection,
-                              bool volume_ran) {
+void StencilPipeline::run_lit(const PassContext& ctx, std::size_t light,
+                              const Reflection& reflection, bool volume_ran) {
   const LightFrame& lf = lights_[light];
   StencilGate gate;
   const bool mirrored = reflection.level > 0;
   const std::uint32_t level_ref = static_cast<std::uint32_t>(reflection.level) << kMirrorLevelShift;
-  if (mirrored) gate = {true, level_ref, volume_ran ? 0xFFu : kMirrorLevelMask};
-  else if (volume_ran) gate = {true, 0, (ctx.view.mirrors_visible > 0 && ctx.frame.scene->mirror_depth > 0) ? kMirrorCountMask : 0xFFu};
+  if (mirrored)
+    gate = {true, level_ref, volume_ran ? 0xFFu : kMirrorLevelMask};
+  else if (volume_ran)
+    gate = {true, 0,
+            (ctx.view.mirrors_visible > 0 && ctx.frame.scene->mirror_depth > 0) ? kMirrorCountMask
+                                                                                : 0xFFu};
   ShadowMapBinding map;
-  const bool map_used = mirrored ? lf.map_ready : (light < view_map_used_.size() && view_map_used_[light]);
+  const bool map_used =
+      mirrored ? lf.map_ready : (light < view_map_used_.size() && view_map_used_[light]);
   if (map_used) map = lf.map.binding();
   const GLuint query = next_query();
   if (query != 0) glBeginQuery(GL_SAMPLES_PASSED, query);
@@ -256,8 +280,8 @@ void StencilPipeline::run_lit(const PassContext& ctx, std::size_t light, const R
 }
 
 void StencilPipeline::draw_reflected(const PassContext& ctx, const Reflection& reflection) {
-  const StencilGate level_gate{true, static_cast<std::uint32_t>(reflection.level) << kMirrorLevelShift,
-                               kMirrorLevelMask};
+  const StencilGate level_gate{
+      true, static_cast<std::uint32_t>(reflection.level) << kMirrorLevelShift, kMirrorLevelMask};
   draw_ambient(ctx, lit_, reflection, level_gate);
   for (std::size_t i = 0; i < lights_.size(); ++i) {
     LightFrame& lf = lights_[i];
@@ -272,8 +296,9 @@ void StencilPipeline::draw_reflected(const PassContext& ctx, const Reflection& r
   dirty_ = whole_view(ctx.view);
 }
 
-void StencilPipeline::capture(const PassContext& ctx, std::size_t light, const Reflection& reflection,
-                              VolumeMethod method, std::uint32_t count_mask) {
+void StencilPipeline::capture(const PassContext& ctx, std::size_t light,
+                              const Reflection& reflection, VolumeMethod method,
+                              std::uint32_t count_mask) {
   const glm::ivec4 vp = ctx.view.setup.viewport;
   StencilCapture c;
   c.view = ctx.view.setup.name;
@@ -337,28 +362,37 @@ std::vector<StencilCapture> StencilPipeline::take_captures() {
 PassGraph StencilPipeline::graph() {
   PassGraph g;
   g.add({"clear", 0, kColor | kDepth | kStencil | kIds, {}, run_clear_pass});
-  g.add({"ambient", kDepth, kColor | kDepth | kIds, {}, [this](const PassContext& ctx) { run_ambient(ctx); }});
+  g.add({"ambient", kDepth, kColor | kDepth | kIds, {}, [this](const PassContext& ctx) {
+           run_ambient(ctx);
+         }});
   for (std::size_t i = 0; i < scene_->lights.size(); ++i) {
     const std::string n = std::to_string(i);
-    g.add({"shadow_map." + n, 0, kShadowMaps, [this, i](const PassContext& ctx) { return map_needed(ctx, i); },
+    g.add({"shadow_map." + n, 0, kShadowMaps,
+           [this, i](const PassContext& ctx) { return map_needed(ctx, i); },
            [this, i](const PassContext& ctx) { run_shadow_map(ctx, i); }});
     g.add({"shadow_volume." + n, kDepth | kStencil, kStencil,
            [this, i](const PassContext& ctx) { return volume_needed(ctx, i); },
            [this, i](const PassContext& ctx) { run_volume(ctx, i, Reflection{}); }});
-    g.add({"lit." + n, kColor | kDepth | kStencil | kShadowMaps, kColor, {},
+    g.add({"lit." + n,
+           kColor | kDepth | kStencil | kShadowMaps,
+           kColor,
+           {},
            [this, i](const PassContext& ctx) {
              run_lit(ctx, i, Reflection{}, i < view_volume_ran_.size() && view_volume_ran_[i] != 0);
            }});
   }
   g.add({"mirrors", kColor | kDepth | kStencil | kShadowMaps, kColor | kDepth | kStencil | kIds,
-         [this](const PassContext& ctx) { return options_.force_all_passes || ctx.view.mirrors_visible > 0; },
+         [this](const PassContext& ctx) {
+           return options_.force_all_passes || ctx.view.mirrors_visible > 0;
+         },
          [this](const PassContext& ctx) {
            if (ctx.frame.scene->mirror_depth <= 0) {
              run_mirror_surface_pass(ctx);  // no reflections configured: plain surfaces
              return;
            }
-           mirrors_->run(ctx, [this](const PassContext& c, const Reflection& r) { draw_reflected(c, r); },
-                         options_.force_all_passes);
+           mirrors_->run(
+               ctx, [this](const PassContext& c, const Reflection& r) { draw_reflected(c, r); },
+               options_.force_all_passes);
          }});
   return g;
 }

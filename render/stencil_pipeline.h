@@ -46,9 +46,10 @@ enum class VolumeChoice { kAuto, kZFail, kZPass };
 
 struct StencilOptions {
   VolumeChoice volume_method = VolumeChoice::kAuto;  // force one method (tests, benchmarks)
-  bool force_all_passes = false;  // ignore the `needed` predicates and reflect every mirror (the culling benchmark)
-  bool capture = false;           // read depth and stencil back after every volume pass
-  bool count_samples = true;      // occlusion queries around volume and lit passes
+  bool force_all_passes =
+      false;  // ignore the `needed` predicates and reflect every mirror (the culling benchmark)
+  bool capture = false;       // read depth and stencil back after every volume pass
+  bool count_samples = true;  // occlusion queries around volume and lit passes
   int shadow_map_size = 1024;
 };
 
@@ -76,16 +77,17 @@ struct StencilCapture {
   std::uint32_t count_mask = 0xFF;
   int width = 0;
   int height = 0;
-  std::vector<float> depth;            // top row first, window depth
-  std::vector<std::uint8_t> stencil;   // top row first
-  std::vector<std::uint32_t> ids;      // top row first; empty without an ID attachment
+  std::vector<float> depth;           // top row first, window depth
+  std::vector<std::uint8_t> stencil;  // top row first
+  std::vector<std::uint32_t> ids;     // top row first; empty without an ID attachment
   // 1 where (stencil & count_mask) != 0: in this light's shadow.
   std::vector<std::uint8_t> shadow_mask() const;
 };
 
 class StencilPipeline {
  public:
-  static Result<std::unique_ptr<StencilPipeline>> create(const Scene& scene, const StencilOptions& options = {});
+  static Result<std::unique_ptr<StencilPipeline>> create(const Scene& scene,
+                                                         const StencilOptions& options = {});
   ~StencilPipeline();
   StencilPipeline(const StencilPipeline&) = delete;
   StencilPipeline& operator=(const StencilPipeline&) = delete;
@@ -126,7 +128,8 @@ class StencilPipeline {
   void run_ambient(const PassContext& ctx);
   void run_shadow_map(const PassContext& ctx, std::size_t light);
   void run_volume(const PassContext& ctx, std::size_t light, const Reflection& reflection);
-  void run_lit(const PassContext& ctx, std::size_t light, const Reflection& reflection, bool volume_ran);
+  void run_lit(const PassContext& ctx, std::size_t light, const Reflection& reflection,
+               bool volume_ran);
   // The reflected scene inside mirror level reflection.level (MirrorPass calls it).
   void draw_reflected(const PassContext& ctx, const Reflection& reflection);
   GLuint next_query();

@@ -22,7 +22,8 @@ Scene mirror_scene(int depth) {
   testing::add_box(s, {0.6f, 0.5f, -1.5f}, glm::vec3(0.8f));
   testing::add_sphere(s, {-0.8f, 0.6f, -1.0f}, 0.4f);
   testing::add_point_light(s, {1.5f, 4.0f, 0.5f});
-  s.mirrors.push_back(Mirror{{0.0f, 1.2f, -3.0f}, {0.0f, 0.0f, 1.0f}, {0.0f, 1.0f, 0.0f}, 4.0f, 2.4f});
+  s.mirrors.push_back(
+      Mirror{{0.0f, 1.2f, -3.0f}, {0.0f, 0.0f, 1.0f}, {0.0f, 1.0f, 0.0f}, 4.0f, 2.4f});
   s.mirror_depth = depth;
   assign_primitive_ids(s);
   return s;
@@ -52,7 +53,8 @@ Shot shoot(testing::StencilRig& rig) {
 std::vector<std::uint8_t> level_region(const StencilCapture& c, int level) {
   std::vector<std::uint8_t> r(c.stencil.size());
   for (std::size_t i = 0; i < r.size(); ++i)
-    r[i] = ((c.stencil[i] & kMirrorLevelMask) >> kMirrorLevelShift) == static_cast<std::uint32_t>(level);
+    r[i] = ((c.stencil[i] & kMirrorLevelMask) >> kMirrorLevelShift) ==
+           static_cast<std::uint32_t>(level);
   return r;
 }
 
@@ -71,9 +73,10 @@ TEST(GlMirror, ShadowsSeenInTheMirrorMatchTheOracle) {
   const StencilCapture* direct = testing::find_capture(s.captures, 0, 0);
   ASSERT_TRUE(direct);
   EXPECT_EQ(direct->count_mask, kMirrorCountMask);
-  const testing::MaskAgreement a =
-      testing::compare_with_oracle(*direct, *rig.pipeline, scene, 0.0, setup.view, setup.projection);
-  std::printf("direct: %ld compared, %ld shadowed, agreement %.4f\n", a.compared, a.shadowed, a.fraction());
+  const testing::MaskAgreement a = testing::compare_with_oracle(*direct, *rig.pipeline, scene, 0.0,
+                                                                setup.view, setup.projection);
+  std::printf("direct: %ld compared, %ld shadowed, agreement %.4f\n", a.compared, a.shadowed,
+              a.fraction());
   EXPECT_GT(a.shadowed, 100);
   EXPECT_GE(a.fraction(), 0.995);
 
@@ -86,10 +89,13 @@ TEST(GlMirror, ShadowsSeenInTheMirrorMatchTheOracle) {
   for (std::uint8_t v : region) in_mirror += v;
   EXPECT_GT(in_mirror, long(4 * kW * kH) / 8);
   const glm::mat4 reflect = reflection_matrix(scene.mirrors[0].center, scene.mirrors[0].normal);
-  const testing::MaskAgreement m = testing::compare_with_oracle(*mirrored, *rig.pipeline, scene, 0.0,
-                                                                setup.view * reflect, setup.projection, &region);
-  std::printf("mirror: %ld in mirror, %ld compared, %ld shadowed, agreement %.4f (stencil only %ld, oracle only %ld, on casters %ld)\n",
-              in_mirror, m.compared, m.shadowed, m.fraction(), m.gl_only, m.oracle_only, m.disagree_on_casters);
+  const testing::MaskAgreement m = testing::compare_with_oracle(
+      *mirrored, *rig.pipeline, scene, 0.0, setup.view * reflect, setup.projection, &region);
+  std::printf(
+      "mirror: %ld in mirror, %ld compared, %ld shadowed, agreement %.4f (stencil only %ld, oracle "
+      "only %ld, on casters %ld)\n",
+      in_mirror, m.compared, m.shadowed, m.fraction(), m.gl_only, m.oracle_only,
+      m.disagree_on_casters);
   EXPECT_GT(m.compared, in_mirror / 4);  // the rest shows the sky above the reflected horizon
   EXPECT_GT(m.shadowed, 20);
   EXPECT_GE(m.fraction(), 0.995);
@@ -123,16 +129,18 @@ TEST(GlMirror, TheReflectionAppearsOnlyInsideTheMirror) {
         outside_changed += differs;
       }
     }
-  std::printf("inside %ld, changed inside %ld, changed outside %ld\n", inside, inside_changed, outside_changed);
+  std::printf("inside %ld, changed inside %ld, changed outside %ld\n", inside, inside_changed,
+              outside_changed);
   EXPECT_GT(inside_changed, inside / 4);  // the reflected box, sphere and ground show
-  EXPECT_LE(outside_changed, 0);           // nothing leaks out of the stencil mask
+  EXPECT_LE(outside_changed, 0);          // nothing leaks out of the stencil mask
 }
 
 TEST(GlMirror, FacingMirrorsRecurseToTheConfiguredDepth) {
   for (int depth = 1; depth <= 3; ++depth) {
     Scene s = mirror_scene(depth);
     // A second mirror behind the viewer, facing the first.
-    s.mirrors.push_back(Mirror{{0.0f, 1.2f, 4.0f}, {0.0f, 0.0f, -1.0f}, {0.0f, 1.0f, 0.0f}, 6.0f, 3.0f});
+    s.mirrors.push_back(
+        Mirror{{0.0f, 1.2f, 4.0f}, {0.0f, 0.0f, -1.0f}, {0.0f, 1.0f, 0.0f}, 6.0f, 3.0f});
     assign_primitive_ids(s);
     StencilOptions o;
     o.capture = true;

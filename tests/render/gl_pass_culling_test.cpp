@@ -32,7 +32,8 @@ FrameTiming render(testing::StencilRig& rig) {
 TEST(GlPassCulling, ASceneWithoutLightsRunsNoVolumeOrLitPass) {
   Scene s = courtyard();
   s.lights.clear();
-  testing::StencilRig rig = testing::make_rig(testing::load_example("local-2x2.toml", 96, 54), std::move(s));
+  testing::StencilRig rig =
+      testing::make_rig(testing::load_example("local-2x2.toml", 96, 54), std::move(s));
   ASSERT_TRUE(rig.renderer);
   const FrameTiming t = render(rig);
   ASSERT_EQ(t.views.size(), 4u);
@@ -47,7 +48,8 @@ TEST(GlPassCulling, ASceneWithoutLightsRunsNoVolumeOrLitPass) {
 TEST(GlPassCulling, ALightThatCastsNoShadowsRunsOnlyItsLitPass) {
   Scene s = courtyard();
   for (Light& l : s.lights) l.casts_shadows = false;
-  testing::StencilRig rig = testing::make_rig(testing::load_example("local-2x2.toml", 96, 54), std::move(s));
+  testing::StencilRig rig =
+      testing::make_rig(testing::load_example("local-2x2.toml", 96, 54), std::move(s));
   ASSERT_TRUE(rig.renderer);
   for (const ViewRecord& v : render(rig).views) {
     EXPECT_FALSE(ran(v, "shadow_volume")) << v.view;
@@ -58,14 +60,16 @@ TEST(GlPassCulling, ALightThatCastsNoShadowsRunsOnlyItsLitPass) {
 
 TEST(GlPassCulling, ATileThatDoesNotSeeTheMirrorRunsNoMirrorPass) {
   // The courtyard mirror stands left of the wall (x = -2.2 m): only the left column sees it.
-  testing::StencilRig rig = testing::make_rig(testing::load_example("local-2x2.toml", 96, 54), courtyard());
+  testing::StencilRig rig =
+      testing::make_rig(testing::load_example("local-2x2.toml", 96, 54), courtyard());
   ASSERT_TRUE(rig.renderer);
   int with = 0, without = 0, with_map = 0;
   for (const ViewRecord& v : render(rig).views) {
     const bool left = v.view.back() == '0';
     EXPECT_EQ(ran(v, "mirrors"), left) << v.view;
     (ran(v, "mirrors") ? with : without)++;
-    EXPECT_TRUE(ran(v, "shadow_volume.0")) << v.view;  // the closed occluders' shadows reach every tile
+    EXPECT_TRUE(ran(v, "shadow_volume.0"))
+        << v.view;                       // the closed occluders' shadows reach every tile
     with_map += ran(v, "shadow_map.0");  // the open ground plane casts through the map
   }
   // Only tiles that see below the horizon can see the ground's (downward) shadow region.

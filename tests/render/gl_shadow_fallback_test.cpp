@@ -28,7 +28,8 @@ Mesh open_box() {
   Mesh m = make_box("open box", glm::vec3(1.0f));
   std::vector<std::uint32_t> kept;
   for (std::size_t t = 0; t + 2 < m.indices.size(); t += 3) {
-    const float y = m.positions[m.indices[t]].y + m.positions[m.indices[t + 1]].y + m.positions[m.indices[t + 2]].y;
+    const float y = m.positions[m.indices[t]].y + m.positions[m.indices[t + 1]].y +
+                    m.positions[m.indices[t + 2]].y;
     if (y > -1.4f) kept.insert(kept.end(), {m.indices[t], m.indices[t + 1], m.indices[t + 2]});
   }
   m.indices = kept;
@@ -59,8 +60,8 @@ struct GroundCheck {
 };
 
 // GL: ground pixel darker than halfway between ambient and lit → in shadow.
-GroundCheck check_ground(const testing::StencilRig& rig, const config::Config& c, const Image& color,
-                         const StencilCapture& cap) {
+GroundCheck check_ground(const testing::StencilRig& rig, const config::Config& c,
+                         const Image& color, const StencilCapture& cap) {
   const Scene& scene = rig.renderer->scene();
   std::vector<MeshInstance> placed = scene.instances;
   const ShadowCasters casters(scene.meshes, placed);
@@ -69,21 +70,26 @@ GroundCheck check_ground(const testing::StencilRig& rig, const config::Config& c
   const ShadowLight light = l.kind == config::LightKind::kDirectional
                                 ? ShadowLight::directional(glm::dvec3(l.direction))
                                 : ShadowLight::point(glm::dvec3(l.position));
-  const ShadowOracleImage oracle = raycast_shadows(cap.depth, cap.width, cap.height, glm::dmat4(setup.view),
-                                                   glm::dmat4(setup.projection), {light}, casters, {}, &cap.ids);
+  const ShadowOracleImage oracle =
+      raycast_shadows(cap.depth, cap.width, cap.height, glm::dmat4(setup.view),
+                      glm::dmat4(setup.projection), {light}, casters, {}, &cap.ids);
   const std::uint32_t ground_first = scene.instances[0].first_primitive_id;
-  const int ambient = int(std::lround(scene.ambient.r * scene.instances[0].material.diffuse.r * 255.0f));
+  const int ambient =
+      int(std::lround(scene.ambient.r * scene.instances[0].material.diffuse.r * 255.0f));
   GroundCheck g;
   for (int y = 0; y < cap.height; ++y)
     for (int x = 0; x < cap.width; ++x) {
       const std::size_t i = std::size_t(y) * std::size_t(cap.width) + std::size_t(x);
-      if (cap.ids[i] < ground_first || cap.ids[i] > ground_first + 1 || !oracle.surface[i]) continue;
+      if (cap.ids[i] < ground_first || cap.ids[i] > ground_first + 1 || !oracle.surface[i])
+        continue;
       bool near_edge = false;
       for (int dy = -2; dy <= 2; ++dy)
         for (int dx = -2; dx <= 2; ++dx) {
           const int nx = x + dx, ny = y + dy;
           if (nx < 0 || ny < 0 || nx >= cap.width || ny >= cap.height) continue;
-          near_edge = near_edge || oracle.lights[0].edge[std::size_t(ny) * std::size_t(cap.width) + std::size_t(nx)];
+          near_edge =
+              near_edge ||
+              oracle.lights[0].edge[std::size_t(ny) * std::size_t(cap.width) + std::size_t(nx)];
         }
       if (near_edge) continue;
       const bool gl_dark = color.at(x, y).r < ambient + 12;
@@ -91,7 +97,8 @@ GroundCheck check_ground(const testing::StencilRig& rig, const config::Config& c
       g.shadowed += oracle.lights[0].in_shadow[i];
       g.agree += gl_dark == (oracle.lights[0].in_shadow[i] != 0) ? 1 : 0;
     }
-  std::printf("ground: %ld compared, %ld shadowed, agreement %.4f\n", g.compared, g.shadowed, g.fraction());
+  std::printf("ground: %ld compared, %ld shadowed, agreement %.4f\n", g.compared, g.shadowed,
+              g.fraction());
   return g;
 }
 
@@ -107,10 +114,12 @@ Shot shoot(testing::StencilRig& rig) {
 
 Scene scene_with(Mesh caster, glm::vec3 at, bool alpha_tested = false) {
   Scene s = testing::ground_scene();
-  testing::add_box(s, {2.0f, 0.3f, -1.0f}, glm::vec3(0.6f));  // a closed caster: volumes and the capture
+  testing::add_box(s, {2.0f, 0.3f, -1.0f},
+                   glm::vec3(0.6f));  // a closed caster: volumes and the capture
   caster.alpha_tested = alpha_tested;
   s.meshes.push_back(std::move(caster));
-  s.add_instance(static_cast<std::uint32_t>(s.meshes.size() - 1), glm::translate(glm::mat4(1.0f), at),
+  s.add_instance(static_cast<std::uint32_t>(s.meshes.size() - 1),
+                 glm::translate(glm::mat4(1.0f), at),
                  Material{glm::vec3(0.3f, 0.7f, 0.3f), glm::vec3(0.1f), 8.0f});
   assign_primitive_ids(s);
   testing::add_point_light(s, {2.5f, 3.5f, -1.5f});
@@ -154,8 +163,9 @@ TEST(GlShadowFallback, DegenerateTrianglesNeverCrashAndStillShadow) {
 }
 
 TEST(GlShadowFallback, AnAlphaTestedCasterUsesTheShadowMap) {
-  expect_fallback_shadows(scene_with(make_box("fence", {0.1f, 1.0f, 1.2f}), {-0.8f, 1.0f, 0.0f}, true),
-                          CasterPath::kShadowMap);
+  expect_fallback_shadows(
+      scene_with(make_box("fence", {0.1f, 1.0f, 1.2f}), {-0.8f, 1.0f, 0.0f}, true),
+      CasterPath::kShadowMap);
 }
 
 TEST(GlShadowFallback, AMeshOfOnlyCollapsedTrianglesRendersWithoutShadowsOrErrors) {

@@ -24,14 +24,17 @@ namespace {
 constexpr int kTolerance = 2;
 constexpr double kMaxMismatchFraction = 0.001;
 
-std::vector<std::uint32_t> stitch_ids(const config::Config& c, const std::vector<std::vector<std::uint32_t>>& tiles) {
+std::vector<std::uint32_t> stitch_ids(const config::Config& c,
+                                      const std::vector<std::vector<std::uint32_t>>& tiles) {
   const auto cw = static_cast<std::size_t>(c.wall.canvas_width_px);
-  std::vector<std::uint32_t> out(cw * static_cast<std::size_t>(c.wall.canvas_height_px), 0xFFFFFFFFu);
+  std::vector<std::uint32_t> out(cw * static_cast<std::size_t>(c.wall.canvas_height_px),
+                                 0xFFFFFFFFu);
   for (std::uint32_t i = 0; i < tiles.size(); ++i) {
     const config::PixelRect r = config::tile_pixel_rect(c, config::TileId{i});
     for (std::int64_t y = 0; y < r.height; ++y)
       for (std::int64_t x = 0; x < r.width; ++x)
-        out[std::size_t(r.y + y) * cw + std::size_t(r.x + x)] = tiles[i][std::size_t(y * r.width + x)];
+        out[std::size_t(r.y + y) * cw + std::size_t(r.x + x)] =
+            tiles[i][std::size_t(y * r.width + x)];
   }
   return out;
 }
@@ -42,7 +45,8 @@ void prove_stitching_with_shadows(const config::Config& c, double t) {
   WallRendererOptions o;
   o.with_ids = true;
   o.stencil_passes = true;
-  Result<std::unique_ptr<WallRenderer>> made = WallRenderer::create(c, std::move(scene).value(), {}, o);
+  Result<std::unique_ptr<WallRenderer>> made =
+      WallRenderer::create(c, std::move(scene).value(), {}, o);
   ASSERT_TRUE(made.ok()) << made.error().to_string();
   WallRenderer& r = **made;
   ASSERT_NE(r.stencil_pipeline(), nullptr);
@@ -57,8 +61,9 @@ void prove_stitching_with_shadows(const config::Config& c, double t) {
   for (const LightPassRecord& l : timing->lights) EXPECT_FALSE(l.view.empty());
   r.swap();
   for (int eye = 0; eye < r.eye_count(); ++eye) {
-    const config::Eye which = r.eye_count() == 1 ? config::Eye::kCenter
-                                                 : (eye == 0 ? config::Eye::kLeft : config::Eye::kRight);
+    const config::Eye which = r.eye_count() == 1
+                                  ? config::Eye::kCenter
+                                  : (eye == 0 ? config::Eye::kLeft : config::Eye::kRight);
     std::vector<Image> tiles;
     std::vector<std::vector<std::uint32_t>> tile_ids;
     for (std::size_t i = 0; i < r.tile_count(); ++i) {
@@ -70,10 +75,10 @@ void prove_stitching_with_shadows(const config::Config& c, double t) {
     std::vector<std::uint32_t> ref_ids;
     Result<Image> reference = r.render_canvas(t, which, nullptr, &ref_ids);
     ASSERT_TRUE(reference.ok()) << reference.error().to_string();
-    const testing::Comparison cmp = testing::compare_away_from_edges(c, *stitched, *reference,
-                                                                     stitch_ids(c, tile_ids), ref_ids, kTolerance);
-    std::printf("eye %d: %ld compared, %ld near an edge, %ld mismatched, max difference %d\n", eye, cmp.compared,
-                cmp.near_edge, cmp.mismatched, cmp.max_difference);
+    const testing::Comparison cmp = testing::compare_away_from_edges(
+        c, *stitched, *reference, stitch_ids(c, tile_ids), ref_ids, kTolerance);
+    std::printf("eye %d: %ld compared, %ld near an edge, %ld mismatched, max difference %d\n", eye,
+                cmp.compared, cmp.near_edge, cmp.mismatched, cmp.max_difference);
     EXPECT_GT(cmp.compared, (cmp.compared + cmp.near_edge) / 2);
     EXPECT_LE(double(cmp.mismatched), kMaxMismatchFraction * double(cmp.compared)) << "eye " << eye;
   }

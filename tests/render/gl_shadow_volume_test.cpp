@@ -40,15 +40,17 @@ Frame render(testing::StencilRig& rig, double t = 0.0) {
   return f;
 }
 
-MaskAgreement agreement(const testing::StencilRig& rig, const config::Config& c, const StencilCapture& cap,
-                        const char* label) {
+MaskAgreement agreement(const testing::StencilRig& rig, const config::Config& c,
+                        const StencilCapture& cap, const char* label) {
   const ViewSetup setup = tile_view_setup(c, config::TileId{0}, config::Eye::kCenter);
-  const MaskAgreement a = testing::compare_with_oracle(cap, *rig.pipeline, rig.renderer->scene(), 0.0, setup.view,
-                                                       setup.projection);
-  std::printf("%s: light %zu %s: %ld surface, %ld edge, %ld compared, %ld shadowed, agreement %.4f"
-              " (stencil only %ld, oracle only %ld, on casters %ld)\n",
-              label, cap.light, cap.method == VolumeMethod::kZFail ? "z-fail" : "z-pass", a.surface, a.edges,
-              a.compared, a.shadowed, a.fraction(), a.gl_only, a.oracle_only, a.disagree_on_casters);
+  const MaskAgreement a = testing::compare_with_oracle(cap, *rig.pipeline, rig.renderer->scene(),
+                                                       0.0, setup.view, setup.projection);
+  std::printf(
+      "%s: light %zu %s: %ld surface, %ld edge, %ld compared, %ld shadowed, agreement %.4f"
+      " (stencil only %ld, oracle only %ld, on casters %ld)\n",
+      label, cap.light, cap.method == VolumeMethod::kZFail ? "z-fail" : "z-pass", a.surface,
+      a.edges, a.compared, a.shadowed, a.fraction(), a.gl_only, a.oracle_only,
+      a.disagree_on_casters);
   return a;
 }
 
@@ -136,7 +138,7 @@ TEST(GlShadowVolume, NearPlaneCuttingAVolumeBoundaryStillMatches) {
   expect_agrees(agreement(rig, c, *cap, "near plane cut"));
 }
 
-constexpr float kTorusTilt = 1.2f;  // radians about x
+constexpr float kTorusTilt = 1.2f;   // radians about x
 constexpr float kLightLift = 0.05f;  // the light 5 cm off the ring's centre: inside its box
 
 TEST(GlShadowVolume, LightInsideAnOccludersBoundingBox) {
@@ -238,8 +240,8 @@ TEST(GlShadowVolume, HugeAndTinySceneScalesMatch) {
   for (const float scale : {1e5f, 1e-3f}) {
     Scene s = courtyard_like();
     scale_scene(s, scale);
-    config::Config c = testing::look_at_config(glm::dvec3(0, 3, 6) * double(scale), glm::dvec3(0, 0.3, 0) * double(scale),
-                                               70, kW, kH);
+    config::Config c = testing::look_at_config(glm::dvec3(0, 3, 6) * double(scale),
+                                               glm::dvec3(0, 0.3, 0) * double(scale), 70, kW, kH);
     // look_at_config put the screen 1 m ahead; at these scales put it at the scaled distance.
     for (config::TileConfig& t : c.wall.tiles) {
       t.pa = c.viewer.eye_m + (t.pa - c.viewer.eye_m) * double(scale);

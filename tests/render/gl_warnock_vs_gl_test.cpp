@@ -40,8 +40,8 @@ TEST(GlWarnockVsGl, GlIdsEqualWarnockIdsExceptAtFlaggedPixels) {
     const std::vector<std::uint32_t> gl = rig.renderer->read_front_ids(tile);
     WarnockOptions o;
     o.raster.cull_back_faces = true;
-    const WarnockResult w = warnock_id_image(scene.meshes, placed, glm::dmat4(setup.projection * setup.view),
-                                             200, 120, o);
+    const WarnockResult w = warnock_id_image(
+        scene.meshes, placed, glm::dmat4(setup.projection * setup.view), 200, 120, o);
     ASSERT_EQ(gl.size(), w.image.ids.size());
     long mismatched = 0, flagged = 0, flagged_mismatch = 0;
     for (std::size_t i = 0; i < gl.size(); ++i) {
@@ -53,15 +53,15 @@ TEST(GlWarnockVsGl, GlIdsEqualWarnockIdsExceptAtFlaggedPixels) {
         mismatched += differ;
       }
     }
-    std::printf("tile %zu: %zu pixels, %ld flagged (%ld of them differ), %ld differ elsewhere\n", tile, gl.size(),
-                flagged, flagged_mismatch, mismatched);
+    std::printf("tile %zu: %zu pixels, %ld flagged (%ld of them differ), %ld differ elsewhere\n",
+                tile, gl.size(), flagged, flagged_mismatch, mismatched);
     EXPECT_EQ(mismatched, 0) << "tile " << tile;
     total_flagged += flagged;
     total_flag_mismatch += flagged_mismatch;
     total_pixels += static_cast<long>(gl.size());
   }
-  EXPECT_GT(total_flagged, 0);                  // edges exist and are flagged
-  EXPECT_LT(total_flagged, total_pixels / 5);   // but most pixels are decided
+  EXPECT_GT(total_flagged, 0);                 // edges exist and are flagged
+  EXPECT_LT(total_flagged, total_pixels / 5);  // but most pixels are decided
   EXPECT_LE(total_flag_mismatch, total_flagged);
 }
 

@@ -32,16 +32,17 @@ struct StencilRig {
   std::unique_ptr<WallRenderer> renderer;
   std::unique_ptr<StencilPipeline> pipeline;
 };
-StencilRig make_rig(const config::Config& config, Scene scene, StencilOptions options = {}, bool with_ids = true);
+StencilRig make_rig(const config::Config& config, Scene scene, StencilOptions options = {},
+                    bool with_ids = true);
 
 struct MaskAgreement {
-  long surface = 0;    // pixels that show a surface (inside the region compared)
-  long edges = 0;      // of those, on an oracle shadow edge: not compared
+  long surface = 0;  // pixels that show a surface (inside the region compared)
+  long edges = 0;    // of those, on an oracle shadow edge: not compared
   long compared = 0;
   long agree = 0;
-  long shadowed = 0;   // compared pixels the oracle says are in shadow
-  long gl_only = 0;    // compared pixels only the stencil says are in shadow
-  long oracle_only = 0;  // compared pixels only the oracle says are in shadow
+  long shadowed = 0;             // compared pixels the oracle says are in shadow
+  long gl_only = 0;              // compared pixels only the stencil says are in shadow
+  long oracle_only = 0;          // compared pixels only the oracle says are in shadow
   long disagree_on_casters = 0;  // disagreements on caster surfaces (the rest: receivers)
   double fraction() const { return compared == 0 ? 0.0 : double(agree) / double(compared); }
 };
@@ -52,10 +53,12 @@ struct MaskAgreement {
 // Casters: the instances whose path is kVolume (the stencil volumes' casters).
 MaskAgreement compare_with_oracle(const StencilCapture& capture, const StencilPipeline& pipeline,
                                   const Scene& scene, double scene_time_s, const glm::mat4& view,
-                                  const glm::mat4& projection, const std::vector<std::uint8_t>* region = nullptr,
+                                  const glm::mat4& projection,
+                                  const std::vector<std::uint8_t>* region = nullptr,
                                   bool all_casters = false, const RayCastOptions& options = {});
 
 // The first capture of `light` at mirror `level` (aborts the test if none).
-const StencilCapture* find_capture(const std::vector<StencilCapture>& captures, std::size_t light, int level = 0);
+const StencilCapture* find_capture(const std::vector<StencilCapture>& captures, std::size_t light,
+                                   int level = 0);
 
 }  // namespace wallsync::render::testing
