@@ -14,7 +14,7 @@
 // through its clock-sync estimate and feeds the servo, whose
 // phase step and frequency adjustment are applied to the display at once.
 // When clock sync reports a clock step the servo is reset.
-// Used by the genlock tests and to state the bounds in docs/GENLOCK.md.
+// Used by the genlock tests and to state the bounds in the README (genlock bounds).
 // Thread safety: a pure function of its input.
 #pragma once
 

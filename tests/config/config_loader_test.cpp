@@ -152,8 +152,8 @@ TEST(ConfigLoaderTest, EveryExampleConfigLoads) {
 }
 
 TEST(ConfigLoaderTest, FullExampleInTheReferenceLoads) {
-  // docs/CONFIG.md's first ```toml block sets every key; keep it valid.
-  std::ifstream in(std::string(WALLSYNC_SOURCE_DIR) + "/docs/CONFIG.md");
+  // The README's first ```toml block (the config reference's full example) sets every key.
+  std::ifstream in(std::string(WALLSYNC_SOURCE_DIR) + "/README.md");
   std::ostringstream doc;
   doc << in.rdbuf();
   const std::string text = doc.str();
@@ -161,7 +161,7 @@ TEST(ConfigLoaderTest, FullExampleInTheReferenceLoads) {
   ASSERT_NE(begin, std::string::npos);
   const std::size_t end = text.find("```\n", begin + 8);
   ASSERT_NE(end, std::string::npos);
-  const Result<Config> cfg = parse_config(text.substr(begin + 8, end - begin - 8), "CONFIG.md");
+  const Result<Config> cfg = parse_config(text.substr(begin + 8, end - begin - 8), "README.md");
   ASSERT_TRUE(cfg.ok()) << cfg.error().to_string();
   EXPECT_EQ(cfg->cluster.token, "change-me-to-a-long-random-string");
   EXPECT_EQ(cfg->nodes.size(), 2u);

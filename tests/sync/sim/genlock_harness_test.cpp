@@ -21,7 +21,7 @@ double us(Duration d) {
   return static_cast<double>(d.count()) * 1e-3;
 }
 
-// One row of the genlock table (docs/GENLOCK.md states the same bounds).
+// One row of the genlock table (the README (genlock bounds) states the same bounds).
 struct Row {
   GenlockCase c;
   Duration lock_bound;       // first LOCKED no later than this
@@ -47,7 +47,7 @@ std::vector<Row> table() {
   const Duration j100 = microseconds(100);
   const Duration j1ms = milliseconds(1);
   // Bounds hold for every one of 5 seeds per row; observed worst cases are in
-  // docs/GENLOCK.md.
+  // the README (genlock bounds).
   const Duration lock_fast = seconds(2);
   const Duration lock_jitter = seconds(5);
   std::vector<Row> rows = {
