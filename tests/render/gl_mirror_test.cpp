@@ -135,6 +135,32 @@ TEST(GlMirror, TheReflectionAppearsOnlyInsideTheMirror) {
   EXPECT_LE(outside_changed, 0);          // nothing leaks out of the stencil mask
 }
 
+TEST(GlMirror, WhatLiesBehindTheMirrorIsClippedFromItsReflection) {
+  // A box behind the mirror: its reflection would float in front of the
+  // mirror plane, in the viewer's line of sight, without the clip plane.
+  Scene s = mirror_scene(1);
+  testing::add_box(s, {0.0f, 1.2f, -3.8f}, glm::vec3(1.0f));
+  const std::size_t hidden = s.instances.size() - 1;
+  StencilOptions o;
+  o.capture = true;
+  testing::StencilRig rig = testing::make_rig(mirror_view(), std::move(s), o);
+  ASSERT_TRUE(rig.renderer);
+  const Shot shot = shoot(rig);
+  const StencilCapture* lvl = testing::find_capture(shot.captures, 0, 1);
+  ASSERT_TRUE(lvl);
+  const MeshInstance& box = rig.renderer->scene().instances[hidden];
+  const std::uint32_t first = box.first_primitive_id, last = first + 12;
+  const std::vector<std::uint8_t> region = level_region(*lvl, 1);
+  long in_mirror = 0, box_pixels = 0;
+  for (std::size_t i = 0; i < region.size(); ++i) {
+    if (!region[i]) continue;
+    ++in_mirror;
+    box_pixels += lvl->ids[i] >= first && lvl->ids[i] < last;
+  }
+  EXPECT_GT(in_mirror, 500);
+  EXPECT_EQ(box_pixels, 0);
+}
+
 TEST(GlMirror, FacingMirrorsRecurseToTheConfiguredDepth) {
   for (int depth = 1; depth <= 3; ++depth) {
     Scene s = mirror_scene(depth);
