@@ -92,6 +92,10 @@ class ChildProcess {
   std::optional<int> status_;
 };
 
+// A loopback port that was free a moment ago (bind to 0, read it, close), for
+// fixtures whose tests would otherwise share one port under `ctest -j`.
+std::uint16_t free_port();
+
 void install_subreaper();
 // For a process that is not a ChildProcess (e.g. a node orphaned by a killed
 // launcher and handed to this subreaper): reaps it if it has exited. True

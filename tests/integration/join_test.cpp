@@ -14,12 +14,14 @@ using namespace std::chrono_literals;
 
 class JoinTest : public ::testing::Test {
  protected:
-  static constexpr std::uint16_t kPort = 17410;
   static constexpr const char* kToken = "s3cret-token";
 
   void SetUp() override {
+    // Every test of the fixture runs its own master; under `ctest -j` they
+    // run at once, so each takes a port of its own.
+    port_ = free_port();
     ClusterSpec spec;
-    spec.port = kPort;
+    spec.port = port_;
     spec.token = kToken;
     spec.handshake_timeout_ms = 300;
     spec.nodes = default_nodes(2);
@@ -44,7 +46,7 @@ class JoinTest : public ::testing::Test {
   }
 
   RawClient::Join join(const sync::msg::Hello& h, const std::string& token) {
-    RawClient c(kPort, 5s);
+    RawClient c(port_, 5s);
     EXPECT_TRUE(c.connected());
     return c.join(h, token);
   }
@@ -55,6 +57,7 @@ class JoinTest : public ::testing::Test {
   }
 
   TempDir dir_{"wallsync-join"};
+  std::uint16_t port_ = 0;
   std::unique_ptr<ChildProcess> master_;
 };
 
@@ -84,7 +87,7 @@ TEST_F(JoinTest, UnknownNodeIsRefusedNamingTheNode) {
 }
 
 TEST_F(JoinTest, SecondConnectionForAConnectedNodeIsRefusedAsDuplicate) {
-  RawClient first(kPort, 5s);
+  RawClient first(port_, 5s);
   ASSERT_TRUE(first.connected());
   const auto j1 = first.join(hello("n0", "r0c0"), kToken);
   ASSERT_TRUE(j1.welcomed) << j1.refused.value_or("(closed)");
@@ -109,7 +112,7 @@ TEST_F(JoinTest, WrongClusterNameIsRefused) {
 }
 
 TEST_F(JoinTest, SilentConnectionIsClosedAfterTheHandshakeTimeout) {
-  RawClient silent(kPort, 5s);
+  RawClient silent(port_, 5s);
   ASSERT_TRUE(silent.connected());
   EXPECT_TRUE(silent.wait_closed(5s));
   EXPECT_TRUE(master_logged("no handshake within 300 ms")) << master_->log();
