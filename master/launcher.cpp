@@ -110,6 +110,7 @@ Status Launcher::ensure_group() {
   if (pid < 0) return io_error("fork");
   if (pid == 0) {
     child_common_setup(0, launcher);
+    close_range(3, ~0U, 0);
     for (;;) pause();  // the group's anchor: lives until the group is killed
   }
   setpgid(pid, pid);  // also here, so the group exists before the first node forks
@@ -168,6 +169,9 @@ Status Launcher::start_node(config::NodeId node) {
     if (null_fd >= 0) dup2(null_fd, STDIN_FILENO);
     dup2(log_fd, STDOUT_FILENO);
     dup2(log_fd, STDERR_FILENO);
+    // Not even the master's listening socket may leak into a node (asio does
+    // not open it close-on-exec): a node must not keep the port bound.
+    close_range(3, ~0U, 0);
     execv(argv[0], argv.data());
     const char* why = std::strerror(errno);
     (void)!write(STDERR_FILENO, "launch: cannot run ", 19);
