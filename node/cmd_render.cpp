@@ -61,8 +61,10 @@ int run_render(const RenderArgs& a) {
 
   Result<render::Scene> scene = render::build_scene(c);
   if (!scene) return fail(scene.error());
+  render::WallRendererOptions options;
+  options.stencil_passes = true;  // the same passes the nodes run (shadows, mirrors)
   Result<std::unique_ptr<render::WallRenderer>> made =
-      render::WallRenderer::create(c, std::move(scene).value(), tiles);
+      render::WallRenderer::create(c, std::move(scene).value(), tiles, options);
   if (!made) return fail(made.error());
   render::WallRenderer& r = **made;
   const double scene_time_s = static_cast<double>(a.frame) / c.display.refresh_hz;

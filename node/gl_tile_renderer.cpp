@@ -24,6 +24,7 @@ Result<std::unique_ptr<GlTileRenderer>> GlTileRenderer::create(const config::Con
   // unserialised timestamps there measure binning; glFinish per pass makes
   // ms_gpu and the per-pass records mean GPU work on every driver.
   ro.serialize_passes = true;
+  ro.stencil_passes = true;  // shadow volumes, shadow-map fallback, mirrors, pass culling
   Result<std::unique_ptr<render::WallRenderer>> wall =
       render::WallRenderer::create(config, std::move(scene).value(), n.tiles, ro);
   if (!wall) return wall.error();

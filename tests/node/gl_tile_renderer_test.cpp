@@ -33,15 +33,15 @@ TEST(GlTileRenderer, ReportsThePassesOfEveryTileTheNodeDrives) {
   ASSERT_TRUE(r.ok()) << r.error().to_string();
   Result<RenderTiming> t = (*r)->render({0, 0.0, glm::dvec3(0.0)});
   ASSERT_TRUE(t.ok()) << t.error().to_string();
-  int surface_r0c0 = 0, surface_r0c1 = 0;
+  int ambient_r0c0 = 0, ambient_r0c1 = 0;
   double sum = 0.0;
   for (const PassTiming& p : t->passes) {
-    surface_r0c0 += p.name == "surface" && p.tile == "r0c0";
-    surface_r0c1 += p.name == "surface" && p.tile == "r0c1";
+    ambient_r0c0 += p.name == "ambient" && p.tile == "r0c0";
+    ambient_r0c1 += p.name == "ambient" && p.tile == "r0c1";
     sum += p.ms_gpu;
   }
-  EXPECT_EQ(surface_r0c0, 1);
-  EXPECT_EQ(surface_r0c1, 1);
+  EXPECT_EQ(ambient_r0c0, 1);
+  EXPECT_EQ(ambient_r0c1, 1);
   EXPECT_DOUBLE_EQ(sum, t->ms_gpu);
   EXPECT_GT(t->ms_render, 0.0);
 }
@@ -54,8 +54,8 @@ TEST(GlTileRenderer, RightEyePassesAreNamedAsSuch) {
   ASSERT_TRUE(t.ok());
   bool left = false, right = false;
   for (const PassTiming& p : t->passes) {
-    left = left || p.name == "surface";
-    right = right || p.name == "surface.right";
+    left = left || p.name == "ambient";
+    right = right || p.name == "ambient.right";
   }
   EXPECT_TRUE(left && right);
 }
