@@ -71,6 +71,13 @@ struct TileConfig {
   int row = -1;  // grid position; -1 for explicit tiles
   int column = -1;
   SourceLocation where;
+  // Last, so positional initialisers above keep working.
+  // Window placement overrides of an explicit tile (`window_px`, `monitor`);
+  // unset, the [render] rule applies (origin + canvas position, render.monitor).
+  bool has_window_px = false;
+  std::int64_t window_x_px = 0;  // screen position of the window's top-left
+  std::int64_t window_y_px = 0;
+  int monitor = -1;  // GLFW monitor index for fullscreen; -1: render.monitor
 };
 
 struct WallConfig {
@@ -154,6 +161,13 @@ struct RenderConfig {
   RenderBackend backend = RenderBackend::kNull;
   ContextKind context = ContextKind::kHeadless;
   int save_every_frames = 0;  // 0: never save front buffers during a run
+  // Window context only. Windowed: each tile's window at origin + its canvas
+  // position. Fullscreen: each window covers monitor `monitor` (GLFW's index)
+  // in that monitor's current video mode.
+  bool fullscreen = false;
+  int monitor = 0;
+  std::int64_t window_origin_x_px = 0;
+  std::int64_t window_origin_y_px = 0;
 };
 
 struct ReportConfig {

@@ -157,12 +157,18 @@ void read_nodes(TableReader& root, std::vector<NodeConfig>& nodes, NameRefs& ref
 void read_render(TableReader& root, RenderConfig& render) {
   const toml::table* table = root.table("render");
   if (!table) return;
-  TableReader t(*table, "render", root.diag(), {"backend", "context", "save_every_frames"});
+  TableReader t(*table, "render", root.diag(),
+                {"backend", "context", "save_every_frames", "fullscreen", "monitor",
+                 "window_origin_px"});
   t.read_choice("backend", render.backend,
                 {{"null", RenderBackend::kNull}, {"gl", RenderBackend::kGl}});
   t.read_choice("context", render.context,
                 {{"headless", ContextKind::kHeadless}, {"window", ContextKind::kWindow}});
   t.read_int_as("save_every_frames", render.save_every_frames, 0, 1000000, "frames");
+  t.read_bool("fullscreen", render.fullscreen);
+  t.read_int_as("monitor", render.monitor, 0, kMaxMonitor);
+  t.read_int_pair("window_origin_px", render.window_origin_x_px, render.window_origin_y_px,
+                  -kMaxScreenPx, kMaxScreenPx, "px");
 }
 
 void read_report(TableReader& root, ReportConfig& report) {

@@ -7,6 +7,7 @@
 // Thread safety: as TableReader.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,11 @@ void read_scene(TableReader& root, const std::string& source_path, SceneConfig& 
 void read_render(TableReader& root, RenderConfig& render);
 void read_report(TableReader& root, ReportConfig& report);
 void read_simulation(TableReader& root, SimulationConfig& simulation, NameRefs& refs);
+
+// Window placement bounds: X11 screen coordinates are 16-bit signed, and no
+// machine has more than a few dozen monitors.
+inline constexpr std::int64_t kMaxScreenPx = 32767;
+inline constexpr std::int64_t kMaxMonitor = 63;
 
 // Names of nodes and tiles: 1–64 of [A-Za-z0-9_.-] (they end up in file names,
 // CSV columns and launch commands).

@@ -65,7 +65,8 @@ void read_explicit_tiles(TableReader& t, const std::vector<const toml::table*>& 
   for (std::size_t i = 0; i < tables.size(); ++i) {
     const std::string path = "wall.tile[" + std::to_string(i) + "]";
     TableReader r(*tables[i], path, t.diag(),
-                  {"name", "lower_left", "lower_right", "upper_left", "canvas_px"});
+                  {"name", "lower_left", "lower_right", "upper_left", "canvas_px", "window_px",
+                   "monitor"});
     TileConfig tile;
     tile.where = r.where();
     bool ok = true;
@@ -91,6 +92,9 @@ void read_explicit_tiles(TableReader& t, const std::vector<const toml::table*>& 
     tile.canvas_y_px = 0;
     r.read_int_pair("canvas_px", tile.canvas_x_px, tile.canvas_y_px, 0, 16384LL * 256, "px");
     next_x = tile.canvas_x_px + display.width_px;
+    tile.has_window_px = r.read_int_pair("window_px", tile.window_x_px, tile.window_y_px,
+                                         -kMaxScreenPx, kMaxScreenPx, "px");
+    r.read_int_as("monitor", tile.monitor, 0, kMaxMonitor);
     wall.tiles.push_back(std::move(tile));
   }
 }

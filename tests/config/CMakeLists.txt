@@ -2,6 +2,7 @@ add_executable(config_test
   config_loader_test.cpp
   config_loader_fuzz_test.cpp
   config_loader_rules_test.cpp
+  config_window_test.cpp
   key_suggest_test.cpp
   wall_geometry_test.cpp
   wall_geometry_stitch_test.cpp

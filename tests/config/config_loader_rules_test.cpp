@@ -55,7 +55,7 @@ TEST(ConfigLoaderTest, UnknownKeyInNestedTablesIsFound) {
                                   "[[wall.tile]]\nname = \"x\"\nlower_lef = [0.0, 0.0, 0.0]")),
             "t.toml:12:1: error: unknown key 'wall.tile[0].lower_lef' (did you mean "
             "'lower_left'?), expected one of name, lower_left, lower_right, upper_left, "
-            "canvas_px");
+            "canvas_px, window_px, monitor");
 }
 
 TEST(ConfigLoaderTest, UnknownKeyIsFoundInEveryTable) {
