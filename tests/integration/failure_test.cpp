@@ -133,6 +133,12 @@ TEST_F(FailureTest, EveryNodeExitsWithinOneSecondWhenTheMasterIsKilled) {
     ASSERT_TRUE(node->wait_for(5s));
     EXPECT_NE(node->log().find("master"), std::string::npos) << node->log();
   }
+  // What the dead master flushed (at least once a second) is whole rows.
+  const std::string text = read_file(out_ + "/frames.csv");
+  ASSERT_FALSE(text.empty());
+  EXPECT_EQ(text.back(), '\n');
+  const RunReport r = read_report(out_);
+  EXPECT_GE(r.frames.rows.size(), 30u * spec_.nodes.size() - 3);
 }
 
 TEST_F(FailureTest, KillingTheLauncherLeavesNoProcessOfTheRun) {
