@@ -416,13 +416,15 @@ MasterCore& MasterCore::operator=(MasterCore&&) noexcept = default;
 Result<config::NodeId> MasterCore::check_hello(const msg::Hello& hello) const {
   const auto& c = impl_->config;
   auto refuse = [](std::string why) { return make_error(ErrorCode::kRefused, std::move(why)); };
+  // Names a peer sent are echoed cut short, so a Refuse always fits in one message.
+  auto peer = [](const std::string& name) { return name.size() <= 64 ? name : name.substr(0, 64) + "..."; };
   if (hello.protocol_version != kProtocolVersion)
     return refuse("protocol version " + std::to_string(hello.protocol_version) + " is not supported (master speaks " +
                   std::to_string(kProtocolVersion) + ")");
   if (hello.cluster != c.cluster.name)
-    return refuse("cluster '" + hello.cluster + "' is not this cluster ('" + c.cluster.name + "')");
+    return refuse("cluster '" + peer(hello.cluster) + "' is not this cluster ('" + c.cluster.name + "')");
   const auto id = c.find_node(hello.node_name);
-  if (!id) return refuse("unknown node '" + hello.node_name + "'");
+  if (!id) return refuse("unknown node '" + peer(hello.node_name) + "'");
   if (impl_->connected(*id)) return refuse("node '" + hello.node_name + "' is already connected");
   std::vector<std::string> want;
   for (const auto t : c.node(*id).tiles) want.push_back(c.tile(t).name);

@@ -66,6 +66,19 @@ TEST(MasterCoreTest, CheckHelloRefusesEachWrongJoinWithItsReason) {
   EXPECT_NE(m.check_hello(good).error().message.find("already connected"), std::string::npos);
 }
 
+TEST(MasterCoreTest, RefusalOfAHugeHelloStillFitsInOneMessage) {
+  const auto c = make_config(2, 60.0, 1.0);
+  MasterCore m(c, {});
+  // The largest names a legal Hello can carry; their echo must not overflow a Refuse.
+  msg::Hello huge{kProtocolVersion, std::string(30000, 'c'), std::string(30000, 'n'), {}};
+  msg::Refuse refuse{m.check_hello(huge).error().message};
+  EXPECT_LT(encoded_size(refuse), kMaxMessageBytes);
+  huge.cluster = "test";
+  refuse.reason = m.check_hello(huge).error().message;
+  EXPECT_NE(refuse.reason.find("unknown node 'nnnn"), std::string::npos);
+  EXPECT_LT(encoded_size(refuse), kMaxMessageBytes);
+}
+
 TEST(MasterCoreTest, WelcomeCarriesTheHouseSyncAndFramesStartWhenAllAreLocked) {
   const auto c = make_config(2, 60.0, 1.0);
   MasterCore m(c, {});
