@@ -32,13 +32,9 @@ Result<std::unique_ptr<WallRenderer>> WallRenderer::create(const config::Config&
   const int w = static_cast<int>(config.display.width_px);
   const int h = static_cast<int>(config.display.height_px);
   if (options.context == config::ContextKind::kWindow) {
-    std::vector<WindowDesc> descs;
-    for (const config::TileId id : tiles) {
-      const config::TileConfig& t = config.tile(id);
-      descs.push_back({"wallsync " + t.name, w, h, static_cast<int>(t.canvas_x_px),
-                       static_cast<int>(t.canvas_y_px)});
-    }
-    Result<std::unique_ptr<WindowContext>> wc = WindowContext::create(descs);
+    Result<std::vector<WindowDesc>> descs = window_descs(config, tiles);
+    if (!descs) return descs.error();
+    Result<std::unique_ptr<WindowContext>> wc = WindowContext::create(*descs);
     if (!wc) return wc.error();
     r->windows_ = wc->get();
     r->context_ = std::move(wc).value();

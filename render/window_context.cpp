@@ -2,6 +2,8 @@
 
 #include <cstdlib>
 #include <cstring>
+#include <limits>
+#include <optional>
 #include <utility>
 
 #include <GLFW/glfw3.h>
@@ -25,12 +27,72 @@ GLFWwindow* open_window(const WindowDesc& d, GLFWwindow* share, GlVersion v) {
   glfwWindowHint(GLFW_RESIZABLE, GLFW_FALSE);
   glfwWindowHint(GLFW_DEPTH_BITS, 0);
   glfwWindowHint(GLFW_STENCIL_BITS, 0);
-  GLFWwindow* w = glfwCreateWindow(d.width, d.height, d.title.c_str(), nullptr, share);
-  if (w != nullptr) glfwSetWindowPos(w, d.x, d.y);
-  return w;
+  if (!d.fullscreen) {
+    GLFWwindow* w = glfwCreateWindow(d.width, d.height, d.title.c_str(), nullptr, share);
+    if (w != nullptr) glfwSetWindowPos(w, d.x, d.y);
+    return w;
+  }
+  // Asking for the monitor's current mode keeps GLFW from switching modes.
+  int count = 0;
+  GLFWmonitor* monitor = glfwGetMonitors(&count)[d.monitor];
+  const GLFWvidmode* mode = glfwGetVideoMode(monitor);
+  if (mode == nullptr) return nullptr;
+  glfwWindowHint(GLFW_RED_BITS, mode->redBits);
+  glfwWindowHint(GLFW_GREEN_BITS, mode->greenBits);
+  glfwWindowHint(GLFW_BLUE_BITS, mode->blueBits);
+  glfwWindowHint(GLFW_REFRESH_RATE, mode->refreshRate);
+  return glfwCreateWindow(mode->width, mode->height, d.title.c_str(), monitor, share);
+}
+
+// The first fullscreen window whose monitor does not exist, as an error.
+std::optional<Error> check_monitors(const std::vector<WindowDesc>& windows) {
+  int count = 0;
+  glfwGetMonitors(&count);
+  for (const WindowDesc& d : windows) {
+    if (!d.fullscreen || (d.monitor >= 0 && d.monitor < count)) continue;
+    const std::string have = count == 0   ? "no monitors"
+                             : count == 1 ? "1 monitor (index 0)"
+                                          : std::to_string(count) + " monitors (indices 0-" +
+                                                std::to_string(count - 1) + ")";
+    return make_error(ErrorCode::kInvalidInput,
+                      "GLFW window context: window '" + d.title + "' is fullscreen on monitor " +
+                          std::to_string(d.monitor) + ", but the display has " + have);
+  }
+  return std::nullopt;
+}
+
+// A config position as a screen coordinate, if it fits one.
+std::optional<int> screen_coordinate(std::int64_t v) {
+  if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) {
+    return std::nullopt;
+  }
+  return static_cast<int>(v);
 }
 
 }  // namespace
+
+Result<std::vector<WindowDesc>> window_descs(const config::Config& config,
+                                             const std::vector<config::TileId>& tiles) {
+  const config::RenderConfig& r = config.render;
+  std::vector<WindowDesc> descs;
+  for (const config::TileId id : tiles) {
+    const config::TileConfig& t = config.tile(id);
+    const std::int64_t x = t.has_window_px ? t.window_x_px : r.window_origin_x_px + t.canvas_x_px;
+    const std::int64_t y = t.has_window_px ? t.window_y_px : r.window_origin_y_px + t.canvas_y_px;
+    const std::optional<int> sx = screen_coordinate(x);
+    const std::optional<int> sy = screen_coordinate(y);
+    if (!sx || !sy) {
+      return make_error(ErrorCode::kInvalidInput,
+                        "tile '" + t.name + "' window position (" + std::to_string(x) + ", " +
+                            std::to_string(y) + ") does not fit a screen coordinate",
+                        t.where);
+    }
+    descs.push_back({"wallsync " + t.name, static_cast<int>(config.display.width_px),
+                     static_cast<int>(config.display.height_px), *sx, *sy,
+                     t.monitor >= 0 ? t.monitor : r.monitor, r.fullscreen});
+  }
+  return descs;
+}
 
 Result<std::unique_ptr<WindowContext>> WindowContext::create(const std::vector<WindowDesc>& windows) {
   glfwSetErrorCallback(on_glfw_error);
@@ -40,6 +102,10 @@ Result<std::unique_ptr<WindowContext>> WindowContext::create(const std::vector<W
     return make_error(ErrorCode::kUnavailable,
                       "GLFW window context: cannot initialise (" + g_last_glfw_error + "; DISPLAY=" +
                           (display ? display : "unset") + ")");
+  }
+  if (std::optional<Error> bad = check_monitors(windows)) {
+    glfwTerminate();
+    return *bad;
   }
   std::unique_ptr<WindowContext> out(new WindowContext());
   const GlVersion wanted[] = {{4, 5}, {3, 3}};
@@ -89,6 +155,30 @@ WindowContext::~WindowContext() {
   glfwMakeContextCurrent(nullptr);
   for (auto it = windows_.rbegin(); it != windows_.rend(); ++it) glfwDestroyWindow(it->handle);
   glfwTerminate();
+}
+
+ScreenRect WindowContext::window_rect(std::size_t index) const {
+  GLFWwindow* w = windows_.at(index).handle;
+  ScreenRect rect;
+  glfwGetWindowPos(w, &rect.x, &rect.y);
+  glfwGetWindowSize(w, &rect.width, &rect.height);
+  return rect;
+}
+
+std::vector<ScreenRect> WindowContext::monitors() const {
+  int count = 0;
+  GLFWmonitor** list = glfwGetMonitors(&count);
+  std::vector<ScreenRect> out;
+  for (int i = 0; i < count; ++i) {
+    ScreenRect rect;
+    glfwGetMonitorPos(list[i], &rect.x, &rect.y);
+    if (const GLFWvidmode* mode = glfwGetVideoMode(list[i])) {
+      rect.width = mode->width;
+      rect.height = mode->height;
+    }
+    out.push_back(rect);
+  }
+  return out;
 }
 
 void WindowContext::make_current() { glfwMakeContextCurrent(windows_.front().handle); }

@@ -16,7 +16,9 @@ using testing_util::kBase;
 using testing_util::replace_line;
 
 // kBase ends at line 18; the [render] table starts at line 19, its keys at 20.
-std::string with_render(const std::string& keys) { return std::string(kBase) + "[render]\n" + keys; }
+std::string with_render(const std::string& keys) {
+  return std::string(kBase) + "[render]\n" + keys;
+}
 
 // Two explicit tiles; lines 16 and 22 hold per-tile extras (comments by default).
 std::string explicit_wall(const std::string& extra0 = "# -", const std::string& extra1 = "# -") {
@@ -49,10 +51,10 @@ TEST(ConfigWindowTest, WithoutPlacementKeysWindowsAreWindowedAtTheCanvasOnMonito
 }
 
 TEST(ConfigWindowTest, RenderPlacementKeysAreRead) {
-  const Result<Config> cfg = parse_config(
-      with_render("context = \"window\"\nfullscreen = true\nmonitor = 2\n"
-                  "window_origin_px = [-1920, 100]\n"),
-      "t.toml");
+  const Result<Config> cfg =
+      parse_config(with_render("context = \"window\"\nfullscreen = true\nmonitor = 2\n"
+                               "window_origin_px = [-1920, 100]\n"),
+                   "t.toml");
   ASSERT_TRUE(cfg.ok()) << cfg.error().to_string();
   EXPECT_EQ(cfg->render.context, ContextKind::kWindow);
   EXPECT_TRUE(cfg->render.fullscreen);
@@ -93,9 +95,10 @@ TEST(ConfigWindowTest, WrongTypesAreErrorsAtTheValue) {
             "t.toml:20:14: error: render.fullscreen has type integer, expected true or false");
   EXPECT_EQ(error_of(with_render("monitor = \"HDMI-1\"\n")),
             "t.toml:20:11: error: render.monitor has type string, expected an integer in [0, 63]");
-  EXPECT_EQ(error_of(with_render("window_origin_px = \"0,0\"\n")),
-            "t.toml:20:20: error: render.window_origin_px has type string, expected [a, b], each an "
-            "integer in [-32767, 32767] px");
+  EXPECT_EQ(
+      error_of(with_render("window_origin_px = \"0,0\"\n")),
+      "t.toml:20:20: error: render.window_origin_px has type string, expected [a, b], each an "
+      "integer in [-32767, 32767] px");
 }
 
 TEST(ConfigWindowTest, WindowPositionsMustBeTwoScreenCoordinates) {
