@@ -1,11 +1,15 @@
 // `wallsync launch CONFIG [--frames N | --seconds S] [--out DIR]`: the master
 // plus every node process, local or through the launch command template.
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "master/commands.h"
 #include "master/launcher.h"
@@ -31,6 +35,29 @@ Result<std::string> find_node_exe() {
                                         " (set WALLSYNC_NODE to its path)");
 }
 
+// GL runs that save front buffers end with the last saved frame stitched into
+// <out>/wall.png. Stitching is done by wallsync-node, since the master never links GL.
+void stitch_wall(const config::Config& config, const std::string& node_exe,
+                 const std::string& config_path, const std::string& out_dir) {
+  if (config.render.backend != config::RenderBackend::kGl || config.render.save_every_frames <= 0)
+    return;
+  const std::string pattern = out_dir + "/tiles/{tile}.png";
+  const std::string wall = out_dir + "/wall.png";
+  std::vector<std::string> words = {node_exe, "stitch", config_path, "--in", pattern, "--out", wall};
+  std::vector<char*> argv;
+  for (std::string& w : words) argv.push_back(w.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  int status = 0;
+  if (posix_spawn(&pid, node_exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0 ||
+      waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    std::fprintf(stderr, "launch: could not stitch the tiles in %s/tiles into %s\n",
+                 out_dir.c_str(), wall.c_str());
+    return;
+  }
+  std::printf("wall: %s\n", wall.c_str());
+}
+
 int run_launch(const RunArgs& args) {
   const auto config = load_run_config(args);
   if (!config) return 2;
@@ -42,6 +69,7 @@ int run_launch(const RunArgs& args) {
   lo.config_path = std::filesystem::absolute(args.config_path).string();
   lo.node_exe = *node_exe;
   lo.log_dir = options.out_dir + "/logs";
+  lo.extra_node_args = {"--out", options.out_dir};  // GL tile saves land in this run's folder
   Launcher launcher(*config, lo);
 
   MasterProcess* master_ptr = nullptr;
@@ -71,6 +99,7 @@ int run_launch(const RunArgs& args) {
   // The nodes got Quit; give them a moment to exit by themselves.
   launcher.stop_all(std::chrono::seconds(2));
   std::fputs(format_summary_table(master.summary()).c_str(), stdout);
+  stitch_wall(*config, lo.node_exe, lo.config_path, options.out_dir);
   std::printf("report: %s\n", options.out_dir.c_str());
   std::fflush(stdout);
   return rc;

@@ -12,6 +12,7 @@ set(INTEGRATION_TESTS
 set(INTEGRATION_NODE_TESTS
   cluster_test.cpp
   failure_test.cpp
+  gl_launch_test.cpp
 )
 # The node engineer's integration tests (node_*_test.cpp).
 set(INTEGRATION_NODE_OWN_TESTS
@@ -35,4 +36,6 @@ add_dependencies(integration_test wallsync)
 if(TARGET wallsync-node)
   add_dependencies(integration_test wallsync-node)
 endif()
-gtest_discover_tests(integration_test PROPERTIES LABELS integration TIMEOUT 120)
+# Run alone: these measure real process timing, which a parallel GL test on a
+# 2-core machine would disturb.
+gtest_discover_tests(integration_test PROPERTIES LABELS integration TIMEOUT 180 RUN_SERIAL TRUE)

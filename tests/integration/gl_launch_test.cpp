@@ -1,0 +1,57 @@
+// A GL wall under `wallsync launch`: nodes render with the GL renderer, save
+// their front buffers into the run's folder, and the launcher stitches the
+// last saved frame into wall.png (issue: tile renderer, "Output").
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+
+#include "cluster_harness.h"
+
+namespace wallsync::integration {
+namespace {
+
+using namespace std::chrono_literals;
+
+// Width and height from a PNG's IHDR chunk (big-endian, bytes 16..23).
+std::pair<std::uint32_t, std::uint32_t> png_size(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char b[24] = {};
+  in.read(reinterpret_cast<char*>(b), sizeof b);
+  if (in.gcount() != sizeof b || b[1] != 'P' || b[2] != 'N' || b[3] != 'G') return {0, 0};
+  auto be = [&](int i) {
+    return (std::uint32_t{b[i]} << 24) | (std::uint32_t{b[i + 1]} << 16) |
+           (std::uint32_t{b[i + 2]} << 8) | std::uint32_t{b[i + 3]};
+  };
+  return {be(16), be(20)};
+}
+
+TEST(GlLaunchTest, LaunchStitchesTheLastSavedFrameIntoWallPng) {
+  TempDir dir("wallsync-gl-launch");
+  ClusterSpec spec;
+  spec.port = free_port();
+  spec.nodes = default_nodes(2);
+  // config_toml() writes 64x36 tiles in a 1 x N grid; GL rendering and saving on top.
+  const std::string config = dir.str("cluster.toml");
+  std::ofstream(config) << config_toml(spec)
+                        << "\n[render]\nbackend = \"gl\"\nsave_every_frames = 10\n";
+  const std::string out = dir.str("out");
+  ChildProcess launch({wallsync_exe(), "launch", config, "--out", out, "--frames", "40",
+                       "--no-progress"},
+                      dir.str("launch.log"));
+  ASSERT_TRUE(launch.wait_for(120s)) << launch.log();
+  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+
+  EXPECT_TRUE(std::filesystem::exists(out + "/tiles/r0c0.png")) << launch.log();
+  EXPECT_TRUE(std::filesystem::exists(out + "/tiles/r0c1.png")) << launch.log();
+  const auto tile = png_size(out + "/tiles/r0c0.png");
+  const auto wall = png_size(out + "/wall.png");
+  ASSERT_GT(tile.first, 0u) << launch.log();
+  // Two tiles side by side with no bezel: twice as wide, as tall.
+  EXPECT_EQ(wall.first, 2 * tile.first) << launch.log();
+  EXPECT_EQ(wall.second, tile.second);
+}
+
+}  // namespace
+}  // namespace wallsync::integration
