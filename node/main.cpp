@@ -1,4 +1,7 @@
 // `wallsync-node`: one render node of the wall, or offline tile renders and stitching.
+#include <exception>
+#include <iostream>
+
 #include <CLI/CLI.hpp>
 
 #include "node/commands.h"
@@ -21,6 +24,10 @@ int main(int argc, char** argv) {
     // --help is a "successful" parse error; everything else is bad usage (exit 2).
     const int rc = app.exit(e);
     return rc == 0 ? 0 : 2;
+  } catch (const std::exception& e) {
+    // Out of memory or a library failure inside a command: one line, runtime failure.
+    std::cerr << "wallsync-node: error: " << e.what() << "\n";
+    return 1;
   }
   return exit_code;
 }

@@ -80,6 +80,7 @@ void prove_stitching_with_shadows(const config::Config& c, double t) {
     std::printf("eye %d: %ld compared, %ld near an edge, %ld mismatched, max difference %d\n", eye,
                 cmp.compared, cmp.near_edge, cmp.mismatched, cmp.max_difference);
     EXPECT_GT(cmp.compared, (cmp.compared + cmp.near_edge) / 2);
+    EXPECT_LE(cmp.max_difference, kTolerance) << "eye " << eye << ": " << cmp.mismatched << " mismatched";
     EXPECT_LE(double(cmp.mismatched), kMaxMismatchFraction * double(cmp.compared)) << "eye " << eye;
   }
 }

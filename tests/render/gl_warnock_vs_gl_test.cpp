@@ -62,7 +62,9 @@ TEST(GlWarnockVsGl, GlIdsEqualWarnockIdsExceptAtFlaggedPixels) {
   }
   EXPECT_GT(total_flagged, 0);                 // edges exist and are flagged
   EXPECT_LT(total_flagged, total_pixels / 5);  // but most pixels are decided
-  EXPECT_LE(total_flag_mismatch, total_flagged);
+  // Flagged pixels are where the two rasterisers may break ties differently;
+  // even there they mostly agree, so a broken fill rule still shows up.
+  EXPECT_LE(total_flag_mismatch * 10, total_flagged);
 }
 
 }  // namespace
