@@ -268,7 +268,12 @@ void ServerCore::accept_next() {
     if (ec) {
       if (ec != asio::error::operation_aborted) log("accept failed: " + ec.message());
       if (ec == asio::error::operation_aborted) return;
-      accept_next();
+      // Out of descriptors or similar: retry shortly instead of spinning on the error.
+      auto retry = std::make_shared<asio::steady_timer>(acceptor.get_executor());
+      retry->expires_after(std::chrono::milliseconds(100));
+      retry->async_wait([this, retry](const std::error_code& wait_ec) {
+        if (!wait_ec && !stopped) accept_next();
+      });
       return;
     }
     std::error_code opt_ec;

@@ -1,5 +1,7 @@
 #include "render/framebuffer.h"
 
+#include <algorithm>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -32,6 +34,13 @@ void flip_rows(std::vector<T>& data, int row_elems, int rows) {
 }
 
 }  // namespace
+
+int max_framebuffer_size() {
+  GLint texture = 0, renderbuffer = 0;
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &texture);
+  glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &renderbuffer);
+  return static_cast<int>(std::min(texture, renderbuffer));
+}
 
 Framebuffer::Framebuffer(const FramebufferDesc& desc) : desc_(desc) {
   if (desc.width <= 0 || desc.height <= 0) {

@@ -27,6 +27,10 @@ struct FramebufferDesc {
   bool with_ids = false;  // add the R32UI primitive-ID attachment
 };
 
+// The largest width or height the current context can give a Framebuffer
+// (the smaller of its texture and renderbuffer limits). Requires: a current context.
+int max_framebuffer_size();
+
 class Framebuffer {
  public:
   explicit Framebuffer(const FramebufferDesc& desc);

@@ -55,6 +55,11 @@ Result<std::unique_ptr<WallRenderer>> WallRenderer::create(const config::Config&
     r->graph_ = r->stencil_->graph();
   }
   r->timer_.set_serialize(options.serialize_passes);
+  if (const int limit = max_framebuffer_size(); w > limit || h > limit)
+    return make_error(ErrorCode::kUnavailable,
+                      "tile of " + std::to_string(w) + "x" + std::to_string(h) +
+                          " pixels is larger than this GL's framebuffer limit of " +
+                          std::to_string(limit));
   for (const config::TileId id : tiles) {
     r->tiles_.push_back({id, config.tile(id).name, SwapChain({w, h, options.with_ids}, r->stereo_)});
   }
@@ -142,6 +147,11 @@ Result<Image> WallRenderer::render_canvas(double scene_time_s, config::Eye eye, 
   const int cw = static_cast<int>(config_.wall.canvas_width_px);
   const int ch = static_cast<int>(config_.wall.canvas_height_px);
   if (cw <= 0 || ch <= 0) return make_error(ErrorCode::kInvalidInput, "wall canvas has no pixels");
+  if (const int limit = max_framebuffer_size(); cw > limit || ch > limit)
+    return make_error(ErrorCode::kUnavailable,
+                      "wall canvas of " + std::to_string(cw) + "x" + std::to_string(ch) +
+                          " pixels is larger than this GL's framebuffer limit of " +
+                          std::to_string(limit) + "; render it tile by tile and stitch");
   Framebuffer canvas({cw, ch, ids != nullptr || options_.with_ids});
   // Bezel gaps (explicit walls) stay black.
   canvas.bind();

@@ -55,6 +55,23 @@ TEST(GlWallRenderer, ATileThatSeesNoGeometryShowsTheClearColour) {
     for (int x = 0; x < img.width; ++x) ASSERT_EQ(img.at(x, y), clear) << x << "," << y;
 }
 
+TEST(GlWallRenderer, ACanvasBeyondTheFramebufferLimitIsAnErrorNotAnAbort) {
+  config::Config c = testing::one_tile_config({-1, 0, -1}, {1, 0, -1}, {-1, 1, -1}, {0, 0.5, 1}, 64, 64);
+  auto r = make_renderer(c, courtyard());
+  ASSERT_TRUE(r);
+  // A wall whose stitched canvas no framebuffer of this GL can hold.
+  const int limit = max_framebuffer_size();
+  r.reset();
+  c.wall.canvas_width_px = static_cast<std::int64_t>(limit) + 1;
+  auto wide = make_renderer(c, courtyard());
+  ASSERT_TRUE(wide);
+  Result<Image> canvas = wide->render_canvas(0.0);
+  ASSERT_FALSE(canvas.ok());
+  EXPECT_NE(canvas.error().message.find("framebuffer limit of " + std::to_string(limit)),
+            std::string::npos)
+      << canvas.error().message;
+}
+
 TEST(GlWallRenderer, TheScannedOutFrontBufferIsAlwaysACompleteFrame) {
   const config::Config c = testing::load_example("local-2x2.toml", 96, 54);
   auto r = make_renderer(c, courtyard());
