@@ -271,7 +271,9 @@ TileView full_wall_view(const Config& config, const glm::dvec3& eye_m) {
   return kooima_view(c.pa, c.pb, c.pc, eye_m, config.viewer.near_m, config.viewer.far_m);
 }
 
-Status validate_views(const Config& config) {
+Status validate_views(const Config& config) { return validate_views(config, dvec3(0.0)); }
+
+Status validate_views(const Config& config, const glm::dvec3& head_offset_m) {
   const bool stereo = config.display.stereo == StereoMode::kQuad;
   const Eye eyes[] = {Eye::kCenter, Eye::kLeft, Eye::kRight};
   const char* eye_names[] = {"the eye", "the left eye", "the right eye"};
@@ -282,7 +284,7 @@ Status validate_views(const Config& config) {
       c = lattice_corners(g, static_cast<double>(t.canvas_x_px), static_cast<double>(t.canvas_y_px),
                           config.display.width_px, config.display.height_px);
     for (int i = 0; i < (stereo ? 3 : 1); ++i) {
-      const dvec3 eye = eye_position(config, eyes[i]);
+      const dvec3 eye = eye_position(config, eyes[i]) + head_offset_m;
       const std::string problem =
           view_problem(c.pa, c.pb, c.pc, eye, config.viewer.near_m, config.viewer.far_m);
       if (problem.empty()) continue;

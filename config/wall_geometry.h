@@ -123,5 +123,8 @@ TileView full_wall_view(const Config& config, const glm::dvec3& eye_m);
 // not collinear, the eye in front of the screen, 0 < near < far. The error names
 // the tile and carries its `where`. For the loader, after layout_grid/layout_canvas.
 Status validate_views(const Config& config);
+// The same for a tracked head `head_offset_m` away from the configured eye
+// (a FrameStart's pose), so a pose behind a screen is an error, not an abort.
+Status validate_views(const Config& config, const glm::dvec3& head_offset_m);
 
 }  // namespace wallsync::config

@@ -94,6 +94,9 @@ void WallRenderer::draw_view(const FrameState& frame, const ViewSetup& setup, in
 Result<FrameTiming> WallRenderer::render(double scene_time_s, const glm::dvec3& head_offset_m) {
   const auto t0 = std::chrono::steady_clock::now();
   context_->make_current();
+  if (head_offset_m != glm::dvec3(0.0)) {
+    if (Status s = config::validate_views(config_, head_offset_m); !s) return s.error();
+  }
   FrameTiming timing;
   const FrameState frame = make_frame_state(scene_, scene_time_s);
   for (TileTarget& t : tiles_) {

@@ -72,6 +72,17 @@ TEST(GlWallRenderer, ACanvasBeyondTheFramebufferLimitIsAnErrorNotAnAbort) {
       << canvas.error().message;
 }
 
+TEST(GlWallRenderer, AHeadPoseBehindTheScreenIsAnErrorNotAnAbort) {
+  const config::Config c = testing::one_tile_config({-1, 0, -1}, {1, 0, -1}, {-1, 1, -1}, {0, 0.5, 1}, 32, 32);
+  auto r = make_renderer(c, courtyard());
+  ASSERT_TRUE(r);
+  ASSERT_TRUE(r->render(0.0, glm::dvec3(0.1, 0.0, -0.5)).ok());  // still in front
+  Result<FrameTiming> behind = r->render(0.0, glm::dvec3(0.0, 0.0, -3.0));
+  ASSERT_FALSE(behind.ok());
+  EXPECT_NE(behind.error().message.find("cannot be projected"), std::string::npos)
+      << behind.error().message;
+}
+
 TEST(GlWallRenderer, TheScannedOutFrontBufferIsAlwaysACompleteFrame) {
   const config::Config c = testing::load_example("local-2x2.toml", 96, 54);
   auto r = make_renderer(c, courtyard());
