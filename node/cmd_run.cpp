@@ -57,6 +57,8 @@ int run_node(const RunArgs& args) {
   // Made on the frame thread: a GL context belongs to the thread that created it.
   GlTileRendererOptions gl;
   if (!args.out_dir.empty()) gl.save_dir = args.out_dir + "/tiles";
+  gl.passes_csv = (args.out_dir.empty() ? config.report.out_dir : args.out_dir) + "/passes/" +
+                  config.node(*self).name + ".csv";
   options.make_renderer =
       [&config, id = *self,
        gl](const std::atomic<bool>* cancel) -> Result<std::unique_ptr<TileRenderer>> {

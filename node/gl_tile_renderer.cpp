@@ -32,6 +32,14 @@ Result<std::unique_ptr<GlTileRenderer>> GlTileRenderer::create(const config::Con
   out->renderer_ = std::move(wall).value();
   out->save_every_frames_ = config.render.save_every_frames;
   out->save_dir_ = options.save_dir.empty() ? config.report.out_dir + "/tiles" : options.save_dir;
+  if (!options.passes_csv.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(std::filesystem::path(options.passes_csv).parent_path(), ec);
+    out->passes_.open(options.passes_csv, std::ios::trunc);
+    if (!out->passes_)
+      return make_error(ErrorCode::kIo, "cannot write per-pass records to " + options.passes_csv);
+    out->passes_ << "frame,tile,pass,ms_gpu\n";
+  }
   return Result<std::unique_ptr<GlTileRenderer>>(std::move(out));
 }
 
@@ -44,6 +52,11 @@ Result<RenderTiming> GlTileRenderer::render(const FrameInput& in) {
   for (const render::GpuTime& p : t->passes)
     out.passes.push_back({p.eye == 1 ? p.pass + ".right" : p.pass, p.view, p.ms_gpu});
   back_frame_ = in.frame;
+  if (passes_.is_open()) {
+    for (const PassTiming& p : out.passes)
+      passes_ << in.frame << ',' << p.tile << ',' << p.name << ',' << p.ms_gpu << '\n';
+    if (in.frame % 60 == 0) passes_.flush();
+  }
   return out;
 }
 

@@ -8,12 +8,15 @@
 // the config's render.save_every_frames is N > 0, swap() saves the new front
 // buffers of every Nth frame as PNGs, overwriting the previous save:
 // <save_dir>/<tile>.png (and <tile>.right.png in stereo), so the launcher
-// can stitch the last saved frame into wall.png.
+// can stitch the last saved frame into wall.png. With a passes_csv path it
+// appends the node's per-pass records there, one row per pass that ran:
+// `frame,tile,pass,ms_gpu` (flushed every 60 frames and at destruction).
 // Thread safety: create it on the thread that will call render() and swap()
 // (GL contexts belong to that thread); one thread only.
 #pragma once
 
 #include <cstdint>
+#include <fstream>
 #include <memory>
 #include <string>
 
@@ -25,7 +28,8 @@
 namespace wallsync::node {
 
 struct GlTileRendererOptions {
-  std::string save_dir;  // empty: <config.report.out_dir>/tiles
+  std::string save_dir;    // empty: <config.report.out_dir>/tiles
+  std::string passes_csv;  // empty: no per-pass records file
 };
 
 class GlTileRenderer final : public TileRenderer {
@@ -47,6 +51,7 @@ class GlTileRenderer final : public TileRenderer {
   std::string save_dir_;
   int save_every_frames_ = 0;
   std::int64_t back_frame_ = -1;  // frame number drawn into the back buffers
+  std::ofstream passes_;          // per-pass records, when asked for
 };
 
 // The factory the node process takes (node_process.h), as a plain function.

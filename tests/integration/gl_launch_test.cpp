@@ -45,6 +45,9 @@ TEST(GlLaunchTest, LaunchStitchesTheLastSavedFrameIntoWallPng) {
 
   EXPECT_TRUE(std::filesystem::exists(out + "/tiles/r0c0.png")) << launch.log();
   EXPECT_TRUE(std::filesystem::exists(out + "/tiles/r0c1.png")) << launch.log();
+  // Each GL node keeps its per-pass records beside the run's reports.
+  EXPECT_GT(std::filesystem::file_size(out + "/passes/n0.csv"), 30u) << launch.log();
+  EXPECT_GT(std::filesystem::file_size(out + "/passes/n1.csv"), 30u) << launch.log();
   const auto tile = png_size(out + "/tiles/r0c0.png");
   const auto wall = png_size(out + "/wall.png");
   ASSERT_GT(tile.first, 0u) << launch.log();

@@ -1,6 +1,10 @@
 #include "node/gl_tile_renderer.h"
 
 #include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -29,7 +33,7 @@ config::Config example(const std::string& name) {
 TEST(GlTileRenderer, ReportsThePassesOfEveryTileTheNodeDrives) {
   config::Config c = example("one-node-two-tiles.toml");
   c.render.backend = config::RenderBackend::kGl;
-  Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0}, {temp_dir()});
+  Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0}, {temp_dir(), ""});
   ASSERT_TRUE(r.ok()) << r.error().to_string();
   Result<RenderTiming> t = (*r)->render({0, 0.0, glm::dvec3(0.0)});
   ASSERT_TRUE(t.ok()) << t.error().to_string();
@@ -46,9 +50,68 @@ TEST(GlTileRenderer, ReportsThePassesOfEveryTileTheNodeDrives) {
   EXPECT_GT(t->ms_render, 0.0);
 }
 
+// The node's per-pass records file: pass names per (frame, tile).
+std::map<std::pair<long, std::string>, std::set<std::string>> read_passes(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "frame,tile,pass,ms_gpu");
+  std::map<std::pair<long, std::string>, std::set<std::string>> out;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::string frame, tile, pass;
+    std::getline(row, frame, ',');
+    std::getline(row, tile, ',');
+    std::getline(row, pass, ',');
+    out[{std::stol(frame), tile}].insert(pass);
+  }
+  return out;
+}
+
+TEST(GlTileRenderer, RecordsThePassesThatRanPerFrameAndTile) {
+  config::Config c = example("one-node-two-tiles.toml");
+  const std::string csv = temp_dir() + "/passes/n.csv";
+  {
+    Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0}, {temp_dir(), csv});
+    ASSERT_TRUE(r.ok()) << r.error().to_string();
+    for (long f = 0; f < 2; ++f) ASSERT_TRUE((*r)->render({f, 0.1 * double(f), glm::dvec3(0.0)}).ok());
+  }
+  const auto passes = read_passes(csv);
+  for (long f = 0; f < 2; ++f) {
+    for (const char* tile : {"r0c0", "r0c1"}) {
+      ASSERT_TRUE(passes.count({f, tile})) << "frame " << f << " tile " << tile;
+      const auto& p = passes.at({f, tile});
+      EXPECT_TRUE(p.count("ambient")) << tile;
+      EXPECT_TRUE(p.count("shadow_volume.0")) << tile;  // the courtyard's light casts shadows
+    }
+  }
+}
+
+TEST(GlTileRenderer, ALightThatCastsNoShadowsRunsNoVolumePassInTheNodesRecords) {
+  config::Config c = example("one-node-two-tiles.toml");
+  config::LightConfig light;
+  light.casts_shadows = false;
+  c.scene.lights = {light};
+  const std::string csv = temp_dir() + "/passes/n.csv";
+  {
+    Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0}, {temp_dir(), csv});
+    ASSERT_TRUE(r.ok()) << r.error().to_string();
+    ASSERT_TRUE((*r)->render({0, 0.0, glm::dvec3(0.0)}).ok());
+  }
+  const auto passes = read_passes(csv);
+  ASSERT_EQ(passes.size(), 2u);
+  for (const auto& [key, names] : passes) {
+    EXPECT_TRUE(names.count("lit.0")) << key.second;
+    for (const std::string& n : names) {
+      EXPECT_EQ(n.find("shadow_volume"), std::string::npos) << key.second << ": " << n;
+      EXPECT_EQ(n.find("shadow_map"), std::string::npos) << key.second << ": " << n;
+    }
+  }
+}
+
 TEST(GlTileRenderer, RightEyePassesAreNamedAsSuch) {
   config::Config c = example("local-3x2-bezels-stereo.toml");
-  Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0}, {temp_dir()});
+  Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0}, {temp_dir(), ""});
   ASSERT_TRUE(r.ok()) << r.error().to_string();
   Result<RenderTiming> t = (*r)->render({0, 0.0, glm::dvec3(0.0)});
   ASSERT_TRUE(t.ok());
@@ -64,7 +127,7 @@ TEST(GlTileRenderer, SavesTheFrontBufferEveryNthFrame) {
   config::Config c = example("one-node-two-tiles.toml");
   c.render.save_every_frames = 2;
   const std::string dir = temp_dir() + "/tiles";
-  Result<std::unique_ptr<GlTileRenderer>> made = GlTileRenderer::create(c, config::NodeId{0}, {dir});
+  Result<std::unique_ptr<GlTileRenderer>> made = GlTileRenderer::create(c, config::NodeId{0}, {dir, ""});
   ASSERT_TRUE(made.ok()) << made.error().to_string();
   GlTileRenderer& r = **made;
   ASSERT_TRUE(r.render({0, 0.0, glm::dvec3(0.0)}).ok());
