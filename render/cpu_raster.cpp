@@ -194,13 +194,14 @@ PixelSample sample_pixel(const std::vector<ScreenPolygon>& polygons,
       second = z;
     }
   }
-  if (second - nearest < options.depth_epsilon) s.ambiguous = true;
+  if (second - nearest < options.depth_epsilon) s.ambiguous |= kAmbiguousDepth;
   for (std::uint32_t c : candidates) {
-    if (s.ambiguous) break;
     const ScreenPolygon& p = polygons[c];
     if (p.near_boundary(x, y, options.edge_epsilon_px) &&
-        (nearest == kFar || p.depth_at(x, y) <= nearest + options.depth_epsilon))
-      s.ambiguous = true;
+        (nearest == kFar || p.depth_at(x, y) <= nearest + options.depth_epsilon)) {
+      s.ambiguous |= kAmbiguousEdge;
+      break;
+    }
   }
   return s;
 }
@@ -221,9 +222,9 @@ IdImage reference_id_image(const std::vector<ScreenPolygon>& polygons, int width
       const PixelSample s = sample_pixel(polygons, all, x + 0.5, y + 0.5, options);
       const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x);
       img.ids[i] = s.id;
-      img.ambiguous[i] = s.ambiguous ? 1 : 0;
+      img.ambiguous[i] = s.ambiguous;
       img.depth[i] = static_cast<float>(s.depth);
-      img.ambiguous_count += s.ambiguous ? 1 : 0;
+      img.ambiguous_count += s.ambiguous != 0 ? 1 : 0;
     }
   return img;
 }

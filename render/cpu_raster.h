@@ -76,11 +76,16 @@ std::vector<ScreenPolygon> project_scene(const std::vector<Mesh>& meshes,
                                          const glm::dmat4& view_projection, int width, int height,
                                          const RasterOptions& options = {});
 
+// Why a pixel is ambiguous (bits of IdImage::ambiguous and PixelSample::ambiguous).
+inline constexpr std::uint8_t kAmbiguousEdge = 1;   // centre within edge_epsilon_px of an edge
+inline constexpr std::uint8_t kAmbiguousDepth = 2;  // two nearest depths within depth_epsilon
+
 struct IdImage {
   int width = 0;
   int height = 0;
   std::vector<std::uint32_t> ids;       // row-major, top row first; 0 = nothing
-  std::vector<std::uint8_t> ambiguous;  // 1 where a GL comparison should not count
+  // Non-zero where a GL comparison should not count: kAmbiguousEdge and/or kAmbiguousDepth.
+  std::vector<std::uint8_t> ambiguous;
   std::vector<float> depth;             // window depth of the visible polygon; 1 = nothing
   std::size_t ambiguous_count = 0;
 
@@ -90,7 +95,7 @@ struct IdImage {
 // The result of sampling one pixel centre against some polygons.
 struct PixelSample {
   std::uint32_t id = 0;
-  bool ambiguous = false;
+  std::uint8_t ambiguous = 0;  // kAmbiguousEdge | kAmbiguousDepth
   double depth = 1.0;
 };
 PixelSample sample_pixel(const std::vector<ScreenPolygon>& polygons,

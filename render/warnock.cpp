@@ -108,7 +108,7 @@ class Subdivider {
       for (int x = r.x0; x < r.x1; ++x) {
         const PixelSample s = sample_pixel(polys_, cand, x + 0.5, y + 0.5, opt_.raster);
         img_.ids[index(x, y)] = s.id;
-        img_.ambiguous[index(x, y)] = s.ambiguous ? 1 : 0;
+        img_.ambiguous[index(x, y)] = s.ambiguous;
         img_.depth[index(x, y)] = static_cast<float>(s.depth);
         ++stats_.leaf_pixels;
       }
@@ -148,7 +148,7 @@ WarnockResult warnock_id_image(const std::vector<ScreenPolygon>& polygons, int w
   std::vector<std::uint32_t> all(polygons.size());
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<std::uint32_t>(i);
   Subdivider(polygons, options, img, result.stats).run(Region{0, 0, width, height}, all, 0);
-  for (std::uint8_t a : img.ambiguous) img.ambiguous_count += a;
+  for (std::uint8_t a : img.ambiguous) img.ambiguous_count += a != 0 ? 1 : 0;
   return result;
 }
 

@@ -54,7 +54,7 @@ TEST(CpuRasterTest, TopLeftRuleOwnsTopAndLeftEdgesOnly) {
   EXPECT_EQ(covered, 16);
   EXPECT_EQ(both, 0);  // the shared diagonal through pixel centres is owned once
   // Centres on the edges are ambiguous: the whole square's rim and its diagonal.
-  EXPECT_TRUE(img.ambiguous[2 * 10 + 2]);
+  EXPECT_TRUE(img.ambiguous[2 * 10 + 2] & kAmbiguousEdge);
   EXPECT_TRUE(img.ambiguous[3 * 10 + 3]);
   EXPECT_FALSE(img.ambiguous[3 * 10 + 4]);
 }
@@ -95,7 +95,7 @@ TEST(CpuRasterTest, NearerDepthWinsAndEqualDepthKeepsTheFirstDrawn) {
   EXPECT_EQ(img.at(1, 6), near);
   EXPECT_NE(img.at(1, 6), far);
   EXPECT_NE(img.at(1, 6), tie);
-  EXPECT_TRUE(img.ambiguous[6 * 8 + 1]);  // the tie is within the depth epsilon
+  EXPECT_TRUE(img.ambiguous[6 * 8 + 1] & kAmbiguousDepth);  // the tie is within the depth epsilon
   EXPECT_NEAR(img.depth[6 * 8 + 1], 0.45, 1e-6);  // glm::ortho near -10 far 10: z = 1 -> 0.45
 }
 

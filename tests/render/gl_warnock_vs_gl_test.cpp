@@ -10,6 +10,8 @@
 // set that is small but not empty (the oracle does look at edges).
 #include <cstdio>
 
+#include <algorithm>
+
 #include <gtest/gtest.h>
 
 #include "render/builtin_scene.h"
@@ -34,7 +36,10 @@ TEST(GlWarnockVsGl, GlIdsEqualWarnockIdsExceptAtFlaggedPixels) {
   rig.renderer->swap();
   std::vector<MeshInstance> placed = scene.instances;
   for (std::size_t i = 0; i < placed.size(); ++i) placed[i].model = scene.model_at(i, t);
-  long total_flagged = 0, total_flag_mismatch = 0, total_pixels = 0;
+  // Flagged pixels are where the two rasterisers may break ties differently:
+  // a pixel centre within ε of an edge, or two depths within ε. Both kinds are
+  // counted, with how many of them GL resolves differently.
+  long total_pixels = 0, edge = 0, edge_mismatch = 0, depth = 0, depth_mismatch = 0;
   for (std::size_t tile = 0; tile < rig.renderer->tile_count(); ++tile) {
     const ViewSetup setup = tile_view_setup(c, rig.renderer->tile_id(tile), config::Eye::kCenter);
     const std::vector<std::uint32_t> gl = rig.renderer->read_front_ids(tile);
@@ -43,28 +48,32 @@ TEST(GlWarnockVsGl, GlIdsEqualWarnockIdsExceptAtFlaggedPixels) {
     const WarnockResult w = warnock_id_image(
         scene.meshes, placed, glm::dmat4(setup.projection * setup.view), 200, 120, o);
     ASSERT_EQ(gl.size(), w.image.ids.size());
-    long mismatched = 0, flagged = 0, flagged_mismatch = 0;
+    long mismatched = 0;
     for (std::size_t i = 0; i < gl.size(); ++i) {
       const bool differ = gl[i] != w.image.ids[i];
-      if (w.image.ambiguous[i]) {
-        ++flagged;
-        flagged_mismatch += differ;
-      } else {
-        mismatched += differ;
+      const std::uint8_t why = w.image.ambiguous[i];
+      if (why & kAmbiguousEdge) {
+        ++edge;
+        edge_mismatch += differ;
       }
+      if (why & kAmbiguousDepth) {
+        ++depth;
+        depth_mismatch += differ;
+      }
+      if (why == 0) mismatched += differ;
     }
-    std::printf("tile %zu: %zu pixels, %ld flagged (%ld of them differ), %ld differ elsewhere\n",
-                tile, gl.size(), flagged, flagged_mismatch, mismatched);
+    std::printf("tile %zu: %zu pixels, %ld differ away from flagged pixels\n", tile, gl.size(),
+                mismatched);
     EXPECT_EQ(mismatched, 0) << "tile " << tile;
-    total_flagged += flagged;
-    total_flag_mismatch += flagged_mismatch;
     total_pixels += static_cast<long>(gl.size());
   }
-  EXPECT_GT(total_flagged, 0);                 // edges exist and are flagged
-  EXPECT_LT(total_flagged, total_pixels / 5);  // but most pixels are decided
-  // Flagged pixels are where the two rasterisers may break ties differently;
-  // even there they mostly agree, so a broken fill rule still shows up.
-  EXPECT_LE(total_flag_mismatch * 10, total_flagged);
+  std::printf("near an edge: %ld (%ld differ); equal depths: %ld (%ld differ)\n", edge,
+              edge_mismatch, depth, depth_mismatch);
+  EXPECT_GT(edge, 0);                       // edges exist and are flagged
+  EXPECT_LT(edge + depth, total_pixels / 5);  // but most pixels are decided
+  // Even where ties are possible the two mostly agree, so a broken fill rule shows up.
+  EXPECT_LE(edge_mismatch * 10, edge);
+  EXPECT_LE(depth_mismatch * 10, std::max(depth, 10L));
 }
 
 }  // namespace
