@@ -1,7 +1,10 @@
 #include "render/lit_pass.h"
 
+#include <string>
+
 #include <glm/gtc/matrix_inverse.hpp>
 
+#include "render/fence.h"
 #include "render/scene_gpu.h"
 
 namespace wallsync::render {
@@ -16,8 +19,10 @@ uniform mat4 u_view_projection;
 uniform vec4 u_clip_plane;
 out vec3 v_world;
 out vec3 v_normal;
+out vec3 v_model;  // fence cut-outs are defined in model space
 invariant gl_Position;
 void main() {
+  v_model = a_position;
   vec4 world = u_model * vec4(a_position, 1.0);
   v_world = world.xyz;
   v_normal = mat3(u_normal_matrix) * a_normal;
@@ -28,9 +33,11 @@ void main() {
 
 // One light per pass (u_light_on), or ambient only. The shadow map is looked
 // up at the un-reflected world position: maps are built in the real world.
-constexpr const char* kLitFragment = R"(#version 330 core
+constexpr const char* kLitFragment = R"(
 in vec3 v_world;
 in vec3 v_normal;
+in vec3 v_model;
+uniform int u_alpha_tested;
 uniform vec3 u_eye;
 uniform vec3 u_ambient;
 uniform vec3 u_diffuse;
@@ -72,6 +79,7 @@ float map_visibility(vec3 n_real) {
 }
 
 void main() {
+  if (u_alpha_tested != 0 && fence_hole(v_model)) discard;
   vec3 n = normalize(v_normal);
   if (!gl_FrontFacing) n = -n;
   vec3 c = u_ambient * u_diffuse;
@@ -105,7 +113,7 @@ void set_stencil(const StencilGate& gate) {
 }  // namespace
 
 Result<LitProgram> LitProgram::create() {
-  Result<ShaderProgram> p = ShaderProgram::create("lit", kLitVertex, kLitFragment);
+  Result<ShaderProgram> p = ShaderProgram::create("lit", kLitVertex, std::string("#version 330 core\n") + fence_hole_glsl() + kLitFragment);
   if (!p) return p.error();
   LitProgram out;
   out.program_ = std::move(p).value();
@@ -155,6 +163,7 @@ void draw_instances(const PassContext& ctx, const ShaderProgram& p, const glm::m
       p.set("u_shininess", inst.material.shininess);
       p.set("u_first_id", inst.first_primitive_id);
     }
+    p.set("u_alpha_tested", scene.meshes.at(inst.mesh).alpha_tested ? 1 : 0);
     const glm::mat4 model = reflect * ctx.frame.models[i];
     p.set("u_model", model);
     p.set("u_normal_matrix", glm::mat4(glm::inverseTranspose(glm::mat3(model))));

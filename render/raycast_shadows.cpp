@@ -9,6 +9,8 @@
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
 
+#include "render/fence.h"
+
 namespace wallsync::render {
 namespace {
 
@@ -68,7 +70,15 @@ ShadowCasters::ShadowCasters(const std::vector<Mesh>& meshes, const std::vector<
     };
     for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
       const glm::dvec3 a = world(mesh.indices[t]), b = world(mesh.indices[t + 1]), c = world(mesh.indices[t + 2]);
-      tris_.push_back({a, b - a, c - a, inst.first_primitive_id + static_cast<std::uint32_t>(t / 3)});
+      Triangle tri{a, b - a, c - a, inst.first_primitive_id + static_cast<std::uint32_t>(t / 3),
+                   mesh.alpha_tested, {}, {}, {}};
+      if (tri.fence) {
+        const glm::dvec3 ma(mesh.positions[mesh.indices[t]]);
+        tri.ma = ma;
+        tri.me1 = glm::dvec3(mesh.positions[mesh.indices[t + 1]]) - ma;
+        tri.me2 = glm::dvec3(mesh.positions[mesh.indices[t + 2]]) - ma;
+      }
+      tris_.push_back(tri);
     }
   }
   if (!tris_.empty()) build(0, static_cast<std::uint32_t>(tris_.size()));
@@ -123,7 +133,9 @@ bool ShadowCasters::hits(const Triangle& t, const glm::dvec3& o, const glm::dvec
   const double v = glm::dot(d, q) * inv;
   if (v < 0.0 || u + v > 1.0) return false;
   const double dist = glm::dot(t.e2, q) * inv;
-  return dist > t_min && dist < t_max;
+  if (!(dist > t_min && dist < t_max)) return false;
+  // Barycentrics survive the (affine) model matrix: the model-space hit point.
+  return !(t.fence && fence_hole(t.ma + u * t.me1 + v * t.me2));
 }
 
 bool ShadowCasters::occluded(const glm::dvec3& from, const ShadowLight& light, double t_min,

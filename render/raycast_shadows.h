@@ -14,6 +14,9 @@
 //           that pixel) + relative_offset x (eye-to-point distance);
 // and, if a primitive-ID image of the same view is given, the pixel's own
 // triangle is never an occluder (the robust remedy at grazing light).
+// Alpha-tested (fence) meshes: a ray that meets one of their triangles inside a
+// hole of the cut-out (fence.h, evaluated at the hit point's model-space
+// position, interpolated by barycentrics) passes through.
 // A pixel is on a shadow edge when its state differs from one of its 8
 // neighbours that also shows a surface: comparisons should leave those out.
 // Images are row-major, top row first (cpu_raster.h); flip GL read-backs with
@@ -53,6 +56,8 @@ class ShadowCasters {
   struct Triangle {
     glm::dvec3 a, e1, e2;  // a, b - a, c - a
     std::uint32_t id;
+    bool fence;                  // alpha-tested: holes let rays through
+    glm::dvec3 ma, me1, me2;  // the same corners in model space (fences only)
   };
   struct Node {
     glm::dvec3 lo, hi;

@@ -1,7 +1,9 @@
 #include "render/scene_gpu.h"
 
+#include <string>
 #include <utility>
 
+#include "render/fence.h"
 #include "render/primitives.h"
 
 namespace wallsync::render {
@@ -15,7 +17,9 @@ uniform mat4 u_normal_matrix;
 uniform mat4 u_view_projection;
 out vec3 v_world;
 out vec3 v_normal;
+out vec3 v_model;  // fence cut-outs are defined in model space
 void main() {
+  v_model = a_position;
   vec4 world = u_model * vec4(a_position, 1.0);
   v_world = world.xyz;
   v_normal = mat3(u_normal_matrix) * a_normal;
@@ -23,9 +27,11 @@ void main() {
 }
 )";
 
-constexpr const char* kSurfaceFragment = R"(#version 330 core
+constexpr const char* kSurfaceFragment = R"(
 in vec3 v_world;
 in vec3 v_normal;
+in vec3 v_model;
+uniform int u_alpha_tested;  // 1: fence, fragments in holes are discarded
 uniform vec3 u_eye;
 uniform vec3 u_ambient;
 uniform vec3 u_diffuse;
@@ -38,6 +44,7 @@ uniform uint u_first_id;
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out uint o_id;
 void main() {
+  if (u_alpha_tested != 0 && fence_hole(v_model)) discard;
   vec3 n = normalize(v_normal);
   if (!gl_FrontFacing) n = -n;
   vec3 v = normalize(u_eye - v_world);
@@ -95,7 +102,8 @@ void destroy(GpuMesh& g) {
 
 Result<SceneGpu> SceneGpu::create(const Scene& scene) {
   SceneGpu out;
-  Result<ShaderProgram> program = ShaderProgram::create("surface", kSurfaceVertex, kSurfaceFragment);
+  Result<ShaderProgram> program = ShaderProgram::create(
+      "surface", kSurfaceVertex, std::string("#version 330 core\n") + fence_hole_glsl() + kSurfaceFragment);
   if (!program) return program.error();
   out.surface_ = std::move(program).value();
   for (const Mesh& m : scene.meshes) {

@@ -88,6 +88,7 @@ void run_surface_pass(const PassContext& ctx) {
     const MeshInstance& inst = scene.instances[i];
     set_material(p, inst.material);
     p.set("u_first_id", inst.first_primitive_id);
+    p.set("u_alpha_tested", scene.meshes.at(inst.mesh).alpha_tested ? 1 : 0);
     draw(p, ctx.gpu.mesh(inst.mesh), ctx.frame.models[i]);
   }
   glBindVertexArray(0);
@@ -103,6 +104,7 @@ void run_mirror_surface_pass(const PassContext& ctx) {
   p.set("u_eye", ctx.view.setup.eye_m);
   set_lights(p, scene);
   set_material(p, kMirrorMaterial);
+  p.set("u_alpha_tested", 0);  // mirrors are solid
   for (std::size_t k = 0; k < scene.mirrors.size(); ++k) {
     if (!ctx.view.mirror_visible[k]) continue;
     p.set("u_first_id", mirror_first_primitive_id(scene, k));

@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <utility>
 
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "render/fence.h"
 #include "render/scene_gpu.h"
 
 namespace wallsync::render {
@@ -16,18 +18,23 @@ layout(location = 0) in vec3 a_position;
 uniform mat4 u_model;
 uniform mat4 u_view_projection;
 out vec3 v_world;
+out vec3 v_model;  // fence cut-outs are defined in model space
 void main() {
+  v_model = a_position;
   vec4 world = u_model * vec4(a_position, 1.0);
   v_world = world.xyz;
   gl_Position = u_view_projection * world;
 }
 )";
 
-constexpr const char* kMapFragment = R"(#version 330 core
+constexpr const char* kMapFragment = R"(
 in vec3 v_world;
+in vec3 v_model;
+uniform int u_alpha_tested;
 uniform vec4 u_light;  // (position, 1) or (direction, 0)
 layout(location = 0) out float o_distance;
 void main() {
+  if (u_alpha_tested != 0 && fence_hole(v_model)) discard;  // light passes the holes
   o_distance = u_light.w != 0.0 ? length(v_world - u_light.xyz) : dot(v_world, normalize(u_light.xyz));
 }
 )";
@@ -57,7 +64,8 @@ void set_sampling(GLenum target) {
 }  // namespace
 
 Result<ShadowMap> ShadowMap::create(int size) {
-  Result<ShaderProgram> p = ShaderProgram::create("shadow map", kMapVertex, kMapFragment);
+  Result<ShaderProgram> p = ShaderProgram::create("shadow map", kMapVertex,
+                                                   std::string("#version 330 core\n") + fence_hole_glsl() + kMapFragment);
   if (!p) return p.error();
   ShadowMap m;
   m.size_ = size;
@@ -149,6 +157,7 @@ void ShadowMap::render(const FrameState& frame, const SceneGpu& gpu, const Light
     glClear(GL_DEPTH_BUFFER_BIT);
     for (const std::size_t i : casters) {
       program_.set("u_model", frame.models[i]);
+      program_.set("u_alpha_tested", scene.meshes.at(scene.instances[i].mesh).alpha_tested ? 1 : 0);
       const GpuMesh& mesh = gpu.mesh(scene.instances[i].mesh);
       glBindVertexArray(mesh.vao);
       glDrawElements(GL_TRIANGLES, mesh.index_count, GL_UNSIGNED_INT, nullptr);

@@ -18,6 +18,7 @@ set(RENDER_GL_TESTS
   gl_mirror_test.cpp
   gl_warnock_vs_gl_test.cpp
   gl_shadow_stitching_test.cpp
+  gl_fence_test.cpp
 )
 set(RENDER_CPU_TESTS
   mesh_topology_test.cpp
@@ -26,6 +27,7 @@ set(RENDER_CPU_TESTS
   cpu_raster_test.cpp
   warnock_test.cpp
   raycast_shadows_test.cpp
+  fence_test.cpp
 )
 add_executable(render_test ${RENDER_GL_TESTS} ${RENDER_CPU_TESTS})
 target_link_libraries(render_test PRIVATE wallsync_render GTest::gtest_main)
