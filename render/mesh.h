@@ -20,7 +20,7 @@ struct Mesh {
   std::vector<glm::vec3> positions;
   std::vector<glm::vec3> normals;      // per vertex, same size as positions
   std::vector<std::uint32_t> indices;  // three per triangle, counter-clockwise front faces
-  bool alpha_tested = false;           // fence: cut-out texture, no volumes
+  bool alpha_tested = false;           // fence: procedural cut-out (render/fence.h), no volumes
 };
 
 struct Material {
