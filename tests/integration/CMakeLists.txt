@@ -14,7 +14,7 @@ set(INTEGRATION_NODE_TESTS
   failure_test.cpp
   gl_launch_test.cpp
 )
-# The node engineer's integration tests (node_*_test.cpp).
+# The node's own integration tests (node_*_test.cpp).
 set(INTEGRATION_NODE_OWN_TESTS
   node_connect_test.cpp
   node_master_gone_test.cpp
