@@ -235,6 +235,7 @@ struct NodeProcess::Impl {
     PreciseWaitOptions wait;
     wait.cancel = &cancel;
     wait.realtime = true;
+    wait.spin = std::chrono::microseconds(500);  // timer wake-ups here run ~0.1–0.5 ms late
     const WaitResult woke = wait_until(job.deadline_mono, wait);
     if (woke.cancelled) return;
     if (!said_realtime) {
