@@ -36,6 +36,9 @@ target_compile_definitions(render_test PRIVATE WALLSYNC_SOURCE_DIR="${PROJECT_SO
 # GlWindow* needs an X display: it runs below under xvfb-run instead.
 gtest_discover_tests(render_test TEST_FILTER "Gl*-GlWindow*" PROPERTIES LABELS gl)
 gtest_discover_tests(render_test TEST_FILTER "-Gl*")
+# -noreset: by default Xvfb resets when its last client disconnects, and a test
+# that opens a new GLFW context during that reset fails to open the display.
 add_test(NAME render_test.GlWindow
-  COMMAND xvfb-run -a -s "-screen 0 1280x1024x24" $<TARGET_FILE:render_test> --gtest_filter=GlWindow*)
+  COMMAND xvfb-run -a -s "-screen 0 1280x1024x24 -noreset" $<TARGET_FILE:render_test>
+          --gtest_filter=GlWindow*)
 set_tests_properties(render_test.GlWindow PROPERTIES LABELS gl)
