@@ -23,7 +23,6 @@
 
 #include "config/wall_geometry.h"
 #include "render/builtin_scene.h"
-#include "render/stitch.h"
 #include "render/wall_renderer.h"
 #include "tests/render/test_configs.h"
 
@@ -32,18 +31,6 @@ namespace {
 
 constexpr int kTolerance = 2;
 constexpr double kMaxMismatchFraction = 0.001;
-
-std::vector<std::uint32_t> stitch_ids(const config::Config& c, const std::vector<std::vector<std::uint32_t>>& tiles) {
-  const auto cw = static_cast<std::size_t>(c.wall.canvas_width_px);
-  std::vector<std::uint32_t> out(cw * static_cast<std::size_t>(c.wall.canvas_height_px), 0xFFFFFFFFu);
-  for (std::uint32_t i = 0; i < tiles.size(); ++i) {
-    const config::PixelRect r = config::tile_pixel_rect(c, config::TileId{i});
-    for (std::int64_t y = 0; y < r.height; ++y)
-      for (std::int64_t x = 0; x < r.width; ++x)
-        out[std::size_t(r.y + y) * cw + std::size_t(r.x + x)] = tiles[i][std::size_t(y * r.width + x)];
-  }
-  return out;
-}
 
 void prove_stitching(const config::Config& c, double scene_time_s) {
   Result<Scene> scene = make_builtin_scene("courtyard");
@@ -55,21 +42,11 @@ void prove_stitching(const config::Config& c, double scene_time_s) {
   ASSERT_TRUE(r.render(scene_time_s).ok());
   r.swap();
   for (int eye = 0; eye < r.eye_count(); ++eye) {
-    const config::Eye which = r.eye_count() == 1 ? config::Eye::kCenter
-                                                 : (eye == 0 ? config::Eye::kLeft : config::Eye::kRight);
-    std::vector<Image> tiles;
-    std::vector<std::vector<std::uint32_t>> tile_ids;
-    for (std::size_t i = 0; i < r.tile_count(); ++i) {
-      tiles.push_back(r.read_front(i, eye));
-      tile_ids.push_back(r.read_front_ids(i, eye));
-    }
-    Result<Image> stitched = stitch_tiles(c, tiles);
-    ASSERT_TRUE(stitched.ok()) << stitched.error().to_string();
-    std::vector<std::uint32_t> ref_ids;
-    Result<Image> reference = r.render_canvas(scene_time_s, which, nullptr, &ref_ids);
-    ASSERT_TRUE(reference.ok()) << reference.error().to_string();
-    const testing::Comparison cmp = testing::compare_away_from_edges(
-        c, *stitched, *reference, stitch_ids(c, tile_ids), ref_ids, kTolerance);
+    Result<testing::StitchProof> proof =
+        testing::compare_stitched_tiles(r, c, scene_time_s, eye, kTolerance);
+    ASSERT_TRUE(proof.ok()) << proof.error().to_string();
+    const testing::Comparison& cmp = proof->comparison;
+    const std::vector<std::uint32_t>& ref_ids = proof->reference_ids;
     const long tile_pixels = cmp.compared + cmp.near_edge;
     SCOPED_TRACE("eye " + std::to_string(eye));
     std::printf("eye %d: %ld compared, %ld near an edge, %ld mismatched, max difference %d\n", eye,

@@ -10,6 +10,8 @@
 
 #include "config/config_loader.h"
 #include "config/wall_geometry.h"
+#include "render/stitch.h"
+#include "render/wall_renderer.h"
 
 namespace wallsync::render::testing {
 
@@ -83,6 +85,47 @@ Comparison compare_away_from_edges(const config::Config& config, const Image& a,
       }
   }
   return out;
+}
+
+namespace {
+
+// The tiles' id images placed on the canvas; gaps get an id no primitive has.
+std::vector<std::uint32_t> stitch_ids(const config::Config& c,
+                                      const std::vector<std::vector<std::uint32_t>>& tiles) {
+  const auto cw = static_cast<std::size_t>(c.wall.canvas_width_px);
+  std::vector<std::uint32_t> out(cw * static_cast<std::size_t>(c.wall.canvas_height_px),
+                                 0xFFFFFFFFu);
+  for (std::uint32_t i = 0; i < tiles.size(); ++i) {
+    const config::PixelRect r = config::tile_pixel_rect(c, config::TileId{i});
+    for (std::int64_t y = 0; y < r.height; ++y)
+      for (std::int64_t x = 0; x < r.width; ++x)
+        out[std::size_t(r.y + y) * cw + std::size_t(r.x + x)] =
+            tiles[i][std::size_t(y * r.width + x)];
+  }
+  return out;
+}
+
+}  // namespace
+
+Result<StitchProof> compare_stitched_tiles(WallRenderer& r, const config::Config& c,
+                                           double scene_time_s, int eye, int tolerance) {
+  const config::Eye which = r.eye_count() == 1
+                                ? config::Eye::kCenter
+                                : (eye == 0 ? config::Eye::kLeft : config::Eye::kRight);
+  std::vector<Image> tiles;
+  std::vector<std::vector<std::uint32_t>> tile_ids;
+  for (std::size_t i = 0; i < r.tile_count(); ++i) {
+    tiles.push_back(r.read_front(i, eye));
+    tile_ids.push_back(r.read_front_ids(i, eye));
+  }
+  Result<Image> stitched = stitch_tiles(c, tiles);
+  if (!stitched) return stitched.error();
+  StitchProof proof;
+  Result<Image> reference = r.render_canvas(scene_time_s, which, nullptr, &proof.reference_ids);
+  if (!reference) return reference.error();
+  proof.comparison = compare_away_from_edges(c, *stitched, *reference, stitch_ids(c, tile_ids),
+                                             proof.reference_ids, tolerance);
+  return proof;
 }
 
 std::string temp_dir() {

@@ -6,7 +6,12 @@
 #include <vector>
 
 #include "config/config.h"
+#include "config/result.h"
 #include "render/image.h"
+
+namespace wallsync::render {
+class WallRenderer;
+}
 
 namespace wallsync::render::testing {
 
@@ -31,6 +36,17 @@ struct Comparison {
 Comparison compare_away_from_edges(const config::Config& config, const Image& a, const Image& b,
                                    const std::vector<std::uint32_t>& ids_a,
                                    const std::vector<std::uint32_t>& ids_b, int tolerance);
+
+// One eye of the stitching proof: the renderer's front buffers of every tile
+// (with primitive ids) stitched into the canvas, against render_canvas() at
+// `scene_time_s`, compared away from edges. Requires: the renderer was made
+// with ids and has swapped a frame rendered at `scene_time_s`.
+struct StitchProof {
+  Comparison comparison;
+  std::vector<std::uint32_t> reference_ids;
+};
+Result<StitchProof> compare_stitched_tiles(WallRenderer& renderer, const config::Config& config,
+                                           double scene_time_s, int eye, int tolerance);
 
 std::string temp_dir();
 
