@@ -223,12 +223,20 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
   }
 
   // Fires at last_rx + silence; re-arms itself while messages keep coming.
+  // Silence counts only while this process runs: a check that fires far past
+  // its due time means the node itself was stopped or starved (SIGSTOP, a
+  // stalled machine), and bytes already waiting on the socket mean the master
+  // did talk. Either way the master gets a fresh window.
   void arm_silence_check(sync::Duration after) {
-    deadline_timer.expires_after(after);
-    deadline_timer.async_wait([self = shared_from_this()](const asio::error_code& e) {
+    const auto due = std::chrono::steady_clock::now() + after;
+    deadline_timer.expires_at(due);
+    deadline_timer.async_wait([self = shared_from_this(), due](const asio::error_code& e) {
       if (e || self->state != State::kJoined) return;
-      const auto quiet = std::chrono::steady_clock::now() - self->last_rx;
+      const auto now = std::chrono::steady_clock::now();
       const auto limit = self->options.silence_timeout;
+      asio::error_code ignored;
+      if (now - due > limit / 4 || self->socket.available(ignored) > 0) self->last_rx = now;
+      const auto quiet = now - self->last_rx;
       if (quiet >= limit) {
         self->fail(make_error(ErrorCode::kTimeout, "no message for " + seconds_text(limit)));
       } else {

@@ -29,14 +29,18 @@ struct RenderJob {
 };
 struct PresentJob {
   sync::PresentRequest request;
-  sync::TimePoint deadline_mono;
+  sync::TimePoint submit_mono;  // hand the swap over
+  sync::TimePoint flip_mono;    // the retrace it flips on
 };
 using Job = std::variant<RenderJob, PresentJob>;
 
 // How long the frame thread may take to notice a stop before the process
 // leaves without it (the one-second exit rule when the master is gone).
 constexpr auto kFrameThreadGrace = std::chrono::milliseconds(600);
+constexpr int kRealtimeNetworkPriority = kRealtimeWaitPriority - 1;
 constexpr auto kQuitFlushGrace = std::chrono::milliseconds(200);
+constexpr sync::Duration kMasterSilence = std::chrono::milliseconds(800);
+static_assert(kMasterSilence >= 3 * sync::NodeCore::kMaxRequestGap);
 
 sync::Duration ms(double v) {
   return sync::Duration(static_cast<std::int64_t>(v * 1e6));
@@ -72,7 +76,7 @@ struct NodeProcess::Impl {
   // Wake-up errors of the presents, for the closing line (records carry each one).
   double wake_error_sum_us = 0.0;
   double wake_error_max_us = 0.0;
-  std::int64_t late_wakes = 0;  // woke past the latch window: the present slipped
+  std::int64_t late_wakes = 0;  // handed the swap over after its retrace: the present slipped
 
   // The frame thread and its queue.
   std::thread frame_thread;
@@ -102,7 +106,10 @@ struct NodeProcess::Impl {
     if (exit_code >= 0) return;
     for (const sync::Message& m : out.send) client->send(m);
     if (out.render) push(RenderJob{*out.render});
-    if (out.present) push(PresentJob{*out.present, local.to_base(out.present->at_local)});
+    if (out.present) {
+      push(PresentJob{*out.present, local.to_base(out.present->submit_local),
+                      local.to_base(out.present->at_local)});
+    }
     if (out.wake_at) arm_wake(*out.wake_at);
     if (out.quit) end(quit_code, *out.quit);
   }
@@ -135,20 +142,21 @@ struct NodeProcess::Impl {
     apply(core.on_message(m, local.now()), code);
   }
 
-  void on_rendered(sync::FrameNumber frame, sync::TimePoint done_local, double ms_gpu) {
+  void on_rendered(sync::FrameNumber frame, sync::TimePoint done_local, double ms_gpu,
+                   double ms_render) {
     if (exit_code >= 0) return;
-    apply(core.on_rendered(frame, done_local, ms_gpu));
+    apply(core.on_rendered(frame, done_local, ms_gpu, ms_render));
   }
 
-  void on_presented(sync::FrameNumber frame, sync::TimePoint woke_local,
-                    sync::Duration wake_error) {
+  void on_presented(sync::FrameNumber frame, sync::TimePoint submitted_local,
+                    sync::TimePoint flipped_local, sync::Duration wake_error, bool slipped) {
     if (exit_code >= 0) return;
     if (++presented == 1) log("presenting from frame " + std::to_string(frame.value));
     const double error_us = sync::to_us(wake_error);
     wake_error_sum_us += error_us;
     wake_error_max_us = std::max(wake_error_max_us, error_us);
-    late_wakes += wake_error > sync::NodeCore::kLatchWindow;
-    apply(core.on_presented(frame, woke_local));
+    late_wakes += slipped;
+    apply(core.on_presented(frame, submitted_local, flipped_local));
   }
 
   // Ends the run once: one line, then the loop stops (after a short flush).
@@ -199,6 +207,9 @@ struct NodeProcess::Impl {
     for (;;) {
       Job job;
       {
+        // Waiting for a job is the sync's time: a Swap handed over by the
+        // network thread must not queue behind the machine's other work.
+        RealtimeScope rt(kRealtimeWaitPriority);
         std::unique_lock lock(mutex);
         cv.wait(lock, [this] { return stop_jobs || !jobs.empty(); });
         if (stop_jobs) return;
@@ -226,30 +237,35 @@ struct NodeProcess::Impl {
       });
       return;
     }
-    asio::post(io, [this, frame = req.frame, done_local, gpu = timing->ms_gpu] {
-      on_rendered(frame, done_local, gpu);
-    });
+    asio::post(io, [this, frame = req.frame, done_local, gpu = timing->ms_gpu,
+                    cpu = timing->ms_render] { on_rendered(frame, done_local, gpu, cpu); });
   }
 
+  // Hands the swap over at its submit time (the display flips on the next
+  // retrace, as a vsynced SwapBuffers does), then waits for that flip: the back
+  // buffer is busy until then. Only the hand-over's lateness can slip a frame.
   void present(TileRenderer& renderer, const PresentJob& job) {
     PreciseWaitOptions wait;
     wait.cancel = &cancel;
     wait.realtime = true;
-    wait.spin = std::chrono::microseconds(500);  // timer wake-ups here run ~0.1–0.5 ms late
-    const WaitResult woke = wait_until(job.deadline_mono, wait);
-    if (woke.cancelled) return;
+    const WaitResult submitted = wait_until(job.submit_mono, wait);
+    if (submitted.cancelled) return;
     if (!said_realtime) {
       said_realtime = true;
-      asio::post(io, [this, rt = woke.realtime] {
+      asio::post(io, [this, rt = submitted.realtime] {
         log(rt ? "retrace waits run at real-time priority (SCHED_FIFO)"
                : "real-time priority refused by the system; retrace waits run at normal priority");
       });
     }
     renderer.swap();
-    const sync::TimePoint woke_local = local.to_local(woke.woke);
-    asio::post(io, [this, frame = job.request.frame, woke_local, error = woke.error] {
-      on_presented(frame, woke_local, error);
-    });
+    const bool slipped = submitted.woke > job.flip_mono;
+    const WaitResult flipped = wait_until(std::max(job.flip_mono, submitted.woke), wait);
+    if (flipped.cancelled) return;
+    const sync::TimePoint submitted_local = local.to_local(submitted.woke);
+    const sync::TimePoint flipped_local = local.to_local(flipped.woke);
+    const sync::Duration error = submitted.woke - job.submit_mono;
+    asio::post(io, [this, frame = job.request.frame, submitted_local, flipped_local, error,
+                    slipped] { on_presented(frame, submitted_local, flipped_local, error, slipped); });
   }
 
   void stop_frame_thread() {
@@ -283,14 +299,17 @@ struct NodeProcess::Impl {
     co.connect_deadline = options.connect_deadline;
     co.handshake_timeout =
         std::chrono::milliseconds(config.cluster.handshake_timeout_ms) + std::chrono::seconds(1);
-    const sync::Duration by_interval =
-        std::chrono::milliseconds(8 * config.sync.clock_sync_interval_ms);
-    co.silence_timeout = options.silence_timeout.value_or(
-        std::max<sync::Duration>(std::chrono::seconds(2), by_interval));
+    // The core asks the master for the time at least every kMaxRequestGap, so a
+    // live master is never this quiet; a hung one is noticed within a second.
+    co.silence_timeout = options.silence_timeout.value_or(kMasterSilence);
     co.log = [this](const std::string& line) { log(line); };
     client = std::make_unique<Client>(io, co);
 
     frame_thread = std::thread([this] { frame_main(); });
+    // The network thread stamps Swap arrivals and hands them on; under load an
+    // ordinary thread is scheduled milliseconds late. Raised after the frame
+    // thread started, so the renderer's threads keep the normal policy.
+    const RealtimeScope net_rt(kRealtimeNetworkPriority);
     if (options.handle_signals) {
       signals.add(SIGINT);
       signals.add(SIGTERM);
@@ -309,12 +328,11 @@ struct NodeProcess::Impl {
     if (presented > 0 && exit_code != 2) {
       char line[160];
       std::snprintf(line, sizeof line,
-                    "%lld frames presented; wake-up error mean %.1f us, max %.1f us, %lld past the "
-                    "%lld us latch window",
+                    "%lld frames presented; wake-up error mean %.1f us, max %.1f us, %lld swaps "
+                    "handed over after their retrace",
                     static_cast<long long>(presented),
                     wake_error_sum_us / static_cast<double>(presented), wake_error_max_us,
-                    static_cast<long long>(late_wakes),
-                    static_cast<long long>(sync::to_us(sync::NodeCore::kLatchWindow)));
+                    static_cast<long long>(late_wakes));
       log(line);
     }
     return exit_code;

@@ -46,7 +46,8 @@ struct NodeRunOptions {
   std::uint16_t port = 0;  // 0: the config's cluster.master_port
   sync::Duration connect_deadline = std::chrono::seconds(30);
   // No message from the master for this long means it is gone. Default:
-  // max(2 s, 8 × clock_sync_interval_ms); TimeResponses alone keep it alive.
+  // 800 ms (the core sends a TimeRequest at least every 250 ms, and the
+  // TimeResponses alone keep it alive).
   std::optional<sync::Duration> silence_timeout;
   RendererFactory make_renderer;  // empty: the null renderer
   std::FILE* log = stderr;

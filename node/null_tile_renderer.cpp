@@ -45,8 +45,10 @@ Result<RenderTiming> NullTileRenderer::render(const FrameInput& in) {
   const sync::TimePoint start = SystemClock::read();
   const auto cost =
       sync::Duration(static_cast<std::int64_t>(std::llround(cost_ms(node_, in.frame) * 1e6)));
+  // The cost stands in for GPU work, which a busy CPU does not delay.
   PreciseWaitOptions wait;
   wait.cancel = cancel_;
+  wait.realtime = true;
   const WaitResult woke = wait_until(start + cost, wait);
   RenderTiming timing;
   timing.ms_render = sync::to_ms(woke.woke - start);

@@ -33,29 +33,23 @@ bool cancelled(const PreciseWaitOptions& o) {
   return o.cancel != nullptr && o.cancel->load(std::memory_order_relaxed);
 }
 
-// SCHED_FIFO for its lifetime, then the thread's previous policy again.
-class RealtimeScope {
- public:
-  RealtimeScope() {
-    if (pthread_getschedparam(pthread_self(), &old_policy_, &old_param_) != 0) return;
-    sched_param p{};
-    p.sched_priority = kRealtimeWaitPriority;
-    raised_ = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) == 0;
-  }
-  ~RealtimeScope() {
-    if (raised_) pthread_setschedparam(pthread_self(), old_policy_, &old_param_);
-  }
-  RealtimeScope(const RealtimeScope&) = delete;
-  RealtimeScope& operator=(const RealtimeScope&) = delete;
-  bool raised() const { return raised_; }
-
- private:
-  int old_policy_ = SCHED_OTHER;
-  sched_param old_param_{};
-  bool raised_ = false;
-};
-
 }  // namespace
+
+RealtimeScope::RealtimeScope(int priority) {
+  sched_param old{};
+  if (pthread_getschedparam(pthread_self(), &old_policy_, &old) != 0) return;
+  old_priority_ = old.sched_priority;
+  sched_param p{};
+  p.sched_priority = priority;
+  raised_ = pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) == 0;
+}
+
+RealtimeScope::~RealtimeScope() {
+  if (!raised_) return;
+  sched_param old{};
+  old.sched_priority = old_priority_;
+  pthread_setschedparam(pthread_self(), old_policy_, &old);
+}
 
 bool set_minimal_timer_slack() {
   return prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL) == 0;

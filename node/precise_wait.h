@@ -45,6 +45,22 @@ struct WaitResult {
   bool realtime = false;  // the wait ran under SCHED_FIFO
 };
 
+// SCHED_FIFO at `priority` for the calling thread while it lives, then the
+// thread's previous policy again; raised() is false where the kernel refused.
+class RealtimeScope {
+ public:
+  explicit RealtimeScope(int priority = kRealtimeWaitPriority);
+  ~RealtimeScope();
+  RealtimeScope(const RealtimeScope&) = delete;
+  RealtimeScope& operator=(const RealtimeScope&) = delete;
+  bool raised() const { return raised_; }
+
+ private:
+  int old_policy_ = 0;
+  int old_priority_ = 0;
+  bool raised_ = false;
+};
+
 // Sets PR_SET_TIMERSLACK to 1 ns for the calling thread. Returns false when
 // the kernel refused (the wait still works, with coarser wake-ups).
 bool set_minimal_timer_slack();

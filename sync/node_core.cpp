@@ -1,5 +1,6 @@
 #include "sync/node_core.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -30,6 +31,7 @@ struct FrameWork {
   TimePoint t_render_start{};
   std::optional<TimePoint> t_render_done;
   double ms_gpu = 0.0;
+  std::optional<double> ms_render;  // the renderer's own figure
   TimePoint t_ready_sent{};
   std::optional<TimePoint> t_swap_received;
   std::optional<PresentRequest> present;
@@ -54,7 +56,8 @@ struct NodeCore::Impl {
     const auto& node = config.node(self_id);
     name = node.name;
     for (const auto tile : node.tiles) tiles.push_back(config.tile(tile).name);
-    if (sync_interval <= Duration::zero()) sync_interval = std::chrono::milliseconds(250);
+    if (sync_interval <= Duration::zero() || sync_interval > kMaxRequestGap)
+      sync_interval = kMaxRequestGap;
   }
 
   config::NodeId self;
@@ -142,7 +145,9 @@ struct NodeCore::Impl {
     std::int64_t index = target_local;
     if (display.retrace_time(index) < now) index = display.index_at_or_after(now);
     current->target_local = target_local;
-    current->present = PresentRequest{current->start.frame, index, display.retrace_time(index)};
+    const TimePoint window_opens = display.retrace_time(index - 1) + kHandOverGuard;
+    current->present = PresentRequest{current->start.frame, index, display.retrace_time(index),
+                                      std::max(now, window_opens)};
     out.present = current->present;
   }
 
@@ -157,11 +162,13 @@ struct NodeCore::Impl {
     schedule_present(target, now, out);
   }
 
-  void on_rendered(FrameNumber frame, TimePoint now, double ms_gpu, NodeOutput& out) {
+  void on_rendered(FrameNumber frame, TimePoint now, double ms_gpu,
+                   std::optional<double> ms_render, NodeOutput& out) {
     require(current && current->start.frame == frame && !current->t_render_done,
             "on_rendered() for a frame that is not being rendered");
     current->t_render_done = now;
     current->ms_gpu = ms_gpu;
+    current->ms_render = ms_render;
     current->t_ready_sent = now;
     msg::Ready ready{frame, std::move(unsent)};
     unsent.clear();
@@ -169,14 +176,14 @@ struct NodeCore::Impl {
     if (!swaplock) schedule_present(display.index_at_or_after(now), now, out);
   }
 
-  void on_presented(FrameNumber frame, TimePoint woke, NodeOutput& out) {
+  void on_presented(FrameNumber frame, TimePoint submitted, TimePoint now, NodeOutput& out) {
     require(current && current->present && current->present->frame == frame,
             "on_presented() for a frame that was not asked to present");
     const FrameWork& w = *current;
     std::int64_t index = w.present->local_retrace;
     TimePoint t_present = display.retrace_time(index);
-    if (woke > t_present + kLatchWindow) {
-      index = display.index_at_or_after(woke);
+    if (submitted > t_present) {
+      index = display.index_at_or_after(submitted);
       t_present = display.retrace_time(index);
     }
     const TimePoint t_true = to_true(t_present);
@@ -186,7 +193,7 @@ struct NodeCore::Impl {
     r.retrace = house.nearest_index(t_true);
     r.t_present_ns = to_ns(t_present);
     r.t_present_true_ns = to_ns(t_true);
-    r.ms_render = to_ms(*w.t_render_done - w.t_render_start);
+    r.ms_render = w.ms_render ? *w.ms_render : to_ms(*w.t_render_done - w.t_render_start);
     r.ms_gpu = w.ms_gpu;
     const TimePoint t_swap = w.t_swap_received ? *w.t_swap_received : *w.t_render_done;
     r.ms_barrier_wait = w.t_swap_received ? to_ms(*w.t_swap_received - w.t_ready_sent) : 0.0;
@@ -195,7 +202,7 @@ struct NodeCore::Impl {
                                          : std::numeric_limits<double>::quiet_NaN();
     r.ms_until_displayed = to_ms(t_present - w.t_start_received);
     r.missed_retraces = index - w.target_local;
-    r.wake_error_us = to_us(woke - w.present->at_local);
+    r.wake_error_us = to_us(submitted - w.present->submit_local);
     r.t_swap_received_true_ns = w.t_swap_received ? to_ns(to_true(*w.t_swap_received)) : 0;
     // Records wait for the next Ready; keep them within one message.
     if (unsent.size() >= kMaxRecordsPerReady) unsent.erase(unsent.begin());
@@ -203,7 +210,7 @@ struct NodeCore::Impl {
     last_present = t_present;
     ++presented;
     current.reset();
-    try_start_render(woke, out);
+    try_start_render(std::max(now, submitted), out);
   }
 };
 
@@ -285,18 +292,20 @@ NodeOutput NodeCore::on_wake(TimePoint now_local) {
   return out;
 }
 
-NodeOutput NodeCore::on_rendered(FrameNumber frame, TimePoint now_local, double ms_gpu) {
+NodeOutput NodeCore::on_rendered(FrameNumber frame, TimePoint now_local, double ms_gpu,
+                                 std::optional<double> ms_render) {
   NodeOutput out;
   if (impl_->phase == NodePhase::kQuit) return out;
-  impl_->on_rendered(frame, now_local, ms_gpu, out);
+  impl_->on_rendered(frame, now_local, ms_gpu, ms_render, out);
   impl_->finish(out);
   return out;
 }
 
-NodeOutput NodeCore::on_presented(FrameNumber frame, TimePoint woke_local) {
+NodeOutput NodeCore::on_presented(FrameNumber frame, TimePoint submitted_local,
+                                  std::optional<TimePoint> now_local) {
   NodeOutput out;
   if (impl_->phase == NodePhase::kQuit) return out;
-  impl_->on_presented(frame, woke_local, out);
+  impl_->on_presented(frame, submitted_local, now_local.value_or(submitted_local), out);
   impl_->finish(out);
   return out;
 }

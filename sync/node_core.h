@@ -10,8 +10,10 @@
 //              hello(), and answers Challenge with Auth itself: HMAC is not here);
 //   render     start drawing that frame into the back buffer now; call
 //              on_rendered() when done;
-//   present    wait until `at_local` (absolute deadline), swap, then call
-//              on_presented() with the time it actually woke;
+//   present    wait until `submit_local` (absolute deadline), hand the swap
+//              to the display (it flips on the first retrace at or after the
+//              hand-over, as a vsynced SwapBuffers does), wait for the flip at
+//              `at_local`, then call on_presented();
 //   wake_at    call on_wake() no later than this local time (early is harmless);
 //   quit       the master ended the connection (Quit or Refuse): exit with it.
 // At most one render and one present are outstanding; the core never asks to
@@ -24,9 +26,14 @@
 // the local retrace nearest clock_sync.to_local(house time of the target);
 // with genlock off, the first one at or after it. With swaplock off the core
 // presents on the first retrace after rendering without waiting for Swap.
-// A present that wakes more than kLatchWindow after its retrace slips to the
-// next retrace at or after the wake (missed_retraces counts the slip).
-// Side flow: TimeRequest every clock_sync_interval_ms; after each TimeResponse
+// The swap is handed over as early as it can be without flipping a retrace
+// early: kHandOverGuard after the retrace before the target (or at once, when
+// the Swap comes later than that). A node process woken late, or starved by
+// a busy machine, still makes the target while it hands over before the
+// target retrace itself; a later hand-over slips to the next retrace at or
+// after it (missed_retraces counts the slip).
+// Side flow: TimeRequest every clock_sync_interval_ms, at least every
+// kMaxRequestGap (the answers are how the node notices a hung master); after each TimeResponse
 // the genlock servo measures the phase of the local retrace nearest now against
 // the house sync and steps or slews the display; a GenlockReport goes out about
 // once a second and at once when the servo first reports LOCKED (the master
@@ -70,7 +77,8 @@ struct RenderRequest {
 struct PresentRequest {
   FrameNumber frame;
   std::int64_t local_retrace = 0;  // index on the node's RetraceClock
-  TimePoint at_local{};            // that retrace's local time
+  TimePoint at_local{};            // that retrace's local time: the flip
+  TimePoint submit_local{};        // hand the swap over at this local time
 };
 
 struct NodeOutput {
@@ -90,7 +98,8 @@ enum class NodePhase {
 
 class NodeCore {
  public:
-  static constexpr Duration kLatchWindow = std::chrono::microseconds(500);
+  static constexpr Duration kHandOverGuard = std::chrono::microseconds(200);
+  static constexpr Duration kMaxRequestGap = std::chrono::milliseconds(250);
 
   // Requires: self indexes config.nodes.
   NodeCore(const config::Config& config, config::NodeId self, NodeOptions options = {});
@@ -103,11 +112,17 @@ class NodeCore {
   // Welcome, Refuse, FrameStart, Swap, TimeResponse, Quit; others are ignored.
   NodeOutput on_message(const Message& message, TimePoint now_local);
   NodeOutput on_wake(TimePoint now_local);
-  // Requires: frame is the one of the last RenderRequest. ms_gpu: GPU time, 0 for none.
-  NodeOutput on_rendered(FrameNumber frame, TimePoint now_local, double ms_gpu);
-  // Requires: frame is the one of the last PresentRequest. woke_local: when the
-  // caller actually woke to swap (its wake-up error is recorded).
-  NodeOutput on_presented(FrameNumber frame, TimePoint woke_local);
+  // Requires: frame is the one of the last RenderRequest. ms_gpu: GPU time, 0 for
+  // none. ms_render: the renderer's own time for the frame; without it, the time
+  // from the RenderRequest to now.
+  NodeOutput on_rendered(FrameNumber frame, TimePoint now_local, double ms_gpu,
+                         std::optional<double> ms_render = std::nullopt);
+  // Requires: frame is the one of the last PresentRequest. submitted_local: when
+  // the caller actually handed the swap over (its lateness against submit_local
+  // is recorded as the wake-up error); now_local: now, after the flip (the next
+  // frame may start rendering), default submitted_local.
+  NodeOutput on_presented(FrameNumber frame, TimePoint submitted_local,
+                          std::optional<TimePoint> now_local = std::nullopt);
 
   NodePhase phase() const;
   config::NodeId id() const;

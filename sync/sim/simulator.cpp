@@ -32,6 +32,7 @@ struct SimNode {
   std::optional<std::int64_t> wake_pending;  // true ns of the earliest scheduled wake
   std::optional<std::uint32_t> master_gen;   // the connection the master knows
   double render_cost_ms = 0.0;               // of the frame being rendered
+  TimePoint submitted_local{};               // when the outstanding swap was handed over
 };
 
 // Tree relay state of one vertex for one frame.
@@ -126,9 +127,13 @@ struct Simulator::Impl {
             out.render->frame.value, 0});
     }
     if (out.present) {
-      const TimePoint woke_local = out.present->at_local + Duration(static_cast<std::int64_t>(
-                                                               rng.uniform(0.0, static_cast<double>(to_ns(options.wake_jitter)))));
-      push({std::max(t, to_ns(sn.clock.to_base(woke_local))), 0, Kind::kNodePresent, n, sn.gen,
+      // The node wakes late by the jitter to hand the swap over, then waits for the flip.
+      const Duration late(static_cast<std::int64_t>(
+          rng.uniform(0.0, static_cast<double>(to_ns(options.wake_jitter)))));
+      const TimePoint now_local = sn.clock.to_local(clock.now());
+      sn.submitted_local = std::max(now_local, out.present->submit_local + late);
+      const TimePoint done_local = std::max(sn.submitted_local, out.present->at_local);
+      push({std::max(t, to_ns(sn.clock.to_base(done_local))), 0, Kind::kNodePresent, n, sn.gen,
             out.present->frame.value, 0});
     }
     if (out.wake_at) {
@@ -421,7 +426,7 @@ struct Simulator::Impl {
         } else if (e.kind == Kind::kNodeRendered) {
           apply(e.node, sn.core->on_rendered(FrameNumber{e.a}, local, sn.render_cost_ms));
         } else {
-          apply(e.node, sn.core->on_presented(FrameNumber{e.a}, local));
+          apply(e.node, sn.core->on_presented(FrameNumber{e.a}, sn.submitted_local, local));
         }
         return;
       }

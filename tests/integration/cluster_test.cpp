@@ -1,5 +1,5 @@
 // Whole clusters under `wallsync launch`: every frame presented, every node
-// of a frame scheduled onto one retrace, the vsync quantization of a slow node, a SIGINT-interrupted run's
+// of a frame on one retrace, the vsync quantization of a slow node, a SIGINT-interrupted run's
 // reports, garbage on the master port while the wall runs.
 #include <gtest/gtest.h>
 
@@ -44,44 +44,25 @@ TEST(ClusterTest, FourNodesPresentEverySixtyHertzFrameOnOneScheduledRetrace) {
     EXPECT_EQ(r.presented.at(n.name).size(), 600u) << n.name;
   }
   // The wall starts only once every node's genlock is LOCKED, so every frame
-  // is "after lock". The sync's part of a swap is to put every node of a
-  // frame onto one house retrace: the retrace each node presented on minus
-  // the retraces it slipped (it woke past the latch window) must be the same
-  // for all nodes of every frame, and every node that did not slip must have
-  // presented on that same retrace, so no split comes from the sync itself.
-  // A node process that wakes late (a loaded machine deschedules it) slips a
-  // retrace on its own; that is counted, shown, and bounded, not hidden.
-  std::map<std::int64_t, std::set<std::int64_t>> targets, on_time;
-  std::set<std::string> frames_with_slip;
+  // is "after lock": every node of every frame presents on one house retrace.
+  // A node hands its swap over half a refresh before that retrace, so only a
+  // wake-up more than 8 ms late could slip one.
+  std::map<std::int64_t, std::set<std::int64_t>> retraces;
   std::int64_t slipped = 0;
   for (const auto& row : r.frames.rows) {
-    const std::int64_t f = std::stoll(row.at("frame"));
-    const std::int64_t retrace = std::stoll(row.at("retrace"));
-    const std::int64_t missed = std::stoll(row.at("missed_retraces"));
-    targets[f].insert(retrace - missed);
-    if (missed == 0) on_time[f].insert(retrace);
-    slipped += missed > 0 ? 1 : 0;
-    if (missed > 0) frames_with_slip.insert(row.at("frame"));
+    retraces[std::stoll(row.at("frame"))].insert(std::stoll(row.at("retrace")));
+    slipped += std::stoll(row.at("missed_retraces"));
   }
-  for (const auto& [f, t] : targets) EXPECT_EQ(t.size(), 1u) << "frame " << f << " had two targets";
-  for (const auto& [f, t] : on_time) EXPECT_EQ(t.size(), 1u) << "frame " << f << " split on time";
+  for (const auto& [f, t] : retraces) EXPECT_EQ(t.size(), 1u) << "frame " << f << " split";
+  EXPECT_EQ(slipped, 0);
   std::vector<std::string> split_frames;
   for (const auto& row : r.cluster.rows) {
     if (row.at("split") != "0") split_frames.push_back(row.at("frame"));
   }
-  for (const auto& f : split_frames) {
-    EXPECT_TRUE(frames_with_slip.count(f)) << "frame " << f << " split without a late wake-up";
-  }
-  // A loose bound that still catches a node whose waiting is broken outright.
-  EXPECT_LE(static_cast<double>(split_frames.size()), 0.25 * 600)
-      << split_frames.size() << " split swaps (from " << slipped << " late wake-ups)";
-  if (!split_frames.empty()) {
-    std::printf("note: %zu split swaps, each from a node waking past the latch window (%lld slips)\n",
-                split_frames.size(), static_cast<long long>(slipped));
-  }
+  EXPECT_EQ(split_frames, std::vector<std::string>{});
+  EXPECT_EQ(r.summary["cluster"]["split_swaps"], 0);
   ASSERT_TRUE(r.summary.is_object());
   EXPECT_EQ(r.summary["schema"], "wallsync.summary/1");
-  EXPECT_EQ(r.summary["cluster"]["split_swaps"], split_frames.size());
   for (const char* metric : {"swap_skew_us", "barrier_latency_us"}) {
     const auto& m = r.summary["cluster"][metric];
     ASSERT_TRUE(m.is_object()) << metric;

@@ -54,11 +54,16 @@ TEST_F(NodeMasterGone, KilledMasterEndsEveryNodeWithStatusOneAndTheReason) {
   }
 }
 
-TEST_F(NodeMasterGone, StoppedMasterCountsAsGoneAfterItsSilence) {
+TEST_F(NodeMasterGone, StoppedMasterCountsAsGoneWithinOneSecond) {
   start(17454);
   master_->signal(SIGSTOP);
+  // A hung master keeps its sockets open: only its silence tells. The nodes
+  // give up after 800 ms without a message; 1 s is the contract, the slack
+  // covers a loaded machine's process exit.
+  const auto stopped = std::chrono::steady_clock::now();
   for (auto& node : nodes_) {
     ASSERT_TRUE(node->wait_for(10s)) << node->log();
+    EXPECT_LT(std::chrono::steady_clock::now() - stopped, 1500ms) << node->log();
     EXPECT_EQ(node->exit_code(), 1) << node->log();
     EXPECT_NE(node->log().find("master 127.0.0.1:17454 gone (no message for"), std::string::npos)
         << node->log();

@@ -116,8 +116,11 @@ TEST(NodeCoreTest, FrameFlowRendersSendsReadyAndPresentsOnTheTargetRetrace) {
   EXPECT_GE(out.present->at_local, target_local);
   EXPECT_LT(out.present->at_local - target_local, Duration(kPeriodNs + 1));
   const TimePoint retrace = out.present->at_local;
-  const TimePoint woke = retrace + std::chrono::microseconds(30);
-  core.on_presented(FrameNumber{0}, woke);
+  // The swap is handed over just after the retrace before its own.
+  EXPECT_EQ(out.present->submit_local, core.display().retrace_time(out.present->local_retrace - 1) +
+                                           NodeCore::kHandOverGuard);
+  const TimePoint woke = out.present->submit_local + std::chrono::microseconds(30);
+  core.on_presented(FrameNumber{0}, woke, retrace + std::chrono::microseconds(40));
   EXPECT_EQ(core.frames_presented(), 1);
 
   // The record rides in the next Ready.
@@ -172,6 +175,72 @@ TEST(NodeCoreTest, NextFrameWaitsForTheBackBufferUntilThePresent) {
   const auto after = core.on_presented(FrameNumber{0}, swap.present->at_local);
   ASSERT_TRUE(after.render.has_value());
   EXPECT_EQ(after.render->frame, FrameNumber{1});
+}
+
+// Runs frame 0 to its Swap (target two house retraces ahead) and returns the request.
+PresentRequest swap_frame_zero(NodeCore& core, TimePoint t, std::optional<double> ms_render = {}) {
+  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  core.on_rendered(FrameNumber{0}, t + std::chrono::milliseconds(5), 0.0, ms_render);
+  const std::int64_t target = core.house().index_at_or_after(t) + 3;
+  return *core.on_message(msg::Swap{FrameNumber{0}, target, 0}, t + std::chrono::milliseconds(6))
+              .present;
+}
+
+NodeFrameRecord record_of_frame_zero(NodeCore& core, TimePoint t) {
+  core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, t);
+  const auto ready = sent<msg::Ready>(core.on_rendered(FrameNumber{1}, t + std::chrono::milliseconds(1), 0.0));
+  return ready.at(0).records.at(0);
+}
+
+TEST(NodeCoreTest, AHandOverLateButBeforeTheRetraceStillFlipsOnTheTarget) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  const PresentRequest p = swap_frame_zero(core, join(core, at_us(0)));
+  const TimePoint late = p.submit_local + std::chrono::milliseconds(16);  // the window is 16.47 ms
+  ASSERT_LT(late, p.at_local);
+  core.on_presented(FrameNumber{0}, late, p.at_local);
+  const NodeFrameRecord r = record_of_frame_zero(core, p.at_local);
+  EXPECT_EQ(r.t_present_ns, to_ns(p.at_local));
+  EXPECT_EQ(r.missed_retraces, 0);
+  EXPECT_NEAR(r.wake_error_us, 16000.0, 1e-6);
+}
+
+TEST(NodeCoreTest, AHandOverAfterTheRetraceSlipsToTheNextOneAndCountsIt) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  const PresentRequest p = swap_frame_zero(core, join(core, at_us(0)));
+  const TimePoint late = p.at_local + std::chrono::microseconds(1);
+  core.on_presented(FrameNumber{0}, late, late);
+  const NodeFrameRecord r = record_of_frame_zero(core, late);
+  EXPECT_EQ(r.missed_retraces, 1);
+  EXPECT_NEAR(static_cast<double>(r.t_present_ns - to_ns(p.at_local)), kPeriodNs, 1000.0);
+}
+
+TEST(NodeCoreTest, TheHandOverComesAfterTheRetraceBeforeTheTarget) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  const PresentRequest p = swap_frame_zero(core, join(core, at_us(0)));
+  // Handing over before retrace target-1 would flip one retrace early.
+  EXPECT_GT(p.submit_local, core.display().retrace_time(p.local_retrace - 1));
+  EXPECT_LT(p.submit_local, p.at_local);
+}
+
+TEST(NodeCoreTest, TheRenderersOwnRenderTimeIsRecordedWhenGiven) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  const PresentRequest p = swap_frame_zero(core, join(core, at_us(0)), 3.25);
+  core.on_presented(FrameNumber{0}, p.submit_local, p.at_local);
+  EXPECT_NEAR(record_of_frame_zero(core, p.at_local).ms_render, 3.25, 1e-12);
+}
+
+TEST(NodeCoreTest, ALongClockSyncIntervalStillAsksTheMasterEvery250Ms) {
+  auto c = make_config(1, 60.0, 1.0);
+  c.sync.clock_sync_interval_ms = 5000;
+  NodeCore core(c, kSelf);
+  const auto out = core.on_message(welcome(), at_us(0));
+  ASSERT_TRUE(out.wake_at.has_value());
+  EXPECT_EQ(*out.wake_at, at_us(250'000));
+  EXPECT_EQ(sent<msg::TimeRequest>(core.on_wake(at_us(250'000))).size(), 1u);
 }
 
 TEST(NodeCoreTest, QuitAndRefuseEndTheNodeWithTheReason) {
