@@ -123,7 +123,25 @@ struct MasterProcess::Impl final : ServerListener {
     });
   }
 
+  // Carries out `out`. A call from within another (a listener callback raised
+  // while the outer one sends) is queued and done after it, so records stay in
+  // order and the run is finished once, after everything before it is written.
   void apply(sync::MasterOutput out) {
+    queued_outputs.push_back(std::move(out));
+    if (applying) return;
+    applying = true;
+    bool finish = false;
+    while (!queued_outputs.empty()) {
+      sync::MasterOutput next = std::move(queued_outputs.front());
+      queued_outputs.pop_front();
+      finish = carry_out(std::move(next)) || finish;
+    }
+    applying = false;
+    if (finish) finish_run();
+  }
+
+  // True when `out` ends the run.
+  bool carry_out(sync::MasterOutput out) {
     for (auto& o : out.send) server.send(o.to, o.message);
     for (const auto n : out.disconnect) server.close_after_flush(n);
     for (const auto& r : out.frames) writer->append(r);
@@ -139,11 +157,9 @@ struct MasterProcess::Impl final : ServerListener {
       if (e.kind == "stopped") exit_code = 1;
     }
     for (auto& [node, status] : out.status) writer->set_status(node, status);
-    if (out.finished) {
-      finish_run();
-      return;
-    }
+    if (out.finished) return true;
     if (out.wake_at) arm_wake(*out.wake_at);
+    return false;
   }
 
   // Keeps the earliest requested wake-up; on_tick early is harmless.
@@ -278,6 +294,8 @@ struct MasterProcess::Impl final : ServerListener {
   std::optional<sync::MasterCore> core;
   std::optional<ReportWriter> writer;
   std::optional<sync::TimePoint> pending_wake;
+  std::deque<sync::MasterOutput> queued_outputs;
+  bool applying = false;
   std::deque<std::pair<sync::TimePoint, std::int64_t>> released_history;
   std::deque<std::pair<sync::TimePoint, double>> recent_skews;
   std::optional<sync::TimePoint> first_frame_at;

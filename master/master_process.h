@@ -12,6 +12,8 @@
 // written. Node clocks: each node runs a SimulatedPcClock over
 // CLOCK_MONOTONIC with base_t0 = 0 (local = offset + (1 + drift)·mono), which
 // the master inverts to report the real clock-sync error.
+// Outputs are carried out one at a time, in order: one raised while another
+// is being carried out waits for it, and the run ends after both.
 // Thread safety: one thread calls start() then run(); request_stop() is safe
 // only from that thread (signals arrive through the loop).
 #pragma once

@@ -1,10 +1,17 @@
 #include "master/server.h"
 
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+
 #include <asio.hpp>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 #include <set>
 #include <vector>
 
@@ -19,6 +26,31 @@ std::string endpoint_text(const asio::ip::tcp::endpoint& ep) {
   return (a.is_v6() ? "[" + a.to_string() + "]" : a.to_string()) + ":" + std::to_string(ep.port());
 }
 
+using SteadyClock = std::chrono::steady_clock;
+
+std::int64_t ms_of(SteadyClock::duration d) {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(d).count();
+}
+
+// Short keepalive and user timeout: a peer whose host died or whose cable was
+// pulled ends the connection within seconds instead of hours. A stopped but
+// living process still answers from its kernel and is not dropped by this.
+std::error_code set_liveness_options(asio::ip::tcp::socket& socket) {
+  std::error_code ec;
+  socket.set_option(asio::socket_base::keep_alive(true), ec);
+  const int fd = socket.native_handle();
+  const auto set = [&](int level, int name, int value) {
+    if (!ec && ::setsockopt(fd, level, name, &value, sizeof value) != 0) {
+      ec = std::error_code(errno, std::generic_category());
+    }
+  };
+  set(IPPROTO_TCP, TCP_KEEPIDLE, 2);
+  set(IPPROTO_TCP, TCP_KEEPINTVL, 1);
+  set(IPPROTO_TCP, TCP_KEEPCNT, 3);
+  set(IPPROTO_TCP, TCP_USER_TIMEOUT, 5000);
+  return ec;
+}
+
 }  // namespace
 
 class Session;
@@ -28,7 +60,11 @@ class Session;
 struct ServerCore {
   ServerCore(asio::io_context& io_in, const config::Config& cfg, ServerListener& l, ServerOptions o)
       : io(io_in), config(cfg), listener(l), options(std::move(o)), acceptor(io_in),
-        by_node(cfg.nodes.size()) {}
+        by_node(cfg.nodes.size()),
+        replace_after(std::max<SteadyClock::duration>(
+            std::chrono::seconds(1),
+            4 * std::chrono::milliseconds(cfg.sync.clock_sync_interval_ms))),
+        max_handshaking(2 * cfg.nodes.size() + 8) {}
 
   void log(const std::string& line) const {
     if (options.log) {
@@ -39,9 +75,17 @@ struct ServerCore {
   }
   void accept_next();
   // The Hello check: the listener's, plus "a session mid-handshake already claims it".
+  // A Hello for a node whose joined session has been silent past replace_after
+  // passes here; join() decides once the challenge is answered.
   Result<config::NodeId> check_hello(const Session* asking, const sync::msg::Hello& hello);
-  void joined(const std::shared_ptr<Session>& s, config::NodeId node);
+  // The node passed the challenge: registers it, replacing a silent old
+  // session. Returns the refusal reason when it may not join.
+  std::optional<std::string> join(const std::shared_ptr<Session>& s, config::NodeId node,
+                                  const sync::msg::Hello& hello);
   void forget(Session* s);
+  bool is_stale(config::NodeId node) const;
+  std::size_t handshaking_count() const;
+  void turn_away(asio::ip::tcp::socket socket);
 
   asio::io_context& io;
   const config::Config& config;
@@ -52,6 +96,16 @@ struct ServerCore {
   std::vector<std::shared_ptr<Session>> by_node;  // joined sessions, per NodeId
   std::uint16_t bound_port = 0;
   bool stopped = false;
+  // A live node sends a TimeRequest every clock_sync_interval_ms (at most 250 ms
+  // apart), so a joined session this quiet belongs to a dead or hung peer.
+  const SteadyClock::duration replace_after;
+  // Bound on connections that have not joined: each holds a buffer and a
+  // descriptor until handshake_timeout_ms, so a flood must not grow them.
+  const std::size_t max_handshaking;
+  SteadyClock::time_point turned_away_logged_at{};
+  std::size_t turned_away_unlogged = 0;
+  // Expires with the server; deferred reports check it before calling the listener.
+  std::shared_ptr<int> alive = std::make_shared<int>(0);
 };
 
 struct Server::Impl : ServerCore {
@@ -63,9 +117,10 @@ class Session : public std::enable_shared_from_this<Session> {
   Session(ServerCore* server, asio::ip::tcp::socket socket, std::string peer)
       : server_(server), socket_(std::move(socket)), timer_(server->io), peer_(std::move(peer)),
         handshake_(server->config.cluster.token, [this](const sync::msg::Hello& h) {
+          hello_ = h;
           return server_->check_hello(this, h);
         }),
-        in_(2 * sync::kMaxMessageBytes) {}
+        in_(kInitialInputBytes), last_rx_(SteadyClock::now()) {}
 
   void start() {
     timer_.expires_after(std::chrono::milliseconds(server_->config.cluster.handshake_timeout_ms));
@@ -81,10 +136,22 @@ class Session : public std::enable_shared_from_this<Session> {
     if (closed_) return;
     sync::encode_to(m, pending_);
     if (pending_.size() + in_flight_.size() > Server::kMaxQueuedBytes) {
-      fail("send queue over " + std::to_string(Server::kMaxQueuedBytes) + " bytes (peer too slow)");
+      // Deferred: the caller is usually the listener itself, mid-way through
+      // its own output; telling it now would re-enter it.
+      fail("send queue over " + std::to_string(Server::kMaxQueuedBytes) + " bytes (peer too slow)",
+           Report::kDeferred);
       return;
     }
     if (!writing_) write();
+  }
+
+  // Replaced by a new connection for the same node: Quit with the reason,
+  // then close once it is written. The caller tells the listener.
+  void retire(const std::string& reason) {
+    node_.reset();
+    retired_ = true;
+    send(sync::msg::Quit{reason});
+    close_after_flush();
   }
 
   void close_after_flush() {
@@ -109,6 +176,10 @@ class Session : public std::enable_shared_from_this<Session> {
   const std::optional<config::NodeId>& node() const { return node_; }
   std::optional<config::NodeId> claimed() const { return claimed_; }
   std::size_t queued() const { return pending_.size() + in_flight_.size(); }
+  const std::string& peer() const { return peer_; }
+  SteadyClock::duration quiet_for() const { return SteadyClock::now() - last_rx_; }
+  bool handshaking() const { return !node_ && !retired_ && !closed_; }
+  void set_joined(config::NodeId node) { node_ = node; }
 
  private:
   std::string who() const {
@@ -117,15 +188,29 @@ class Session : public std::enable_shared_from_this<Session> {
     return s;
   }
 
+  // Messages start small; the buffer grows only as a message needs.
+  static constexpr std::size_t kInitialInputBytes = 4096;
+  static constexpr std::size_t kMaxInputBytes = 2 * sync::kMaxMessageBytes;
+
+  enum class Report { kNow, kDeferred };
+
   // Closes because of the peer: logs, and tells the listener when it had joined.
-  void fail(const std::string& reason) {
+  void fail(const std::string& reason, Report report = Report::kNow) {
     if (closed_ || !server_) return;
     ServerCore* server = server_;
     const auto node = node_;
     server->log("closing " + who() + ": " + reason);
     auto keep = shared_from_this();
     close();
-    if (node) server->listener.on_disconnected(*node, reason);
+    if (!node) return;
+    if (report == Report::kNow) {
+      server->listener.on_disconnected(*node, reason);
+      return;
+    }
+    asio::post(server->io, [server, alive = std::weak_ptr<int>(server->alive), node = *node,
+                            reason, keep] {
+      if (!alive.expired() && keep->server_) server->listener.on_disconnected(node, reason);
+    });
   }
 
   void read() {
@@ -139,6 +224,7 @@ class Session : public std::enable_shared_from_this<Session> {
             return;
           }
           self->used_ += n;
+          self->last_rx_ = SteadyClock::now();
           if (self->consume()) self->read();
         });
   }
@@ -146,13 +232,17 @@ class Session : public std::enable_shared_from_this<Session> {
   // Decodes every whole message in the buffer. False when the session ended.
   bool consume() {
     std::size_t start = 0;
+    std::size_t needed = 0;
     while (start < used_) {
       auto decoded = sync::decode(std::span<const std::uint8_t>(in_.data() + start, used_ - start));
       if (!decoded) {
         fail("malformed input: " + decoded.error().message);
         return false;
       }
-      if (decoded->need_more()) break;
+      if (decoded->need_more()) {
+        needed = decoded->bytes_needed;
+        break;
+      }
       start += decoded->consumed;
       dispatch(*decoded->message);
       if (closed_ || !server_) return false;
@@ -160,6 +250,10 @@ class Session : public std::enable_shared_from_this<Session> {
     if (start > 0) {
       std::memmove(in_.data(), in_.data() + start, used_ - start);
       used_ -= start;
+    }
+    // decode bounds a message's length by its header, so `needed` stays within kMaxInputBytes.
+    if (needed > in_.size() || used_ == in_.size()) {
+      in_.resize(std::min(kMaxInputBytes, std::max({needed, used_ + 1, 2 * in_.size()})));
     }
     return true;
   }
@@ -184,9 +278,13 @@ class Session : public std::enable_shared_from_this<Session> {
         return;
       case ServerHandshake::Outcome::kJoined:
         timer_.cancel();
-        node_ = step.node;
         claimed_.reset();
-        server_->joined(shared_from_this(), step.node);
+        if (auto refused = server_->join(shared_from_this(), step.node, hello_)) {
+          if (!server_) return;  // the listener stopped the server
+          server_->log("refused " + who() + ": " + *refused);
+          send(sync::msg::Refuse{*refused});
+          close_after_flush();
+        }
         return;
     }
   }
@@ -220,20 +318,33 @@ class Session : public std::enable_shared_from_this<Session> {
   ServerHandshake handshake_;
   std::optional<config::NodeId> node_;     // joined
   std::optional<config::NodeId> claimed_;  // accepted Hello, awaiting Auth
+  sync::msg::Hello hello_;                 // the last Hello, checked again on a replacement
   std::vector<std::uint8_t> in_;
   std::size_t used_ = 0;
+  SteadyClock::time_point last_rx_;        // when bytes last arrived
   std::vector<std::uint8_t> pending_;   // encoded, not yet handed to the socket
   std::vector<std::uint8_t> in_flight_; // being written
   bool writing_ = false;
   bool closing_ = false;
   bool closed_ = false;
+  bool retired_ = false;  // replaced by a newer connection for its node
 };
+
+bool ServerCore::is_stale(config::NodeId node) const {
+  const auto& s = by_node[node.value];
+  return s && s->quiet_for() >= replace_after;
+}
 
 Result<config::NodeId> ServerCore::check_hello(const Session* asking,
                                                  const sync::msg::Hello& hello) {
-  Result<config::NodeId> node = listener.check_hello(hello);
+  const auto named = config.find_node(hello.node_name);
+  // The listener counts the silent node as connected until join() drops it;
+  // its check runs then, once the token has been proven.
+  const bool replacing = named && is_stale(*named);
+  Result<config::NodeId> node =
+      replacing ? Result<config::NodeId>(*named) : listener.check_hello(hello);
   if (!node) return node;
-  if (by_node[node->value]) {
+  if (by_node[node->value] && !replacing) {
     return make_error(ErrorCode::kRefused, "node '" + hello.node_name + "' is already connected");
   }
   for (const auto& s : sessions) {
@@ -245,9 +356,56 @@ Result<config::NodeId> ServerCore::check_hello(const Session* asking,
   return node;
 }
 
-void ServerCore::joined(const std::shared_ptr<Session>& s, config::NodeId node) {
+std::optional<std::string> ServerCore::join(const std::shared_ptr<Session>& s, config::NodeId node,
+                                            const sync::msg::Hello& hello) {
+  if (const std::shared_ptr<Session> old = by_node[node.value]) {
+    // It may have spoken again since the Hello: then the newcomer is the duplicate.
+    if (!is_stale(node)) return "node '" + hello.node_name + "' is already connected";
+    const std::string quiet_ms = std::to_string(ms_of(old->quiet_for()));
+    const std::string reason =
+        "replaced by a new connection from " + s->peer() + " after " + quiet_ms + " ms of silence";
+    log("node '" + hello.node_name + "': connection from " + old->peer() + " silent for " +
+        quiet_ms + " ms, replaced by the connection from " + s->peer());
+    by_node[node.value].reset();
+    old->retire(reason);
+    listener.on_disconnected(node, reason);
+    if (stopped) return "the master is stopping";
+    Result<config::NodeId> again = listener.check_hello(hello);
+    if (!again) return again.error().message;
+    if (by_node[node.value]) return "node '" + hello.node_name + "' is already connected";
+  }
+  s->set_joined(node);
   by_node[node.value] = s;
   listener.on_joined(node);
+  return std::nullopt;
+}
+
+std::size_t ServerCore::handshaking_count() const {
+  return static_cast<std::size_t>(std::count_if(
+      sessions.begin(), sessions.end(), [](const auto& s) { return s->handshaking(); }));
+}
+
+// Over the cap: closed at once, one log line a second at most.
+void ServerCore::turn_away(asio::ip::tcp::socket socket) {
+  std::error_code ec;
+  const auto remote = socket.remote_endpoint(ec);
+  socket.close(ec);
+  const auto now = SteadyClock::now();
+  if (now - turned_away_logged_at < std::chrono::seconds(1)) {
+    ++turned_away_unlogged;
+    return;
+  }
+  std::string line = "closing connection from " +
+                     (remote == asio::ip::tcp::endpoint{} ? std::string("unknown peer")
+                                                          : endpoint_text(remote)) +
+                     ": " + std::to_string(max_handshaking) + " connections are already joining";
+  if (turned_away_unlogged > 0) {
+    line += " (" + std::to_string(turned_away_unlogged) +
+            " more turned away since the last such line)";
+  }
+  log(line);
+  turned_away_logged_at = now;
+  turned_away_unlogged = 0;
 }
 
 void ServerCore::forget(Session* s) {
@@ -276,8 +434,16 @@ void ServerCore::accept_next() {
       });
       return;
     }
+    if (handshaking_count() >= max_handshaking) {
+      turn_away(std::move(socket));
+      accept_next();
+      return;
+    }
     std::error_code opt_ec;
     socket.set_option(asio::ip::tcp::no_delay(true), opt_ec);
+    if (const std::error_code live_ec = set_liveness_options(socket)) {
+      log("cannot set keepalive options: " + live_ec.message());
+    }
     const auto remote = socket.remote_endpoint(opt_ec);
     const std::string peer = opt_ec ? std::string("unknown peer") : endpoint_text(remote);
     auto session = std::make_shared<Session>(this, std::move(socket), peer);
@@ -342,6 +508,7 @@ void Server::stop() {
   }
   impl_->sessions.clear();
   for (auto& b : impl_->by_node) b.reset();
+  impl_->alive.reset();
 }
 
 void Server::send(config::NodeId node, const sync::Message& message) {

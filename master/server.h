@@ -1,19 +1,29 @@
 // The master's TCP server: one session per node connection.
 //
-// Listens on cluster.master_host:master_port (TCP_NODELAY on every session).
-// Each session reads a byte stream, cuts it into messages with sync::decode,
-// runs the join handshake (master/handshake.h; the Hello check is the
-// listener's, normally MasterCore::check_hello) and, once joined, hands every
-// message to the listener. Writes are queued per session and sent
-// asynchronously, so a slow or stalled peer never blocks the loop or another
-// session; a session whose queue passes kMaxQueuedBytes is closed.
+// Listens on cluster.master_host:master_port (TCP_NODELAY on every session,
+// and TCP keepalive after 2 s idle with a 5 s user timeout, so a connection to
+// a dead host ends by itself). Each session reads a byte stream, cuts it into
+// messages with sync::decode, runs the join handshake (master/handshake.h; the
+// Hello check is the listener's, normally MasterCore::check_hello) and, once
+// joined, hands every message to the listener. Writes are queued per session
+// and sent asynchronously, so a slow or stalled peer never blocks the loop or
+// another session; a session whose queue passes kMaxQueuedBytes is closed.
 // Malformed or oversized input, a wrong handshake message, or silence past
 // cluster.handshake_timeout_ms before joining closes only that connection,
-// with one log line naming the peer and the reason.
+// with one log line naming the peer and the reason. At most 2 x nodes + 8
+// connections may be joining at once; more are closed on accept.
+// Rejoin: a node whose joined session has received nothing for
+// max(1 s, 4 x sync.clock_sync_interval_ms) may join again on a new
+// connection; once that one has answered the challenge, the old session gets a
+// Quit naming the replacement and is closed, and the listener hears
+// on_disconnected for it before on_joined for the new one. A duplicate while
+// the old session still talks is refused ("already connected").
 // A master on a non-loopback address without a token refuses to start
 // (checked on the resolved address, beside the config loader's check).
 // Thread safety: none. Everything runs on the io_context's one thread; the
-// listener is called from it, and may call back into the Server.
+// listener is called from it, and may call back into the Server. No listener
+// method is called from within send() or close_after_flush(): a send that
+// overflows the queue closes at once and reports on_disconnected from the loop.
 #pragma once
 
 #include <cstddef>
@@ -40,8 +50,8 @@ class ServerListener {
   // The node passed the challenge; the listener sends its Welcome via Server::send.
   virtual void on_joined(config::NodeId node) = 0;
   virtual void on_message(config::NodeId node, const sync::Message& message) = 0;
-  // A joined node's connection ended (EOF, error, bad input, overflow); not
-  // called for connections the listener closed itself.
+  // A joined node's connection ended (EOF, error, bad input, overflow, replaced
+  // by a new connection); not called for connections the listener closed itself.
   virtual void on_disconnected(config::NodeId node, const std::string& reason) = 0;
 };
 

@@ -12,6 +12,7 @@ set(INTEGRATION_TESTS
 set(INTEGRATION_NODE_TESTS
   cluster_test.cpp
   failure_test.cpp
+  rejoin_test.cpp
   gl_launch_test.cpp
 )
 # The node's own integration tests (node_*_test.cpp).

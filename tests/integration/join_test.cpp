@@ -4,6 +4,8 @@
 #include <csignal>
 #include <fstream>
 
+#include <nlohmann/json.hpp>
+
 #include "cluster_harness.h"
 #include "raw_client.h"
 
@@ -119,6 +121,58 @@ TEST_F(JoinTest, SilentConnectionIsClosedAfterTheHandshakeTimeout) {
   // The master still takes a proper join afterwards.
   const auto j = join(hello("n1", "r0c1"), kToken);
   EXPECT_TRUE(j.welcomed) << j.refused.value_or("(closed)");
+}
+
+// The master's answers to a peer that sends but never reads pile up past the
+// send queue bound; that node is dropped (reported from the loop, not from
+// inside the send that overflowed) and the run's reports stay whole.
+TEST(MasterOverflowTest, NodeThatNeverReadsIsDroppedAndTheReportsStayWhole) {
+  TempDir dir("wallsync-overflow");
+  ClusterSpec spec;
+  spec.port = 17461;
+  spec.nodes = default_nodes(2);
+  const std::string config = write_config(dir, spec);
+  const std::string out = dir.str("out");
+  ChildProcess master({wallsync_exe(), "master", config, "--out", out, "--no-progress"},
+                      dir.str("master.log"));
+  RawClient c(spec.port, 5s);
+  ASSERT_TRUE(c.connected());
+  sync::msg::Hello h;
+  h.cluster = "itest";
+  h.node_name = "n0";
+  h.tiles = {"r0c0"};
+  ASSERT_TRUE(c.join(h, "").welcomed);
+  // Each TimeRequest gets a longer TimeResponse: ~800k of them are well past
+  // the 8 MiB queue plus what the socket buffers hold.
+  std::vector<std::uint8_t> batch;
+  for (int i = 0; i < 10000; ++i) sync::encode_to(sync::msg::TimeRequest{i + 1}, batch);
+  for (int i = 0; i < 80 && c.send_bytes(batch); ++i) {
+  }
+  const auto logged = [&](const std::string& text) {
+    return wait_until([&] { return master.log().find(text) != std::string::npos; }, 5000ms);
+  };
+  EXPECT_TRUE(logged("send queue over")) << master.log();
+  EXPECT_TRUE(logged("node 'n0' disconnected")) << master.log();
+  ASSERT_FALSE(master.wait_for(0ms)) << "the master died:\n" << master.log();
+  // The master still takes a join, and ends in order.
+  RawClient other(spec.port, 5s);
+  h.node_name = "n1";
+  h.tiles = {"r0c1"};
+  EXPECT_TRUE(other.join(h, "").welcomed);
+  master.signal(SIGTERM);
+  ASSERT_TRUE(master.wait_for(10s)) << master.log();
+  EXPECT_EQ(master.exit_code(), 0) << master.log();
+  const auto summary = nlohmann::json::parse(read_file(out + "/summary.json"), nullptr, false);
+  ASSERT_FALSE(summary.is_discarded()) << read_file(out + "/summary.json");
+  EXPECT_EQ(summary["nodes"]["n0"]["status"], "disconnected") << summary.dump(2);
+  int drops = 0;
+  for (const auto& e : summary["cluster"]["events"]) {
+    drops += e.value("kind", "") == "dropped" && e.value("node", "") == "n0";
+  }
+  EXPECT_EQ(drops, 1) << summary.dump(2);
+  const std::string text = master.log();
+  const auto first = text.find("node 'n0' disconnected");
+  EXPECT_EQ(text.find("node 'n0' disconnected", first + 1), std::string::npos) << text;
 }
 
 TEST(MasterStartTest, NonLoopbackAddressWithoutTokenIsRefusedAtStart) {

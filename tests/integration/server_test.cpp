@@ -7,8 +7,11 @@
 #include <asio.hpp>
 
 #include <atomic>
+#include <cstdio>
+#include <fstream>
 #include <future>
 #include <mutex>
+#include <sstream>
 #include <thread>
 
 #include "config/config_loader.h"
@@ -42,7 +45,11 @@ class RecordingListener final : public master::ServerListener {
   void on_disconnected(config::NodeId node, const std::string& reason) override {
     std::lock_guard lock(mu_);
     left_.emplace_back(node, reason);
+    if (inside_send) reported_inside_send = true;
   }
+  // Set by a test around its Server::send calls (on the loop thread).
+  std::atomic<bool> inside_send{false};
+  std::atomic<bool> reported_inside_send{false};
   std::size_t message_count() {
     std::lock_guard lock(mu_);
     return messages_.size();
@@ -192,9 +199,12 @@ TEST_F(ServerTest, PeerThatNeverReadsIsClosedWithoutStallingOthers) {
   // passes its bound, and that session alone is closed. Each send returns at once.
   const sync::msg::Quit big{std::string(60000, 'x')};
   on_loop([&] {
+    listener_->inside_send = true;
     for (int i = 0; i < 700; ++i) server_->send(config::NodeId{0}, big);
     server_->send(config::NodeId{1}, sync::msg::Quit{"for the fast one"});
-    return 0;
+    listener_->inside_send = false;
+    // Closed at once: nothing more is queued to it.
+    return server_->is_connected(config::NodeId{0});
   });
   sync::Message m;
   ASSERT_EQ(fast.read(m, 3s), RawClient::Read::kMessage);
@@ -202,7 +212,191 @@ TEST_F(ServerTest, PeerThatNeverReadsIsClosedWithoutStallingOthers) {
   ASSERT_TRUE(wait_until([&] { return !listener_->left().empty(); }, 3000ms)) << log();
   EXPECT_EQ(listener_->left()[0].first, config::NodeId{0});
   EXPECT_NE(listener_->left()[0].second.find("send queue"), std::string::npos);
+  // Reported from the loop afterwards, not from inside the send that overflowed:
+  // the listener is never re-entered mid-way through its own output.
+  EXPECT_FALSE(listener_->reported_inside_send);
+  EXPECT_EQ(listener_->left().size(), 1u);
   EXPECT_TRUE(on_loop([&] { return server_->is_connected(config::NodeId{1}); }));
+}
+
+TEST_F(ServerTest, OverflowIsReportedOnceEvenWhenMoreIsSentAfterIt) {
+  RawClient slow(server_->port(), 2s);
+  ASSERT_TRUE(slow.join(hello(0), "").welcomed);
+  const sync::msg::Quit big{std::string(60000, 'x')};
+  const bool connected_after = on_loop([&] {
+    listener_->inside_send = true;
+    for (int i = 0; i < 700; ++i) server_->send(config::NodeId{0}, big);
+    server_->close_after_flush(config::NodeId{0});
+    listener_->inside_send = false;
+    return server_->is_connected(config::NodeId{0});
+  });
+  EXPECT_FALSE(connected_after);
+  ASSERT_TRUE(wait_until([&] { return !listener_->left().empty(); }, 3000ms)) << log();
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(listener_->left().size(), 1u);
+  EXPECT_FALSE(listener_->reported_inside_send);
+}
+
+TEST_F(ServerTest, LargestMessageFromAPeerIsReassembledPastTheInitialBuffer) {
+  RawClient c(server_->port(), 2s);
+  ASSERT_TRUE(c.join(hello(0), "").welcomed);
+  const std::string text(60000, 'q');
+  ASSERT_TRUE(c.send(sync::msg::Quit{text}));
+  ASSERT_TRUE(c.send(sync::msg::TimeRequest{3}));
+  ASSERT_TRUE(wait_until([&] { return listener_->message_count() == 2; }, 3000ms)) << log();
+  EXPECT_EQ(std::get<sync::msg::Quit>(listener_->messages()[0].second).reason, text);
+  EXPECT_EQ(std::get<sync::msg::TimeRequest>(listener_->messages()[1].second).t1_ns, 3);
+}
+
+// Default clock_sync_interval_ms is 250: a joined session silent for 1 s is stale.
+constexpr auto kPastStale = 1300ms;
+
+TEST_F(ServerTest, NodeSilentPastTheRejoinLimitIsReplacedByItsNewConnection) {
+  RawClient old_conn(server_->port(), 2s);
+  ASSERT_TRUE(old_conn.join(hello(0), "").welcomed);
+  std::this_thread::sleep_for(kPastStale);
+  RawClient fresh(server_->port(), 2s);
+  ASSERT_TRUE(fresh.join(hello(0), "").welcomed) << log();
+  // The old one is told why, then closed.
+  sync::Message m;
+  ASSERT_EQ(old_conn.read(m, 3s), RawClient::Read::kMessage);
+  ASSERT_TRUE(std::holds_alternative<sync::msg::Quit>(m));
+  const std::string why = std::get<sync::msg::Quit>(m).reason;
+  EXPECT_NE(why.find("replaced by a new connection from 127.0.0.1:"), std::string::npos) << why;
+  EXPECT_NE(why.find("ms of silence"), std::string::npos) << why;
+  EXPECT_TRUE(old_conn.wait_closed(3s));
+  const auto left = listener_->left();
+  ASSERT_EQ(left.size(), 1u);
+  EXPECT_EQ(left[0].first, config::NodeId{0});
+  EXPECT_EQ(left[0].second, why);
+  EXPECT_NE(log().find("replaced by the connection from"), std::string::npos) << log();
+  // The new connection is the node now.
+  ASSERT_TRUE(fresh.send(sync::msg::TimeRequest{11}));
+  ASSERT_TRUE(wait_until([&] { return listener_->message_count() == 1; }, 3000ms));
+  EXPECT_EQ(std::get<sync::msg::TimeRequest>(listener_->messages()[0].second).t1_ns, 11);
+  EXPECT_TRUE(on_loop([&] { return server_->is_connected(config::NodeId{0}); }));
+}
+
+TEST_F(ServerTest, NodeThatKeepsTalkingIsNotReplaced) {
+  RawClient first(server_->port(), 2s);
+  ASSERT_TRUE(first.join(hello(0), "").welcomed);
+  for (int i = 0; i < 13; ++i) {
+    ASSERT_TRUE(first.send(sync::msg::TimeRequest{i}));
+    std::this_thread::sleep_for(100ms);
+  }
+  RawClient second(server_->port(), 2s);
+  const auto j = second.join(hello(0), "");
+  ASSERT_TRUE(j.refused) << "welcomed=" << j.welcomed;
+  EXPECT_NE(j.refused->find("already connected"), std::string::npos) << *j.refused;
+  EXPECT_TRUE(listener_->left().empty());
+  ASSERT_TRUE(first.send(sync::msg::TimeRequest{99}));
+  ASSERT_TRUE(wait_until([&] { return listener_->message_count() == 14; }, 3000ms));
+}
+
+TEST(ServerRejoinTokenTest, WrongTokenNeverReplacesASilentNode) {
+  ClusterSpec spec;
+  spec.nodes = default_nodes(2);
+  spec.token = "right-token";
+  auto loaded = config::parse_config(config_toml(spec), "token_test.toml");
+  ASSERT_TRUE(loaded) << loaded.error().to_string();
+  const config::Config cfg = std::move(loaded).value();
+  asio::io_context io;
+  RecordingListener listener(cfg);
+  master::ServerOptions options;
+  options.any_port = true;
+  options.log = [](const std::string&) {};
+  master::Server server(io, cfg, listener, options);
+  listener.server = &server;
+  ASSERT_TRUE(server.start());
+  std::thread loop([&] { io.run_for(10s); });
+  sync::msg::Hello h;
+  h.cluster = "itest";
+  h.node_name = "n0";
+  h.tiles = {"r0c0"};
+  RawClient old_conn(server.port(), 2s);
+  ASSERT_TRUE(old_conn.join(h, "right-token").welcomed);
+  std::this_thread::sleep_for(kPastStale);
+  RawClient impostor(server.port(), 2s);
+  const auto j = impostor.join(h, "wrong-token");
+  ASSERT_TRUE(j.refused);
+  EXPECT_NE(j.refused->find("authentication failed"), std::string::npos) << *j.refused;
+  EXPECT_TRUE(listener.left().empty());
+  // The silent node is still there: a message from it still arrives.
+  ASSERT_TRUE(old_conn.send(sync::msg::TimeRequest{5}));
+  EXPECT_TRUE(wait_until([&] { return listener.message_count() == 1; }, 3000ms));
+  asio::post(io, [&] { server.stop(); io.stop(); });
+  loop.join();
+}
+
+TEST_F(ServerTest, ConnectionsPastTheJoiningCapAreClosedAtOnce) {
+  RawClient member(server_->port(), 2s);
+  ASSERT_TRUE(member.join(hello(0), "").welcomed);
+  // 3 nodes: 2 x 3 + 8 = 14 may be mid-handshake; the joined one does not count.
+  constexpr std::size_t kCap = 14;
+  std::vector<std::unique_ptr<RawClient>> idle;
+  for (std::size_t i = 0; i < kCap; ++i) {
+    idle.push_back(std::make_unique<RawClient>(server_->port(), 2s));
+    ASSERT_TRUE(idle.back()->connected());
+  }
+  const auto sessions = [&] { return on_loop([&] { return server_->session_count(); }); };
+  ASSERT_TRUE(wait_until([&] { return sessions() == kCap + 1; }, 2000ms));
+  const auto flood_at = std::chrono::steady_clock::now();
+  std::vector<std::unique_ptr<RawClient>> extra;
+  for (int i = 0; i < 4; ++i) {
+    extra.push_back(std::make_unique<RawClient>(server_->port(), 2s));
+    ASSERT_TRUE(extra.back()->connected());
+  }
+  // Closed long before the 2000 ms handshake timeout that ends the idle ones.
+  for (auto& c : extra) EXPECT_TRUE(c->wait_closed(1000ms));
+  EXPECT_LT(std::chrono::steady_clock::now() - flood_at, 1500ms);
+  EXPECT_EQ(sessions(), kCap + 1);
+  // One log line for the burst.
+  const std::string text = log();
+  const auto first = text.find("connections are already joining");
+  ASSERT_NE(first, std::string::npos) << text;
+  EXPECT_EQ(text.find("connections are already joining", first + 1), std::string::npos) << text;
+  // The joined node keeps working both ways meanwhile.
+  ASSERT_TRUE(member.send(sync::msg::TimeRequest{21}));
+  ASSERT_TRUE(wait_until([&] { return listener_->message_count() == 1; }, 3000ms));
+  on_loop([&] { server_->send(config::NodeId{0}, sync::msg::Quit{"still served"}); });
+  sync::Message m;
+  ASSERT_EQ(member.read(m, 3s), RawClient::Read::kMessage);
+  EXPECT_EQ(std::get<sync::msg::Quit>(m).reason, "still served");
+  // Once the idle ones go, a real node joins again.
+  idle.clear();
+  ASSERT_TRUE(wait_until([&] { return sessions() == 1; }, 2000ms));
+  RawClient late(server_->port(), 2s);
+  EXPECT_TRUE(late.join(hello(1), "").welcomed) << log();
+}
+
+// The kernel's view (/proc/net/tcp, "tr:tm->when"): timer kind 2 is the
+// keepalive timer, due in clock ticks. Empty when no such socket.
+std::optional<std::pair<int, long>> server_side_timer(std::uint16_t port) {
+  std::ifstream in("/proc/net/tcp");
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::string slot, local, remote, state, queues, timer;
+    row >> slot >> local >> remote >> state >> queues >> timer;
+    const auto colon = local.find(':');
+    if (colon == std::string::npos || state != "01") continue;  // 01: established
+    if (std::stoul(local.substr(colon + 1), nullptr, 16) != port) continue;
+    return std::pair{std::stoi(timer.substr(0, 2), nullptr, 16),
+                     std::stol(timer.substr(3), nullptr, 16)};
+  }
+  return std::nullopt;
+}
+
+TEST_F(ServerTest, JoinedConnectionCarriesAShortKeepalive) {
+  RawClient c(server_->port(), 2s);
+  ASSERT_TRUE(c.join(hello(0), "").welcomed);
+  std::this_thread::sleep_for(100ms);  // the Welcome is acknowledged: no retransmit timer
+  const auto timer = server_side_timer(server_->port());
+  ASSERT_TRUE(timer) << "no established socket on port " << server_->port();
+  EXPECT_EQ(timer->first, 2) << "keepalive timer not armed";
+  // Due within the 2 s idle time (ticks are 1/100 s).
+  EXPECT_LE(timer->second, 200);
 }
 
 TEST_F(ServerTest, HelloForAnUnknownNodeGetsRefuseAndClose) {
