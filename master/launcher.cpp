@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -76,6 +77,37 @@ std::string expand_launch_command(const std::string& tmpl, const std::string& ho
   return out;
 }
 
+std::string exec_form(const std::string& command) {
+  // Skip leading NAME=value words: `exec NAME=value cmd` would look for a
+  // program called "NAME=value", while `NAME=value exec cmd` exports it.
+  const auto blank = [](char c) { return c == ' ' || c == '\t'; };
+  const auto name_char = [](char c, bool first) {
+    return c == '_' || (first ? std::isalpha(static_cast<unsigned char>(c))
+                              : std::isalnum(static_cast<unsigned char>(c)));
+  };
+  const std::size_t n = command.size();
+  std::size_t i = 0;
+  for (;;) {
+    while (i < n && blank(command[i])) ++i;
+    std::size_t j = i;
+    while (j < n && name_char(command[j], j == i)) ++j;
+    if (j == i || j == n || command[j] != '=') break;
+    for (++j; j < n && !blank(command[j]); ++j) {  // the value ends at an unquoted blank
+      if (command[j] == '\\') {
+        ++j;
+      } else if (command[j] == '\'') {
+        j = command.find('\'', j + 1);
+      } else if (command[j] == '"') {
+        for (++j; j < n && command[j] != '"'; ++j) j += command[j] == '\\' ? 1 : 0;
+      }
+      if (j >= n) return command;  // an unbalanced quote: sh reports it
+    }
+    i = j;
+  }
+  if (command.compare(i, 5, "exec ") == 0) return command;
+  return command.substr(0, i) + "exec " + command.substr(i);
+}
+
 Result<std::string> executable_dir() {
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
@@ -128,8 +160,9 @@ std::vector<std::string> Launcher::node_argv(config::NodeId node) const {
     if (!command.empty()) command += ' ';
     command += shell_quote(a);
   }
-  return {"/bin/sh", "-c",
-          expand_launch_command(config_->cluster.launch_command, nc.host, command, nc.name)};
+  return {
+      "/bin/sh", "-c",
+      exec_form(expand_launch_command(config_->cluster.launch_command, nc.host, command, nc.name))};
 }
 
 Status Launcher::start_all() {

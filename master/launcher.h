@@ -8,7 +8,9 @@
 // process of the run outlives the Launcher (the destructor calls stop_all).
 // Local hosts (127.0.0.1, localhost, ::1) run the node executable directly;
 // other hosts run the config's launch_command template through /bin/sh -c
-// with {host}, {command} and {node} substituted. Each node's stdout and
+// with {host}, {command} and {node} substituted, as `exec TEMPLATE`: the
+// template's program (ssh) replaces the shell, so it is the launcher's direct
+// child, keeps PDEATHSIG and stays in the group. Each node's stdout and
 // stderr go to <log_dir>/<node>.log; its pid is also written to
 // <log_dir>/<node>.pid so a supervisor or a test can signal it.
 // Thread safety: one thread; create children from the thread that lives as
@@ -43,6 +45,11 @@ std::string shell_quote(const std::string& s);
 // The launch_command template with {host}, {command}, {node} replaced.
 std::string expand_launch_command(const std::string& tmpl, const std::string& host,
                                   const std::string& command, const std::string& node);
+
+// `command` with `exec ` before its first word that is not a NAME=value
+// assignment (unchanged when it already starts with exec), so that /bin/sh -c
+// replaces itself with the command instead of forking it.
+std::string exec_form(const std::string& command);
 
 // The folder of the running executable (/proc/self/exe), for finding wallsync-node.
 Result<std::string> executable_dir();

@@ -9,6 +9,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "master/launcher.h"
+
 namespace wallsync::master {
 namespace {
 
@@ -73,6 +75,23 @@ std::string format_line(const char* fmt, auto... args) {
 
 }  // namespace
 
+const char* to_string(TrueTimeSource source) {
+  switch (source) {
+    case TrueTimeSource::kSharedLocalClock:
+      return "shared local clock";
+    case TrueTimeSource::kNodeMachineClocks:
+      break;
+  }
+  return "each node's machine clock (nodes on other hosts: swap skew compares unrelated clocks)";
+}
+
+TrueTimeSource true_time_source(const config::Config& config) {
+  for (const auto& n : config.nodes) {
+    if (!is_local_host(n.host)) return TrueTimeSource::kNodeMachineClocks;
+  }
+  return TrueTimeSource::kSharedLocalClock;
+}
+
 // ---- RunStats ---------------------------------------------------------------
 
 RunStats::RunStats(std::vector<std::string> node_names)
@@ -128,6 +147,7 @@ RunSummary RunStats::summary() const {
   s.cluster.barrier_latency_us = barrier_latency_us_.summary();
   s.cluster.split_swaps = split_swaps_;
   s.cluster.events = events_;
+  s.true_time_source = true_time_source_;
   return s;
 }
 
@@ -135,7 +155,7 @@ RunSummary RunStats::summary() const {
 
 std::string frames_csv_header() {
   return "node,frame,retrace,t_present_ns,ms_render,ms_gpu,ms_barrier_wait,ms_vsync_wait,"
-         "ms_between_presents,ms_until_displayed,missed_retraces\n";
+         "ms_between_presents,ms_until_displayed,missed_retraces,wake_error_us\n";
 }
 std::string cluster_csv_header() {
   return "frame,swap_skew_us,split,barrier_latency_us,nodes_in_barrier,late_nodes\n";
@@ -161,6 +181,8 @@ std::string frames_csv_row(const sync::NodeFrameRecord& r, const std::vector<std
   }
   out += ',';
   put_int(out, r.missed_retraces);
+  out += ',';
+  put_fixed(out, r.wake_error_us, 3);
   out += '\n';
   return out;
 }
@@ -222,6 +244,7 @@ std::string summary_json(const RunSummary& summary) {
 
   nlohmann::ordered_json j;
   j["schema"] = "wallsync.summary/1";
+  j["true_time_source"] = to_string(summary.true_time_source);
   nlohmann::ordered_json nodes = nlohmann::ordered_json::object();
   for (const auto& n : summary.nodes) {
     nlohmann::ordered_json o;
@@ -277,6 +300,8 @@ std::string format_summary_table(const RunSummary& summary) {
   out += format_line("cluster: %llu frames, swap skew p50 %.1f us, p99 %.1f us, max %.1f us\n",
                      static_cast<unsigned long long>(c.frames), c.swap_skew_us.p50,
                      c.swap_skew_us.p99, c.swap_skew_us.max);
+  if (summary.true_time_source != TrueTimeSource::kSharedLocalClock)
+    out += "         (nodes on other hosts: swap skew compares their unrelated machine clocks)\n";
   out += format_line("         split swaps %llu, barrier latency p50 %.1f us, p99 %.1f us\n",
                      static_cast<unsigned long long>(c.split_swaps), c.barrier_latency_us.p50,
                      c.barrier_latency_us.p99);

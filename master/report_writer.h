@@ -1,15 +1,17 @@
 // A run's report files, written from records (DESIGN.md, "Report contract").
 //
-// ReportWriter::open creates the output folder and the files frames.csv,
-// cluster.csv, timing.csv (exactly the contract's columns) and events.csv
-// (frame,node,kind,detail), each with its header line, replacing old ones.
+// ReportWriter::open creates the output folder and the files frames.csv (the
+// contract's columns, then wake_error_us), cluster.csv, timing.csv (exactly
+// the contract's columns) and events.csv (frame,node,kind,detail), each with
+// its header line, replacing old ones.
 // append_* adds a row to a memory buffer and feeds the run's statistics;
 // flush() writes the buffers out (the owner calls it at least once a second,
 // so a crash loses at most the unflushed rows); a buffer past
 // kAutoFlushBytes is written at once, so a long simulated run that appends
 // faster than it flushes stays in bounded memory. write_summary() writes
-// summary.json (schema "wallsync.summary/1"). Nodes are named in the files by
-// their config name (node_names[NodeId]).
+// summary.json (schema "wallsync.summary/1", with "true_time_source" saying
+// which clock the true present times behind swap_skew_us are on). Nodes are
+// named in the files by their config name (node_names[NodeId]).
 // Number formatting is fixed and locale-independent (std::to_chars): `ms_`
 // columns with 4 decimals, `_us` with 3, t_s with 3; a NaN metric ("does not
 // apply") is an empty cell. Identical records give byte-identical files.
@@ -33,6 +35,19 @@
 
 namespace wallsync::master {
 
+// Which clock a run's "true" times (t_present_true_ns, so swap_skew_us) are on.
+// Each node maps its present time through its machine's CLOCK_MONOTONIC and its
+// known simulated clock: one shared clock only when every node runs on the
+// master's machine. On other hosts the machines' clocks are unrelated, so swap
+// skew compares different clocks. kSharedLocalClock is the default and also
+// holds for `simulate`, whose virtual true time is exact.
+enum class TrueTimeSource { kSharedLocalClock, kNodeMachineClocks };
+// The summary.json value: "shared local clock" or a phrase naming the caveat.
+const char* to_string(TrueTimeSource source);
+// kNodeMachineClocks when any node's host is not local (is_local_host, the
+// launcher's rule).
+TrueTimeSource true_time_source(const config::Config& config);
+
 // Per-node totals and distributions of the per-frame metrics of frames.csv.
 struct NodeSummary {
   std::string name;
@@ -53,6 +68,7 @@ struct ClusterSummary {
 struct RunSummary {
   std::vector<NodeSummary> nodes;  // in NodeId order
   ClusterSummary cluster;
+  TrueTimeSource true_time_source = TrueTimeSource::kSharedLocalClock;
 };
 
 // Accumulates records into a RunSummary with bounded memory (events are kept).
@@ -64,6 +80,7 @@ class RunStats {
   void add(const sync::ClusterFrameRecord& record);
   void add(const sync::Event& event);
   void set_status(config::NodeId node, std::string status);
+  void set_true_time_source(TrueTimeSource source) { true_time_source_ = source; }
 
   const std::vector<std::string>& node_names() const { return names_; }
   RunSummary summary() const;
@@ -82,6 +99,7 @@ class RunStats {
   std::uint64_t split_swaps_ = 0;
   sync::StreamingStats swap_skew_us_, barrier_latency_us_;
   std::vector<sync::Event> events_;
+  TrueTimeSource true_time_source_ = TrueTimeSource::kSharedLocalClock;
 };
 
 // The header line and one row of each CSV file, each ending in '\n'. A node id
@@ -100,7 +118,8 @@ std::string events_csv_row(const sync::Event& e, const std::vector<std::string>&
 std::string summary_json(const RunSummary& summary);
 // The end-of-run terminal table: per node frames presented, missed retraces,
 // p50/p99 of frame interval, barrier wait and vsync wait; cluster swap skew
-// p50/p99/max, split swaps, barrier latency, events.
+// p50/p99/max (with a note when it is not on one shared clock), split swaps,
+// barrier latency, events.
 std::string format_summary_table(const RunSummary& summary);
 
 class ReportWriter {
@@ -118,6 +137,10 @@ class ReportWriter {
   void append(const sync::TimingRecord& record);
   void append(const sync::Event& event);
   void set_status(config::NodeId node, std::string status) { stats_.set_status(node, std::move(status)); }
+  // Which clock the summary says the true times are on: a run of real
+  // processes passes true_time_source(config) right after open; unset, it is
+  // kSharedLocalClock.
+  void set_true_time_source(TrueTimeSource source) { stats_.set_true_time_source(source); }
 
   static constexpr std::size_t kAutoFlushBytes = 1 << 20;
 

@@ -134,13 +134,13 @@ class Plots:
         return fig, None
 
     def distribution(self, key, title):
-        np = self.np
+        np, unit = self.np, "us" if key.endswith("_us") else "ms"
         values = {n: self._column(self.f, key, ix) for n, ix in self.by_node.items()}
         values = {n: v[np.isfinite(v)] for n, v in values.items()}
         values = {n: v for n, v in values.items() if len(v)}
         if not values:
             return None, f"no {key} values in frames.csv"
-        fig, ax = self._figure(title, "ms", "frames")
+        fig, ax = self._figure(title, unit, "frames")
         everything = np.concatenate(list(values.values()))
         bins = np.histogram_bin_edges(everything, bins=60)
         if len(values) <= MAX_LEGEND_NODES:
@@ -221,6 +221,10 @@ class Plots:
              lambda: self.distribution("ms_barrier_wait", "Barrier wait per frame")),
             ("vsync_wait", "Vsync wait distribution",
              lambda: self.distribution("ms_vsync_wait", "Vsync wait per frame")),
+            ("wake_error", "Wake-up error distribution",
+             lambda: self.distribution("wake_error_us",
+                                       "Wake-up error per frame (actual minus requested, "
+                                       "late > 0)")),
             ("swap_skew", "Swap skew", self.swap_skew),
             ("barrier_latency", "Barrier latency", self.barrier_latency),
             ("clock_offset_error", "Clock offset error",
@@ -301,6 +305,10 @@ def render_html(run, plots):
                          [stats_row(html.escape(n), s["nodes"][n][m], m) for n in run.nodes
                           if isinstance(s["nodes"].get(n, {}).get(m), dict)]))
     out.append("<h2>Cluster</h2>")
+    source = s.get("true_time_source")
+    if source is not None:  # older summaries do not say
+        mark = "" if source == "shared local clock" else ' class="bad"'
+        out.append(f"<p{mark}>True present times (swap skew) are on: {html.escape(source)}.</p>")
     out.append(table(["metric"] + STATS_HEAD[1:],
                      [stats_row("swap skew (us)", cluster["swap_skew_us"], "_us"),
                       stats_row("barrier latency (us)", cluster["barrier_latency_us"], "_us")]))

@@ -6,8 +6,10 @@ is there, else summary.json's), and summary.json. Anything missing or
 malformed raises InputError whose message is one line naming the file and,
 where there is one, the line: "DIR/frames.csv:7: error: ...".
 Extra columns are allowed (the contract welcomes more fields); the contract's
-columns must be in the header. An empty metric cell means "does not apply"
-and reads as NaN. Standard library only; no state, no threads.
+columns must be in the header. Columns added later (frames.csv's
+wake_error_us) are read when the header has them and are all NaN in older
+files. An empty metric cell means "does not apply" and reads as NaN.
+Standard library only; no state, no threads.
 """
 
 import csv
@@ -86,6 +88,8 @@ FRAMES_COLUMNS = (
     ("ms_vsync_wait", metric), ("ms_between_presents", metric),
     ("ms_until_displayed", metric), ("missed_retraces", count),
 )
+# Added after the contract's columns; files written before still read.
+FRAMES_LATER_COLUMNS = (("wake_error_us", metric),)
 CLUSTER_COLUMNS = (
     ("frame", count), ("swap_skew_us", metric), ("split", flag),
     ("barrier_latency_us", metric), ("nodes_in_barrier", count), ("late_nodes", text),
@@ -115,8 +119,9 @@ def read_text(path):
         raise InputError(f"{path}:{line}: error: not UTF-8 text") from None
 
 
-def read_csv(path, columns):
-    """Returns {column: [values]} and the number of rows."""
+def read_csv(path, columns, later_columns=()):
+    """Returns {column: [values]} and the number of rows; a later column the
+    header lacks is all NaN."""
     names = [c[0] for c in columns]
     reader = csv.reader(io.StringIO(read_text(path), newline=""), strict=True)
     try:
@@ -127,8 +132,10 @@ def read_csv(path, columns):
         missing = [n for n in names if n not in header]
         if missing:
             raise InputError(f"{path}:1: error: header lacks column(s) {', '.join(missing)}")
-        where = [(n, header.index(n), parse) for n, parse in columns]
-        table = {n: [] for n in names}
+        present = [c for c in later_columns if c[0] in header]
+        absent = [n for n, _ in later_columns if n not in header]
+        where = [(n, header.index(n), parse) for n, parse in tuple(columns) + tuple(present)]
+        table = {n: [] for n, _, _ in where}
         rows = 0
         for cells in reader:
             line = reader.line_num
@@ -143,6 +150,8 @@ def read_csv(path, columns):
             rows += 1
     except csv.Error as e:
         raise InputError(f"{path}:{reader.line_num}: error: {e}") from None
+    for n in absent:
+        table[n] = [math.nan] * rows
     return table, rows
 
 
@@ -187,6 +196,8 @@ def read_summary(path):
         raise InputError(f"{path}:1: error: expected a JSON object")
     if doc.get("schema") != SUMMARY_SCHEMA:
         _fail(path, "schema", f"is {json.dumps(doc.get('schema'))}, expected \"{SUMMARY_SCHEMA}\"")
+    if "true_time_source" in doc:  # absent in older summaries
+        _check_str(path, "true_time_source", doc["true_time_source"])
     nodes = doc.get("nodes")
     if not isinstance(nodes, dict):
         _fail(path, "nodes", "is not an object")
@@ -229,7 +240,7 @@ class Run:
         self.folder = folder
         self.summary = read_summary(os.path.join(folder, "summary.json"))
         self.frames, self.frame_rows = read_csv(os.path.join(folder, "frames.csv"),
-                                                FRAMES_COLUMNS)
+                                                FRAMES_COLUMNS, FRAMES_LATER_COLUMNS)
         self.cluster, self.cluster_rows = read_csv(os.path.join(folder, "cluster.csv"),
                                                    CLUSTER_COLUMNS)
         self.timing, self.timing_rows = read_csv(os.path.join(folder, "timing.csv"),

@@ -1,12 +1,14 @@
 // The master's pure pieces: join MAC and handshake steps, launch command
 // templates, the launcher's process group, the progress line.
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <thread>
 
@@ -127,6 +129,17 @@ TEST(LaunchCommandTest, LoopbackNamesAreLocal) {
   EXPECT_FALSE(master::is_local_host("wall-node-1"));
 }
 
+TEST(LaunchCommandTest, ExecFormPutsExecAfterLeadingAssignments) {
+  EXPECT_EQ(master::exec_form("ssh -n wall-3 'node' 'c.toml'"),
+            "exec ssh -n wall-3 'node' 'c.toml'");
+  EXPECT_EQ(master::exec_form("FAKE_HOST=h cmd"), "FAKE_HOST=h exec cmd");
+  EXPECT_EQ(master::exec_form("A='x y' B=\"p \\\" q\" C=a\\ b ssh h"),
+            "A='x y' B=\"p \\\" q\" C=a\\ b exec ssh h");
+  EXPECT_EQ(master::exec_form("'/opt/my ssh' h=1"), "exec '/opt/my ssh' h=1");
+  EXPECT_EQ(master::exec_form("exec ssh h"), "exec ssh h");
+  EXPECT_EQ(master::exec_form("A='open ssh h"), "A='open ssh h");  // sh reports the quote
+}
+
 // A launcher whose "node executable" is /bin/sh running a script: the script
 // gets --node NAME as $1 $2 (the "config" is the script itself) and sleeps, standing in for a node.
 class LauncherTest : public ::testing::Test {
@@ -134,20 +147,36 @@ class LauncherTest : public ::testing::Test {
   void SetUp() override {
     script_ = dir_.str("fake_node.sh");
     std::ofstream(script_) << "echo \"node $2 host=${FAKE_HOST:-local}\"\nexec sleep 30\n";
+    config_ = make_config("FAKE_HOST={host} {command}");
+    ASSERT_TRUE(config_);
+  }
+  // Three nodes; n2 is "remote": started through `launch_command`.
+  std::optional<config::Config> make_config(const std::string& launch_command) {
     ClusterSpec spec;
     spec.nodes = default_nodes(3);
     std::string toml = config_toml(spec);
-    // n2 is "remote": started through the launch command template.
     const std::string n2 = "name = \"n2\"\nhost = \"127.0.0.1\"";
     toml.replace(toml.find(n2), n2.size(), "name = \"n2\"\nhost = \"far-host\"");
     toml.replace(toml.find("[cluster]\n"), 10,
-                 "[cluster]\nlaunch_command = \"FAKE_HOST={host} {command}\"\ntoken = \"t\"\n");
+                 "[cluster]\nlaunch_command = \"" + launch_command + "\"\ntoken = \"t\"\n");
     // A remote node needs a master address it can reach (the launcher binds nothing).
     const std::string host = "master_host = \"127.0.0.1\"";
     toml.replace(toml.find(host), host.size(), "master_host = \"192.0.2.1\"");
     auto loaded = config::parse_config(toml, "launcher_test.toml");
-    ASSERT_TRUE(loaded) << loaded.error().to_string();
-    config_ = std::move(loaded).value();
+    if (!loaded) {
+      ADD_FAILURE() << loaded.error().to_string();
+      return std::nullopt;
+    }
+    return std::move(loaded).value();
+  }
+  // A stand-in for ssh: records its pid and arguments, then becomes the node
+  // command (exec), so the process the template started stays alive, as ssh does.
+  std::string fake_ssh_template() {
+    const std::string ssh = dir_.str("fake_ssh");
+    std::ofstream(ssh) << "#!/bin/sh\necho $$ > '" << dir_.str("ssh.pid") << "'\necho \"$@\" > '"
+                       << dir_.str("ssh.args") << "'\nshift\nexec \"$@\"\n";
+    std::filesystem::permissions(ssh, std::filesystem::perms::owner_all);
+    return "'" + ssh + "' {host} {command}";
   }
   master::LaunchOptions options() {
     master::LaunchOptions o;
@@ -160,6 +189,17 @@ class LauncherTest : public ::testing::Test {
   std::string script_;
   std::optional<config::Config> config_;
 };
+
+// The parent pid from /proc/PID/stat ("pid (comm) state ppid ..."); 0 when gone.
+pid_t parent_of(pid_t pid) {
+  const std::string stat = read_file("/proc/" + std::to_string(pid) + "/stat");
+  const std::size_t close = stat.rfind(')');
+  if (close == std::string::npos) return 0;
+  char state = 0;
+  int ppid = 0;
+  if (std::sscanf(stat.c_str() + close + 1, " %c %d", &state, &ppid) != 2) return 0;
+  return static_cast<pid_t>(ppid);
+}
 
 TEST_F(LauncherTest, StartsEveryNodeInOneGroupWithItsOwnLog) {
   master::Launcher launcher(*config_, options());
@@ -223,6 +263,62 @@ TEST_F(LauncherTest, MissingExecutableIsReportedInTheNodeLog) {
   }, 3000ms));
   EXPECT_EQ(exits[0].describe(), "exited with status 127");
   EXPECT_NE(read_file(dir_.str("logs/n0.log")).find("cannot run"), std::string::npos);
+}
+
+TEST_F(LauncherTest, RemoteTemplateProgramIsTheLaunchersDirectChild) {
+  const auto config = make_config(fake_ssh_template());
+  ASSERT_TRUE(config);
+  master::Launcher launcher(*config, options());
+  ASSERT_TRUE(launcher.start_node(config::NodeId{2}));
+  const pid_t child = *launcher.pid_of(config::NodeId{2});
+  ASSERT_TRUE(wait_until([&] { return read_pid_file(dir_.str("ssh.pid")).has_value(); }, 3000ms));
+  // No shell in between: the launcher's child is the template's program itself.
+  EXPECT_EQ(*read_pid_file(dir_.str("ssh.pid")), child);
+  EXPECT_EQ(parent_of(child), getpid());
+  EXPECT_EQ(getpgid(child), launcher.process_group());
+  EXPECT_EQ(read_file(dir_.str("ssh.args")), "far-host /bin/sh " + script_ + " --node n2\n");
+  ASSERT_TRUE(wait_until([&] { return !read_file(dir_.str("logs/n2.log")).empty(); }, 3000ms));
+  EXPECT_EQ(read_file(dir_.str("logs/n2.log")), "node n2 host=local\n");
+  const pid_t group = launcher.process_group();
+  launcher.stop_all(1s);
+  EXPECT_FALSE(group_alive(group));
+}
+
+TEST_F(LauncherTest, RemoteTemplateProgramDiesWithAKilledLauncher) {
+  install_subreaper();  // the orphaned program is handed here, so it can be reaped
+  const auto config = make_config(fake_ssh_template());
+  ASSERT_TRUE(config);
+  const master::LaunchOptions launch_options = options();
+  const pid_t launcher_pid = fork();
+  ASSERT_GE(launcher_pid, 0);
+  if (launcher_pid == 0) {  // the launching process, to be killed with SIGKILL
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    master::Launcher launcher(*config, launch_options);
+    if (!launcher.start_node(config::NodeId{2})) _exit(1);
+    for (;;) pause();
+  }
+  // Whatever happens below, neither process outlives the test.
+  struct Cleanup {
+    pid_t launcher;
+    std::optional<pid_t> ssh;
+    ~Cleanup() {
+      for (const std::optional<pid_t> pid : {std::optional<pid_t>(launcher), ssh}) {
+        if (pid && *pid > 0 && !gone_or_reaped(*pid)) {
+          kill(*pid, SIGKILL);
+          waitpid(*pid, nullptr, 0);
+        }
+      }
+    }
+  } cleanup{launcher_pid, std::nullopt};
+  ASSERT_TRUE(wait_until([&] { return read_pid_file(dir_.str("ssh.pid")).has_value(); }, 3000ms));
+  const pid_t ssh = *read_pid_file(dir_.str("ssh.pid"));
+  cleanup.ssh = ssh;
+  EXPECT_EQ(parent_of(ssh), launcher_pid);
+  kill(launcher_pid, SIGKILL);
+  ASSERT_EQ(waitpid(launcher_pid, nullptr, 0), launcher_pid);
+  cleanup.launcher = 0;  // reaped: its pid may be reused
+  EXPECT_TRUE(wait_until([&] { return gone_or_reaped(ssh); }, 1000ms))
+      << "pid " << ssh << " outlived its launcher";
 }
 
 TEST(ProgressTest, LineShowsFrameRateSkewAndNodes) {

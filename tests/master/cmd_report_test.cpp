@@ -85,9 +85,9 @@ std::size_t embedded_png_chars(const std::string& html, const std::string& id) {
   return end - begin;
 }
 
-const char* const kPlots[] = {"frame_interval",      "barrier_wait",    "vsync_wait",
-                              "swap_skew",           "barrier_latency", "clock_offset_error",
-                              "genlock_phase_error", "genlock_state"};
+const char* const kPlots[] = {"frame_interval",     "barrier_wait",        "vsync_wait",
+                              "wake_error",         "swap_skew",           "barrier_latency",
+                              "clock_offset_error", "genlock_phase_error", "genlock_state"};
 
 class ReportCommandTest : public testing::Test {
  protected:
@@ -120,7 +120,7 @@ TEST_F(ReportCommandTest, SimulatedRunGivesStandaloneHtmlWithEveryPlotAndNode) {
   const Outcome report = wallsync("report " + quoted(run_dir));
   ASSERT_EQ(report.status, 0) << report.err;
   EXPECT_EQ(report.err, "");
-  EXPECT_NE(report.out.find("report.html (8 plots, 4 nodes, 120 frames)"), std::string::npos)
+  EXPECT_NE(report.out.find("report.html (9 plots, 4 nodes, 120 frames)"), std::string::npos)
       << report.out;
   const std::string html = slurp(run_dir / "report.html");
   ASSERT_FALSE(html.empty());
@@ -136,6 +136,8 @@ TEST_F(ReportCommandTest, SimulatedRunGivesStandaloneHtmlWithEveryPlotAndNode) {
   }
   EXPECT_NE(html.find("120 frames released"), std::string::npos);
   EXPECT_NE(html.find("0 split swaps"), std::string::npos);
+  EXPECT_NE(html.find("<p>True present times (swap skew) are on: shared local clock.</p>"),
+            std::string::npos);
   // Nothing outside the file: no external images, scripts or style sheets.
   EXPECT_EQ(html.find("src=\"http"), std::string::npos);
   EXPECT_EQ(html.find("<link"), std::string::npos);
@@ -178,6 +180,35 @@ TEST_F(ReportCommandTest, RunWithoutGenlockReportsItsSplitSwapsAndTheDroppedNode
   EXPECT_NE(html.find("<tr><td>n3</td><td><span class=\"bad\">"), std::string::npos);
   EXPECT_NE(html.find("<td>late policy drop</td>"), std::string::npos);
   EXPECT_GT(embedded_png_chars(html, "swap_skew"), 1000u);
+}
+
+TEST_F(ReportCommandTest, FramesWithoutTheLaterWakeErrorColumnStillGiveAReport) {
+  const fs::path dir = copy_of_records("no-wake-error");
+  std::istringstream in(slurp(dir / "frames.csv"));
+  std::string older;
+  for (std::string line; std::getline(in, line);) older += line.substr(0, line.rfind(',')) + "\n";
+  ASSERT_EQ(older.substr(0, older.find('\n')).find("wake_error_us"), std::string::npos);
+  write(dir / "frames.csv", older);
+  const Outcome run = wallsync("report " + quoted(dir));
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.out.find("(8 plots, 4 nodes, 120 frames)"), std::string::npos) << run.out;
+  const std::string html = slurp(dir / "report.html");
+  EXPECT_NE(html.find("Wake-up error distribution: not drawn, no wake_error_us values"),
+            std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "plots" / "wake_error.png"));
+}
+
+TEST_F(ReportCommandTest, RunWithRemoteNodesIsMarkedAsNotOnOneClock) {
+  const fs::path dir = copy_of_records("remote-nodes");
+  std::string summary = slurp(dir / "summary.json");
+  replace_once(summary, "\"shared local clock\"", "\"each machine's own clock\"");
+  write(dir / "summary.json", summary);
+  const Outcome run = wallsync("report " + quoted(dir));
+  ASSERT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(slurp(dir / "report.html")
+                .find("<p class=\"bad\">True present times (swap skew) are on: each "
+                      "machine&#x27;s own clock.</p>"),
+            std::string::npos);
 }
 
 TEST_F(ReportCommandTest, MissingFolderExitsTwoNamingIt) {

@@ -91,7 +91,7 @@ std::size_t field_count(const std::string& line) {
   return n;
 }
 
-TEST(ReportWriterTest, CsvFilesHaveExactlyTheContractColumns) {
+TEST(ReportWriterTest, CsvFilesHaveTheContractColumnsAndFramesEndsWithWakeError) {
   const auto dir = fresh_dir("columns");
   {
     auto w = ReportWriter::open(dir, kNames);
@@ -102,7 +102,7 @@ TEST(ReportWriterTest, CsvFilesHaveExactlyTheContractColumns) {
   const std::pair<const char*, const char*> expected[] = {
       {"frames.csv",
        "node,frame,retrace,t_present_ns,ms_render,ms_gpu,ms_barrier_wait,ms_vsync_wait,"
-       "ms_between_presents,ms_until_displayed,missed_retraces"},
+       "ms_between_presents,ms_until_displayed,missed_retraces,wake_error_us"},
       {"cluster.csv", "frame,swap_skew_us,split,barrier_latency_us,nodes_in_barrier,late_nodes"},
       {"timing.csv", "node,t_s,clock_offset_error_us,genlock_phase_error_us,genlock_state"},
       {"events.csv", "frame,node,kind,detail"},
@@ -119,7 +119,7 @@ TEST(ReportWriterTest, CsvFilesHaveExactlyTheContractColumns) {
 
 TEST(ReportWriterTest, RowsUseFixedNumberFormats) {
   EXPECT_EQ(frames_csv_row(frame_record(0, 2, 11.333333), kNames),
-            "left,2,4,66666666,22.0000,0.0000,0.5000,11.3333,33.3333,33.2500,0\n");
+            "left,2,4,66666666,22.0000,0.0000,0.5000,11.3333,33.3333,33.2500,0,12.500\n");
   EXPECT_EQ(cluster_csv_row(cluster_record(2, true, 87.6543), kNames), "2,2.000,1,87.654,2,left;right\n");
   EXPECT_EQ(timing_csv_row(sync::TimingRecord{NodeId{1}, 12.0, -0.0001, 3.14159,
                                               sync::GenlockState::kUnlocked},
@@ -129,7 +129,11 @@ TEST(ReportWriterTest, RowsUseFixedNumberFormats) {
 
 TEST(ReportWriterTest, MetricThatDoesNotApplyIsAnEmptyCell) {
   const auto row = frames_csv_row(frame_record(1, 1, 5.0), kNames);
-  EXPECT_EQ(row, "right,1,2,33333334,22.0000,0.0000,1.5000,5.0000,,33.2500,0\n");
+  EXPECT_EQ(row, "right,1,2,33333334,22.0000,0.0000,1.5000,5.0000,,33.2500,0,12.500\n");
+  auto no_wake = frame_record(1, 2, 5.0);
+  no_wake.wake_error_us = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(frames_csv_row(no_wake, kNames),
+            "right,2,4,66666667,22.0000,0.0000,1.5000,5.0000,33.3333,33.2500,0,\n");
   auto c = cluster_record(4, false, 0.0);
   c.barrier_latency_us.reset();
   EXPECT_EQ(cluster_csv_row(c, kNames), "4,4.000,0,,2,\n");
@@ -159,6 +163,7 @@ TEST(ReportWriterTest, SummaryJsonParsesWithTheContractKeys) {
   }
   const auto j = nlohmann::json::parse(read_text(dir / "summary.json"));
   EXPECT_EQ(j.at("schema"), "wallsync.summary/1");
+  EXPECT_EQ(j.at("true_time_source"), "shared local clock");  // nothing said otherwise
   ASSERT_EQ(j.at("nodes").size(), 2u);
   for (const char* name : {"left", "right"}) {
     SCOPED_TRACE(name);
@@ -267,6 +272,61 @@ TEST(ReportWriterTest, SummaryTableNamesEveryNodeAndTheClusterFigures) {
   EXPECT_NE(table.find("11.30/11.30"), std::string::npos) << table;
   EXPECT_NE(table.find("split swaps 1"), std::string::npos) << table;
   EXPECT_NE(table.find("frame 2 right dropped: barrier timeout"), std::string::npos) << table;
+}
+
+config::Config config_with_hosts(std::initializer_list<const char*> hosts) {
+  config::Config c;
+  for (const char* host : hosts) {
+    c.nodes.emplace_back();
+    c.nodes.back().name = "n" + std::to_string(c.nodes.size() - 1);
+    c.nodes.back().host = host;
+  }
+  return c;
+}
+
+TEST(ReportWriterTest, TrueTimesAreOnOneClockOnlyWhenEveryNodeIsLocal) {
+  EXPECT_EQ(true_time_source(config_with_hosts({"127.0.0.1", "localhost", "::1", ""})),
+            TrueTimeSource::kSharedLocalClock);
+  EXPECT_EQ(true_time_source(config_with_hosts({"127.0.0.1", "wall-2", "127.0.0.1"})),
+            TrueTimeSource::kNodeMachineClocks);
+  EXPECT_EQ(true_time_source(config_with_hosts({"10.0.0.7"})), TrueTimeSource::kNodeMachineClocks);
+}
+
+TEST(ReportWriterTest, SummaryOfARunWithRemoteNodesSaysSkewIsNotOnOneClock) {
+  const auto local_dir = fresh_dir("all_local");
+  const auto remote_dir = fresh_dir("remote");
+  const std::pair<fs::path, config::Config> runs[] = {
+      {local_dir, config_with_hosts({"127.0.0.1", "localhost"})},
+      {remote_dir, config_with_hosts({"127.0.0.1", "wall-2"})}};
+  for (const auto& [dir, config] : runs) {
+    auto w = ReportWriter::open(dir, kNames);
+    ASSERT_TRUE(w.ok()) << w.error().message;
+    w->set_true_time_source(true_time_source(config));
+    write_run(*w);
+    ASSERT_TRUE(w->write_summary().ok());
+  }
+  const auto local = nlohmann::json::parse(read_text(local_dir / "summary.json"));
+  const auto remote = nlohmann::json::parse(read_text(remote_dir / "summary.json"));
+  EXPECT_EQ(local.at("true_time_source"), "shared local clock");
+  const std::string source = remote.at("true_time_source");
+  EXPECT_NE(source.find("other hosts"), std::string::npos) << source;
+  EXPECT_NE(source.find("skew"), std::string::npos) << source;
+  // The records and every other figure stay the same.
+  EXPECT_EQ(remote.at("cluster"), local.at("cluster"));
+  EXPECT_EQ(read_text(remote_dir / "frames.csv"), read_text(local_dir / "frames.csv"));
+}
+
+TEST(ReportWriterTest, SummaryTableNotesRemoteNodesOnce) {
+  RunStats stats(kNames);
+  stats.add(cluster_record(1, false, 50.0));
+  const std::string note = "nodes on other hosts";
+  EXPECT_EQ(format_summary_table(stats.summary()).find(note), std::string::npos);
+  stats.set_true_time_source(TrueTimeSource::kNodeMachineClocks);
+  const auto table = format_summary_table(stats.summary());
+  const std::size_t at = table.find(note);
+  ASSERT_NE(at, std::string::npos) << table;
+  EXPECT_EQ(table.find(note, at + 1), std::string::npos) << table;
+  EXPECT_LT(table.find("swap skew"), at) << table;  // right below the skew it is about
 }
 
 TEST(ReportWriterTest, SummaryOfAnEmptyRunStillHasEveryKey) {
