@@ -1,5 +1,6 @@
 #include "master/master_process.h"
 
+#include <sched.h>
 #include <sys/prctl.h>
 
 #include <asio.hpp>
@@ -20,6 +21,7 @@ namespace wallsync::master {
 
 namespace {
 
+constexpr int kRealtimePriority = 12;  // of 1..99
 constexpr auto kPollInterval = std::chrono::milliseconds(100);
 // After the run ends, how long queued Quit messages get to reach the nodes.
 constexpr auto kDrainTimeout = std::chrono::milliseconds(500);
@@ -92,11 +94,13 @@ struct MasterProcess::Impl final : ServerListener {
     auto w = ReportWriter::open(options.out_dir, names);
     if (!w) return w.error();
     writer.emplace(std::move(w).value());
+    writer->set_true_time_source(true_time_source(config));
     if (Status s = server.start(); !s) return s;
     return {};
   }
 
   int run() {
+    raise_to_realtime();
     signals.add(SIGINT);
     signals.add(SIGTERM);
     wait_signal();
@@ -106,6 +110,18 @@ struct MasterProcess::Impl final : ServerListener {
     io.run();
     progress.finish();
     return exit_code;
+  }
+
+  // The loop is the barrier: a Swap sent late by a busy machine costs every
+  // node its margin. Above the nodes' network (9) and frame (10) threads, so a
+  // node woken by the first Swap does not delay the rest on a shared core.
+  // Reset on fork: launched nodes and helper threads get the normal policy.
+  void raise_to_realtime() {
+    sched_param p{};
+    p.sched_priority = kRealtimePriority;
+    if (sched_setscheduler(0, SCHED_FIFO | SCHED_RESET_ON_FORK, &p) != 0) {
+      log("real-time priority refused by the system; the master loop runs at normal priority");
+    }
   }
 
   void wait_signal() {

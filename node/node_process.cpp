@@ -1,5 +1,6 @@
 #include "node/node_process.h"
 
+#include <sched.h>
 #include <signal.h>
 
 #include <algorithm>
@@ -8,6 +9,7 @@
 #include <cstdlib>
 #include <deque>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <utility>
 #include <variant>
@@ -76,6 +78,9 @@ struct NodeProcess::Impl {
   // Wake-up errors of the presents, for the closing line (records carry each one).
   double wake_error_sum_us = 0.0;
   double wake_error_max_us = 0.0;
+  // Polling for the Swap instead of sleeping in epoll (sync.swap_poll_us).
+  sync::Duration swap_poll{};
+  std::optional<sync::TimePoint> poll_until;  // CLOCK_MONOTONIC
   std::int64_t late_wakes = 0;  // handed the swap over after its retrace: the present slipped
 
   // The frame thread and its queue.
@@ -104,7 +109,12 @@ struct NodeProcess::Impl {
 
   void apply(sync::NodeOutput out, int quit_code = 0) {
     if (exit_code >= 0) return;
-    for (const sync::Message& m : out.send) client->send(m);
+    for (const sync::Message& m : out.send) {
+      client->send(m);
+      if (std::holds_alternative<sync::msg::Ready>(m) && swap_poll > sync::Duration::zero())
+        poll_until = SystemClock::read() + swap_poll;
+    }
+    if (out.present) poll_until.reset();
     if (out.render) push(RenderJob{*out.render});
     if (out.present) {
       push(PresentJob{*out.present, local.to_base(out.present->submit_local),
@@ -176,6 +186,19 @@ struct NodeProcess::Impl {
     const std::string what = signo == SIGINT ? "SIGINT" : "SIGTERM";
     if (client->joined()) client->send(sync::msg::Quit{"node '" + name + "' stopped by " + what});
     end(0, "stopped by " + what + " after " + std::to_string(presented) + " frames");
+  }
+
+  // Runs the io_context; while a Ready waits for its Swap (up to swap_poll),
+  // polls instead of sleeping, which saves the wake-up of an idle core.
+  void run_loop() {
+    while (!io.stopped()) {
+      if (poll_until && SystemClock::read() < *poll_until) {
+        if (io.poll_one() == 0) sched_yield();
+        continue;
+      }
+      poll_until.reset();
+      if (io.run_one() == 0) break;
+    }
   }
 
   // ---- frame thread ----
@@ -322,7 +345,8 @@ struct NodeProcess::Impl {
                   [this](const Error& e) {
                     end(1, "master " + client->peer() + " gone (" + e.message + "); exiting");
                   });
-    io.run();
+    swap_poll = std::chrono::microseconds(config.sync.swap_poll_us);
+    run_loop();
     stop_frame_thread();
     if (exit_code < 0) exit_code = 1;  // the loop ran dry without an outcome: a bug, not success
     if (presented > 0 && exit_code != 2) {

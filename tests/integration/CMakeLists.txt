@@ -4,6 +4,7 @@ set(INTEGRATION_TESTS
   cluster_harness.cpp
   raw_client.cpp
   report_reader.cpp
+  stall_probe.cpp
   join_test.cpp
   server_test.cpp
   master_units_test.cpp
