@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <string_view>
 #include <thread>
 
 namespace wallsync::master {
@@ -77,10 +78,16 @@ std::string expand_launch_command(const std::string& tmpl, const std::string& ho
   return out;
 }
 
-std::string exec_form(const std::string& command) {
-  // Skip leading NAME=value words: `exec NAME=value cmd` would look for a
-  // program called "NAME=value", while `NAME=value exec cmd` exports it.
-  const auto blank = [](char c) { return c == ' ' || c == '\t'; };
+namespace {
+
+bool is_blank(char c) {
+  return c == ' ' || c == '\t';
+}
+
+// Where the command word starts, after leading NAME=value words: `exec
+// NAME=value cmd` would look for a program called "NAME=value", while
+// `NAME=value exec cmd` exports it. npos for an unbalanced quote.
+std::size_t command_word_start(const std::string& command) {
   const auto name_char = [](char c, bool first) {
     return c == '_' || (first ? std::isalpha(static_cast<unsigned char>(c))
                               : std::isalnum(static_cast<unsigned char>(c)));
@@ -88,11 +95,11 @@ std::string exec_form(const std::string& command) {
   const std::size_t n = command.size();
   std::size_t i = 0;
   for (;;) {
-    while (i < n && blank(command[i])) ++i;
+    while (i < n && is_blank(command[i])) ++i;
     std::size_t j = i;
     while (j < n && name_char(command[j], j == i)) ++j;
-    if (j == i || j == n || command[j] != '=') break;
-    for (++j; j < n && !blank(command[j]); ++j) {  // the value ends at an unquoted blank
+    if (j == i || j == n || command[j] != '=') return i;
+    for (++j; j < n && !is_blank(command[j]); ++j) {  // the value ends at an unquoted blank
       if (command[j] == '\\') {
         ++j;
       } else if (command[j] == '\'') {
@@ -100,10 +107,86 @@ std::string exec_form(const std::string& command) {
       } else if (command[j] == '"') {
         for (++j; j < n && command[j] != '"'; ++j) j += command[j] == '\\' ? 1 : 0;
       }
-      if (j >= n) return command;  // an unbalanced quote: sh reports it
+      if (j >= n) return std::string::npos;
     }
     i = j;
   }
+}
+
+bool starts_substitution(const std::string& s, std::size_t i) {
+  return s[i] == '`' || (s[i] == '$' && i + 1 < s.size() && s[i + 1] == '(');
+}
+
+}  // namespace
+
+bool is_simple_command(const std::string& command) {
+  const std::size_t n = command.size();
+  const std::size_t word = command_word_start(command);
+  if (word == std::string::npos) return true;  // an unbalanced quote: sh reports it either way
+  if (command.compare(word, 1, "!") == 0 && (word + 1 == n || is_blank(command[word + 1]))) {
+    return false;
+  }
+  char last = ' ';  // the previous character, 'a' for one that was quoted
+  for (std::size_t i = 0; i < n; ++i) {
+    const char c = command[i];
+    const char before = last;
+    last = c;
+    if (c == '\\') {
+      ++i;  // an escaped character (or a line continuation) is literal
+      last = 'a';
+      continue;
+    }
+    if (c == '\'') {
+      i = command.find('\'', i + 1);
+      if (i == std::string::npos) return true;
+      continue;
+    }
+    if (c == '"') {
+      for (++i; i < n && command[i] != '"'; ++i) {
+        if (command[i] == '\\') {
+          ++i;
+        } else if (starts_substitution(command, i)) {
+          return false;
+        }
+      }
+      if (i >= n) return true;
+      continue;
+    }
+    if (c == '$' && i + 1 < n && command[i + 1] == '{') {
+      int depth = 0;
+      for (++i; i < n; ++i) {
+        if (command[i] == '\\') {
+          ++i;
+        } else if (starts_substitution(command, i)) {
+          return false;
+        } else if (command[i] == '{') {
+          ++depth;
+        } else if (command[i] == '}' && --depth == 0) {
+          break;
+        }
+      }
+      if (i >= n) return true;
+      continue;
+    }
+    if (c == '#' && (is_blank(before) || before == '\n')) {
+      i = command.find('\n', i);  // a comment runs to the end of its line
+      if (i == std::string::npos) return true;
+    }
+    if (command[i] == '\n') {
+      if (command.find_first_not_of(" \t\n", i) == std::string::npos) return true;
+      return false;
+    }
+    if ((c == '&' && (before == '>' || before == '<')) || (c == '|' && before == '>')) continue;
+    if (starts_substitution(command, i)) return false;
+    if (std::string_view(";&|(){}").find(c) != std::string_view::npos) return false;
+  }
+  return true;
+}
+
+std::string exec_form(const std::string& command) {
+  if (!is_simple_command(command)) return command;
+  const std::size_t i = command_word_start(command);
+  if (i == std::string::npos) return command;  // an unbalanced quote: sh reports it
   if (command.compare(i, 5, "exec ") == 0) return command;
   return command.substr(0, i) + "exec " + command.substr(i);
 }
@@ -150,19 +233,38 @@ Status Launcher::ensure_group() {
   return {};
 }
 
-std::vector<std::string> Launcher::node_argv(config::NodeId node) const {
-  const config::NodeConfig& nc = config_->node(node);
-  std::vector<std::string> args = {options_.node_exe, options_.config_path, "--node", nc.name};
+std::vector<std::string> Launcher::local_argv(config::NodeId node) const {
+  std::vector<std::string> args = {options_.node_exe, options_.config_path, "--node",
+                                   config_->node(node).name};
   args.insert(args.end(), options_.extra_node_args.begin(), options_.extra_node_args.end());
-  if (is_local_host(nc.host)) return args;
+  return args;
+}
+
+std::vector<std::string> Launcher::node_argv(config::NodeId node) const {
+  if (is_local_host(config_->node(node).host)) return local_argv(node);
+  return {"/bin/sh", "-c", exec_form(remote_command(node))};
+}
+
+std::string Launcher::remote_command(config::NodeId node) const {
+  const config::NodeConfig& nc = config_->node(node);
   std::string command;
-  for (const auto& a : args) {
+  for (const auto& a : local_argv(node)) {
     if (!command.empty()) command += ' ';
     command += shell_quote(a);
   }
-  return {
-      "/bin/sh", "-c",
-      exec_form(expand_launch_command(config_->cluster.launch_command, nc.host, command, nc.name))};
+  return expand_launch_command(config_->cluster.launch_command, nc.host, command, nc.name);
+}
+
+void Launcher::note_shell_template(config::NodeId node) {
+  if (shell_template_noted_ || is_local_host(config_->node(node).host)) return;
+  if (is_simple_command(remote_command(node))) return;
+  shell_template_noted_ = true;
+  if (options_.notice_out == nullptr) return;
+  std::fprintf(options_.notice_out,
+               "launch: cluster.launch_command is not one simple command, so it runs under "
+               "/bin/sh -c without exec: the remote command's processes are cleaned up only "
+               "through the run's process group, not PDEATHSIG\n");
+  std::fflush(options_.notice_out);
 }
 
 Status Launcher::start_all() {
@@ -178,6 +280,7 @@ Status Launcher::start_node(config::NodeId node) {
                       "node '" + config_->node(node).name + "' is already running");
   }
   if (Status s = ensure_group(); !s) return s;
+  note_shell_template(node);
   const std::string& name = config_->node(node).name;
   const std::string log_path = options_.log_dir + "/" + name + ".log";
   const int log_fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);

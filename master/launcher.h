@@ -10,7 +10,11 @@
 // other hosts run the config's launch_command template through /bin/sh -c
 // with {host}, {command} and {node} substituted, as `exec TEMPLATE`: the
 // template's program (ssh) replaces the shell, so it is the launcher's direct
-// child, keeps PDEATHSIG and stays in the group. Each node's stdout and
+// child, keeps PDEATHSIG and stays in the group. A template that is more than
+// one simple command (`cd /x && ssh ...`) runs without exec, since exec would
+// cut it short; its processes are then grandchildren without PDEATHSIG, killed
+// only through the group, and the launcher says so once per run on
+// LaunchOptions::notice_out. Each node's stdout and
 // stderr go to <log_dir>/<node>.log; its pid is also written to
 // <log_dir>/<node>.pid so a supervisor or a test can signal it.
 // Thread safety: one thread; create children from the thread that lives as
@@ -19,6 +23,7 @@
 
 #include <sys/types.h>
 
+#include <cstdio>
 #include <optional>
 #include <string>
 #include <vector>
@@ -30,10 +35,11 @@
 namespace wallsync::master {
 
 struct LaunchOptions {
-  std::string config_path;   // absolute; passed to every node
-  std::string node_exe;      // the wallsync-node executable
-  std::string log_dir;       // created if missing
+  std::string config_path;                   // absolute; passed to every node
+  std::string node_exe;                      // the wallsync-node executable
+  std::string log_dir;                       // created if missing
   std::vector<std::string> extra_node_args;  // appended to every node's command line
+  std::FILE* notice_out = stderr;            // one-line notices about the run; nullptr: none
 };
 
 // True for the hosts that are started as local child processes.
@@ -46,9 +52,16 @@ std::string shell_quote(const std::string& s);
 std::string expand_launch_command(const std::string& tmpl, const std::string& host,
                                   const std::string& command, const std::string& node);
 
+// True when sh would parse `command` as one simple command: no `;`, `&`, `|`,
+// `(`, `)`, `{`, `}`, newline, backquote or `$(` outside quotes (the `&` of
+// `2>&1` and `|` of `>|` are redirections, `${...}` an expansion, `# ...` a
+// comment, trailing newlines nothing) and no leading `!`.
+bool is_simple_command(const std::string& command);
+
 // `command` with `exec ` before its first word that is not a NAME=value
 // assignment (unchanged when it already starts with exec), so that /bin/sh -c
-// replaces itself with the command instead of forking it.
+// replaces itself with the command instead of forking it. Unchanged when it is
+// not one simple command: `exec cd /x && ssh h` would run only the `exec cd`.
 std::string exec_form(const std::string& command);
 
 // The folder of the running executable (/proc/self/exe), for finding wallsync-node.
@@ -57,7 +70,7 @@ Result<std::string> executable_dir();
 struct ChildExit {
   config::NodeId node;
   pid_t pid = 0;
-  int status = 0;  // as from waitpid
+  int status = 0;                // as from waitpid
   std::string describe() const;  // "exited with status 2", "killed by signal 9"
 };
 
@@ -87,12 +100,16 @@ class Launcher {
 
  private:
   Status ensure_group();
-  std::vector<std::string> node_argv(config::NodeId node) const;
+  std::vector<std::string> local_argv(config::NodeId node) const;  // the node command
+  std::vector<std::string> node_argv(config::NodeId node) const;   // what is exec'd
+  std::string remote_command(config::NodeId node) const;           // the expanded template
+  void note_shell_template(config::NodeId node);
 
   const config::Config* config_;
   LaunchOptions options_;
-  pid_t pgid_ = 0;  // the anchor's pid; 0 until the first start
+  pid_t pgid_ = 0;                          // the anchor's pid; 0 until the first start
   std::vector<std::optional<pid_t>> pids_;  // per NodeId
+  bool shell_template_noted_ = false;
 };
 
 }  // namespace wallsync::master

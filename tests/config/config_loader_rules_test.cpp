@@ -185,6 +185,18 @@ TEST(ConfigLoaderTest, LaunchCommandMustRunTheCommand) {
       "expected only {host}, {command} and {node}");
 }
 
+TEST(ConfigLoaderTest, LaunchCommandMayBeAShellCommandList) {
+  // Sites write `cd ... && ssh ...`: the launcher runs such a template whole.
+  for (const char* tmpl : {"cd /opt/wall && ssh -n {host} {command}",
+                           "sleep 1; ssh {host} {command}", "( ssh {host} {command} )"}) {
+    const Result<Config> cfg = parse_config(
+        replace_line(kBase, 2, std::string("name = \"t\"\nlaunch_command = \"") + tmpl + "\""),
+        "t.toml");
+    ASSERT_TRUE(cfg.ok()) << cfg.error().to_string();
+    EXPECT_EQ(cfg->cluster.launch_command, tmpl);
+  }
+}
+
 TEST(ConfigLoaderTest, ControlCharactersInKeysStayOnOneLine) {
   const std::string message = error_of(replace_line(kBase, 2, "name = \"t\"\n\"a\\nb\" = 1"));
   EXPECT_EQ(message.find('\n'), std::string::npos);

@@ -138,6 +138,26 @@ TEST(LaunchCommandTest, ExecFormPutsExecAfterLeadingAssignments) {
   EXPECT_EQ(master::exec_form("'/opt/my ssh' h=1"), "exec '/opt/my ssh' h=1");
   EXPECT_EQ(master::exec_form("exec ssh h"), "exec ssh h");
   EXPECT_EQ(master::exec_form("A='open ssh h"), "A='open ssh h");  // sh reports the quote
+  // Redirections, expansions, quoted control characters and comments keep it simple.
+  EXPECT_EQ(master::exec_form("ssh h 'a; b' \"c | d\" e\\;f 2>&1 >|log <&0 # x; y"),
+            "exec ssh h 'a; b' \"c | d\" e\\;f 2>&1 >|log <&0 # x; y");
+  EXPECT_EQ(master::exec_form("ssh ${SSH_OPTS:-${X}} h c\n"), "exec ssh ${SSH_OPTS:-${X}} h c\n");
+  EXPECT_EQ(master::exec_form("ssh a#b c"), "exec ssh a#b c");
+}
+
+TEST(LaunchCommandTest, ExecFormLeavesCompoundCommandsToTheShell) {
+  // `exec` there would replace the shell with the first command only.
+  for (const std::string compound :
+       {"cd /x && ssh h c", "sleep 1; ssh h c", "( ssh h c )", "{ ssh h c; }", "ssh h c &",
+        "ssh h c | tee log", "ssh h c || true", "cd /x\nssh h c", "ssh `hostname` c",
+        "ssh $(cat host) c", "ssh \"$(cat host)\" c", "ssh ${H:-$(cat host)} c", "! ssh h c",
+        "A=1 ! ssh h c", "ssh h c # x\nrm f", "A='x;y' cd /x&&ssh h c", "ssh h\\\nc; x"}) {
+    EXPECT_FALSE(master::is_simple_command(compound)) << compound;
+    EXPECT_EQ(master::exec_form(compound), compound);
+  }
+  EXPECT_TRUE(master::is_simple_command("A='x;y' ssh h c"));
+  EXPECT_TRUE(master::is_simple_command("ssh h\\\nc"));  // a line continuation
+  EXPECT_TRUE(master::is_simple_command("ssh !h c"));
 }
 
 // A launcher whose "node executable" is /bin/sh running a script: the script
@@ -173,8 +193,9 @@ class LauncherTest : public ::testing::Test {
   // command (exec), so the process the template started stays alive, as ssh does.
   std::string fake_ssh_template() {
     const std::string ssh = dir_.str("fake_ssh");
-    std::ofstream(ssh) << "#!/bin/sh\necho $$ > '" << dir_.str("ssh.pid") << "'\necho \"$@\" > '"
-                       << dir_.str("ssh.args") << "'\nshift\nexec \"$@\"\n";
+    std::ofstream(ssh) << "#!/bin/sh\npwd > '" << dir_.str("ssh.pwd") << "'\necho \"$@\" > '"
+                       << dir_.str("ssh.args") << "'\necho $$ > '" << dir_.str("ssh.pid")
+                       << "'\nshift\nexec \"$@\"\n";
     std::filesystem::permissions(ssh, std::filesystem::perms::owner_all);
     return "'" + ssh + "' {host} {command}";
   }
@@ -265,10 +286,23 @@ TEST_F(LauncherTest, MissingExecutableIsReportedInTheNodeLog) {
   EXPECT_NE(read_file(dir_.str("logs/n0.log")).find("cannot run"), std::string::npos);
 }
 
+// Everything written to `f` so far.
+std::string contents(std::FILE* f) {
+  std::fflush(f);
+  std::rewind(f);
+  std::string out;
+  for (int c; (c = std::fgetc(f)) != EOF;) out += static_cast<char>(c);
+  return out;
+}
+
 TEST_F(LauncherTest, RemoteTemplateProgramIsTheLaunchersDirectChild) {
   const auto config = make_config(fake_ssh_template());
   ASSERT_TRUE(config);
-  master::Launcher launcher(*config, options());
+  std::FILE* notices = std::tmpfile();
+  ASSERT_NE(notices, nullptr);
+  auto o = options();
+  o.notice_out = notices;
+  master::Launcher launcher(*config, o);
   ASSERT_TRUE(launcher.start_node(config::NodeId{2}));
   const pid_t child = *launcher.pid_of(config::NodeId{2});
   ASSERT_TRUE(wait_until([&] { return read_pid_file(dir_.str("ssh.pid")).has_value(); }, 3000ms));
@@ -279,9 +313,52 @@ TEST_F(LauncherTest, RemoteTemplateProgramIsTheLaunchersDirectChild) {
   EXPECT_EQ(read_file(dir_.str("ssh.args")), "far-host /bin/sh " + script_ + " --node n2\n");
   ASSERT_TRUE(wait_until([&] { return !read_file(dir_.str("logs/n2.log")).empty(); }, 3000ms));
   EXPECT_EQ(read_file(dir_.str("logs/n2.log")), "node n2 host=local\n");
+  EXPECT_EQ(contents(notices), "");  // one simple command: nothing to say
+  std::fclose(notices);
   const pid_t group = launcher.process_group();
   launcher.stop_all(1s);
   EXPECT_FALSE(group_alive(group));
+}
+
+TEST_F(LauncherTest, CompoundTemplateRunsWholeAndSaysCleanupIsByGroupOnly) {
+  for (const std::string prefix : {"cd /tmp && ", "cd /tmp; ", "cd /tmp\n"}) {
+    SCOPED_TRACE(prefix);
+    const std::string tmpl = fake_ssh_template();
+    // A newline in a TOML basic string is written \n.
+    const std::string escaped = prefix.back() == '\n' ? "cd /tmp\\n" : prefix;
+    const auto config = make_config(escaped + tmpl);
+    ASSERT_TRUE(config);
+    std::filesystem::remove(dir_.str("ssh.pid"));
+    std::filesystem::remove(dir_.str("logs/n2.log"));
+    std::FILE* notices = std::tmpfile();
+    ASSERT_NE(notices, nullptr);
+    auto o = options();
+    o.notice_out = notices;
+    master::Launcher launcher(*config, o);
+    ASSERT_TRUE(launcher.start_node(config::NodeId{2}));
+    // The whole template ran: the directory change, then the program, then the node.
+    ASSERT_TRUE(wait_until([&] { return read_pid_file(dir_.str("ssh.pid")).has_value(); }, 3000ms));
+    const pid_t ssh = *read_pid_file(dir_.str("ssh.pid"));
+    EXPECT_EQ(read_file(dir_.str("ssh.pwd")), "/tmp\n");
+    EXPECT_EQ(read_file(dir_.str("ssh.args")), "far-host /bin/sh " + script_ + " --node n2\n");
+    ASSERT_TRUE(wait_until([&] { return !read_file(dir_.str("logs/n2.log")).empty(); }, 3000ms));
+    EXPECT_EQ(read_file(dir_.str("logs/n2.log")), "node n2 host=local\n");
+    EXPECT_EQ(getpgid(ssh), launcher.process_group());
+    // A restart in the same run does not repeat the notice.
+    kill(*launcher.pid_of(config::NodeId{2}), SIGKILL);
+    ASSERT_TRUE(wait_until([&] { return !launcher.reap().empty(); }, 3000ms));
+    ASSERT_TRUE(launcher.start_node(config::NodeId{2}));
+    const std::string said = contents(notices);
+    std::fclose(notices);
+    EXPECT_EQ(said,
+              "launch: cluster.launch_command is not one simple command, so it runs under "
+              "/bin/sh -c without exec: the remote command's processes are cleaned up only "
+              "through the run's process group, not PDEATHSIG\n");
+    const pid_t group = launcher.process_group();
+    launcher.stop_all(1s);
+    EXPECT_FALSE(group_alive(group));
+    EXPECT_TRUE(gone_or_reaped(ssh));
+  }
 }
 
 TEST_F(LauncherTest, RemoteTemplateProgramDiesWithAKilledLauncher) {
