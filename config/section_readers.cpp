@@ -110,7 +110,7 @@ void read_sync(TableReader& root, SyncConfig& sync) {
       {{"drop", LatePolicy::kDrop}, {"wait", LatePolicy::kWait}, {"stop", LatePolicy::kStop}});
   t.read_int("swap_margin_us", sync.swap_margin_us, 0, 1000000, "us");
   t.read_int("clock_sync_interval_ms", sync.clock_sync_interval_ms, 1, 60000, "ms");
-  t.read_int("swap_poll_us", sync.swap_poll_us, 0, 100000, "us");
+  t.read_int("swap_poll_us", sync.swap_poll_us, 0, 5000, "us");
   t.read_double("genlock_max_slew_ppm", sync.genlock_max_slew_ppm,
                 Range{0.0, 100000.0, true, false, "ppm"});
 }

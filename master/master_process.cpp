@@ -100,7 +100,7 @@ struct MasterProcess::Impl final : ServerListener {
   }
 
   int run() {
-    raise_to_realtime();
+    const bool raised = raise_to_realtime();
     signals.add(SIGINT);
     signals.add(SIGTERM);
     wait_signal();
@@ -108,6 +108,11 @@ struct MasterProcess::Impl final : ServerListener {
     schedule_poll();
     apply(core->on_tick(clock.now()));
     io.run();
+    if (raised) {
+      // What follows the loop (a launcher's stop and stitch) needs no priority.
+      sched_param p{};
+      sched_setscheduler(0, SCHED_OTHER, &p);
+    }
     progress.finish();
     return exit_code;
   }
@@ -116,12 +121,14 @@ struct MasterProcess::Impl final : ServerListener {
   // node its margin. Above the nodes' network (9) and frame (10) threads, so a
   // node woken by the first Swap does not delay the rest on a shared core.
   // Reset on fork: launched nodes and helper threads get the normal policy.
-  void raise_to_realtime() {
+  bool raise_to_realtime() {
     sched_param p{};
     p.sched_priority = kRealtimePriority;
     if (sched_setscheduler(0, SCHED_FIFO | SCHED_RESET_ON_FORK, &p) != 0) {
       log("real-time priority refused by the system; the master loop runs at normal priority");
+      return false;
     }
+    return true;
   }
 
   void wait_signal() {

@@ -50,6 +50,9 @@ std::string seconds_text(sync::Duration d) {
   return buf;
 }
 
+// Silence windows extended in a row because this process itself ran late.
+constexpr int kMaxLateChecks = 3;
+
 }  // namespace
 
 struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
@@ -76,6 +79,7 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
   State state = State::kIdle;
   SteadyTime connect_until{};
   SteadyTime last_rx{};
+  int late_checks = 0;  // silence checks in a row that fired late (reset on receipt)
   std::string last_connect_error;
   bool said_waiting = false;
   int attempts = 0;  // connection attempts started
@@ -177,6 +181,7 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
       return;
     }
     last_rx = std::chrono::steady_clock::now();
+    late_checks = 0;
     rx.insert(rx.end(), chunk.begin(), chunk.begin() + static_cast<std::ptrdiff_t>(n));
     std::size_t used = 0;
     while (state != State::kClosed) {
@@ -235,7 +240,12 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
       const auto now = std::chrono::steady_clock::now();
       const auto limit = self->options.silence_timeout;
       asio::error_code ignored;
-      if (now - due > limit / 4 || self->socket.available(ignored) > 0) self->last_rx = now;
+      if (self->socket.available(ignored) > 0) {
+        self->last_rx = now;
+      } else if (now - due > limit / 4 && self->late_checks < kMaxLateChecks) {
+        ++self->late_checks;  // bounded: a node that is always late still concludes
+        self->last_rx = now;
+      }
       const auto quiet = now - self->last_rx;
       if (quiet >= limit) {
         self->fail(make_error(ErrorCode::kTimeout, "no message for " + seconds_text(limit)));

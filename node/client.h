@@ -12,7 +12,10 @@
 // unexpected message). After the join every message goes to the
 // MessageHandler, in order, and the end of the connection (EOF, socket error,
 // malformed input, or no message at all for silence_timeout) is reported once
-// to the CloseHandler: the master is gone. Bytes are cut into messages with
+// to the CloseHandler: the master is gone. Silence counts while this process
+// runs: bytes waiting on the socket, or a check that fires far past its time
+// (the node itself was stopped or starved; at most three times in a row),
+// give the master a fresh window. Bytes are cut into messages with
 // sync::decode, which checks every length before use. Writes are queued and
 // sent asynchronously, in order.
 // Nothing is reported after close(); handlers run on the io_context's thread.

@@ -61,8 +61,14 @@ Result<RenderTiming> GlTileRenderer::render(const FrameInput& in) {
 }
 
 void GlTileRenderer::swap() {
-  renderer_->swap();
-  if (save_every_frames_ <= 0 || back_frame_ < 0 || back_frame_ % save_every_frames_ != 0) return;
+  renderer_->exchange();
+  front_frame_ = back_frame_;
+}
+
+void GlTileRenderer::display() {
+  renderer_->present_windows();
+  const std::int64_t frame = front_frame_;
+  if (save_every_frames_ <= 0 || frame < 0 || frame % save_every_frames_ != 0) return;
   std::error_code ec;
   std::filesystem::create_directories(save_dir_, ec);
   for (std::size_t i = 0; i < renderer_->tile_count(); ++i) {
@@ -70,7 +76,7 @@ void GlTileRenderer::swap() {
       const std::string path = save_dir_ + "/" + renderer_->tile_name(i) + (eye == 1 ? ".right" : "") + ".png";
       // A failed save must not stop the wall: it is reported and the run goes on.
       if (Status s = render::write_png(renderer_->read_front(i, eye), path); !s)
-        spdlog::warn("frame {}: {}", back_frame_, s.error().to_string());
+        spdlog::warn("frame {}: {}", frame, s.error().to_string());
     }
   }
 }

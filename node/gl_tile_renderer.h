@@ -5,13 +5,13 @@
 // ms_render, the sum of the passes' GPU times as ms_gpu (passes serialised,
 // see render/gpu_timer.h), and each pass that ran (per tile; right-eye
 // passes carry a ".right" suffix). When
-// the config's render.save_every_frames is N > 0, swap() saves the new front
+// the config's render.save_every_frames is N > 0, display() saves the front
 // buffers of every Nth frame as PNGs, overwriting the previous save:
 // <save_dir>/<tile>.png (and <tile>.right.png in stereo), so the launcher
 // can stitch the last saved frame into wall.png. With a passes_csv path it
 // appends the node's per-pass records there, one row per pass that ran:
 // `frame,tile,pass,ms_gpu` (flushed every 60 frames and at destruction).
-// Thread safety: create it on the thread that will call render() and swap()
+// Thread safety: create it on the thread that will call render(), swap() and display()
 // (GL contexts belong to that thread); one thread only.
 #pragma once
 
@@ -41,6 +41,7 @@ class GlTileRenderer final : public TileRenderer {
 
   Result<RenderTiming> render(const FrameInput& in) override;
   void swap() override;
+  void display() override;
 
   render::WallRenderer& wall_renderer() { return *renderer_; }
   const std::string& save_dir() const { return save_dir_; }
@@ -50,7 +51,8 @@ class GlTileRenderer final : public TileRenderer {
   std::unique_ptr<render::WallRenderer> renderer_;
   std::string save_dir_;
   int save_every_frames_ = 0;
-  std::int64_t back_frame_ = -1;  // frame number drawn into the back buffers
+  std::int64_t back_frame_ = -1;   // frame number drawn into the back buffers
+  std::int64_t front_frame_ = -1;  // the one handed over last
   std::ofstream passes_;          // per-pass records, when asked for
 };
 

@@ -1,5 +1,6 @@
 #include "node/node_process.h"
 
+#include <pthread.h>
 #include <sched.h>
 #include <signal.h>
 
@@ -81,6 +82,8 @@ struct NodeProcess::Impl {
   // Polling for the Swap instead of sleeping in epoll (sync.swap_poll_us).
   sync::Duration swap_poll{};
   std::optional<sync::TimePoint> poll_until;  // CLOCK_MONOTONIC
+  bool network_rt_allowed = false;  // the network thread could be raised
+  bool network_rt = false;          // it is raised now
   std::int64_t late_wakes = 0;  // handed the swap over after its retrace: the present slipped
 
   // The frame thread and its queue.
@@ -190,15 +193,26 @@ struct NodeProcess::Impl {
 
   // Runs the io_context; while a Ready waits for its Swap (up to swap_poll),
   // polls instead of sleeping, which saves the wake-up of an idle core.
+  // Polling runs at normal priority, so it never holds a core against the
+  // renderer or the kernel's threads; sleeping in epoll runs real-time.
   void run_loop() {
     while (!io.stopped()) {
       if (poll_until && SystemClock::read() < *poll_until) {
+        set_network_realtime(false);
         if (io.poll_one() == 0) sched_yield();
         continue;
       }
       poll_until.reset();
+      set_network_realtime(true);
       if (io.run_one() == 0) break;
     }
+  }
+
+  void set_network_realtime(bool on) {
+    if (!network_rt_allowed || on == network_rt) return;
+    sched_param p{};
+    p.sched_priority = on ? kRealtimeNetworkPriority : 0;
+    network_rt = pthread_setschedparam(pthread_self(), on ? SCHED_FIFO : SCHED_OTHER, &p) == 0 && on;
   }
 
   // ---- frame thread ----
@@ -267,26 +281,35 @@ struct NodeProcess::Impl {
   // Hands the swap over at its submit time (the display flips on the next
   // retrace, as a vsynced SwapBuffers does), then waits for that flip: the back
   // buffer is busy until then. Only the hand-over's lateness can slip a frame.
+  // One real-time scope covers the wait, the hand-over and its time stamp.
   void present(TileRenderer& renderer, const PresentJob& job) {
+    const RealtimeScope rt(kRealtimeWaitPriority);
     PreciseWaitOptions wait;
     wait.cancel = &cancel;
-    wait.realtime = true;
-    const WaitResult submitted = wait_until(job.submit_mono, wait);
-    if (submitted.cancelled) return;
+    const WaitResult due = wait_until(job.submit_mono, wait);
+    if (due.cancelled) return;
     if (!said_realtime) {
       said_realtime = true;
-      asio::post(io, [this, rt = submitted.realtime] {
-        log(rt ? "retrace waits run at real-time priority (SCHED_FIFO)"
-               : "real-time priority refused by the system; retrace waits run at normal priority");
+      asio::post(io, [this, raised = rt.raised()] {
+        log(raised ? "retrace waits run at real-time priority (SCHED_FIFO)"
+                   : "real-time priority refused by the system; retrace waits run at normal priority");
       });
     }
     renderer.swap();
-    const bool slipped = submitted.woke > job.flip_mono;
-    const WaitResult flipped = wait_until(std::max(job.flip_mono, submitted.woke), wait);
+    const sync::TimePoint handed = SystemClock::read();  // after the exchange
+    const bool slipped = handed > job.flip_mono;
+    sync::TimePoint flip = job.flip_mono;
+    if (slipped && job.request.period > sync::Duration::zero()) {
+      // The display flips on the first retrace after the late hand-over.
+      const std::int64_t p = sync::to_ns(job.request.period);
+      flip += sync::Duration((sync::to_ns(handed - flip) + p - 1) / p * p);
+    }
+    const WaitResult flipped = wait_until(flip, wait);
     if (flipped.cancelled) return;
-    const sync::TimePoint submitted_local = local.to_local(submitted.woke);
+    renderer.display();
+    const sync::TimePoint submitted_local = local.to_local(handed);
     const sync::TimePoint flipped_local = local.to_local(flipped.woke);
-    const sync::Duration error = submitted.woke - job.submit_mono;
+    const sync::Duration error = handed - job.submit_mono;
     asio::post(io, [this, frame = job.request.frame, submitted_local, flipped_local, error,
                     slipped] { on_presented(frame, submitted_local, flipped_local, error, slipped); });
   }
@@ -333,6 +356,7 @@ struct NodeProcess::Impl {
     // ordinary thread is scheduled milliseconds late. Raised after the frame
     // thread started, so the renderer's threads keep the normal policy.
     const RealtimeScope net_rt(kRealtimeNetworkPriority);
+    network_rt_allowed = network_rt = net_rt.raised();
     if (options.handle_signals) {
       signals.add(SIGINT);
       signals.add(SIGTERM);

@@ -42,8 +42,12 @@ class TileRenderer {
   virtual ~TileRenderer() = default;
   // Draws `in` into the back buffers. Errors are runtime failures (e.g. lost context).
   virtual Result<RenderTiming> render(const FrameInput& in) = 0;
-  // Back buffers become front buffers (what the display scans out).
+  // Hands the frame over: back buffers become front buffers. Called ahead of
+  // the retrace the display flips on.
   virtual void swap() = 0;
+  // The flip has happened: show the front buffers where something shows them
+  // (windows) and save them. Called once per swap(), at the flip.
+  virtual void display() {}
 };
 
 }  // namespace wallsync::node

@@ -117,10 +117,14 @@ Result<FrameTiming> WallRenderer::render(double scene_time_s, const glm::dvec3& 
   return timing;
 }
 
-void WallRenderer::swap() {
+void WallRenderer::exchange() {
   context_->make_current();
   for (TileTarget& t : tiles_) t.chain.swap();
+}
+
+void WallRenderer::present_windows() {
   if (windows_ == nullptr) return;
+  context_->make_current();
   // A window shows the left eye: GLFW has no portable quad-buffered window.
   for (std::size_t i = 0; i < tiles_.size(); ++i) {
     const Framebuffer& front = tiles_[i].chain.front(0);

@@ -80,7 +80,14 @@ class WallRenderer {
   // Draws one frame into the back buffers of every tile and eye.
   Result<FrameTiming> render(double scene_time_s, const glm::dvec3& head_offset_m = glm::dvec3(0.0));
   // Back buffers become front buffers (window mode: presented to the windows).
-  void swap();
+  void swap() {
+    exchange();
+    present_windows();
+  }
+  // The two halves of swap(): the buffer exchange, and showing the fronts in
+  // the windows (no-op without windows).
+  void exchange();
+  void present_windows();
 
   std::size_t tile_count() const { return tiles_.size(); }
   config::TileId tile_id(std::size_t index) const { return tiles_.at(index).id; }

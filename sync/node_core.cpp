@@ -81,6 +81,7 @@ struct NodeCore::Impl {
   std::deque<TimePoint> queued_at;
   std::optional<FrameWork> current;
   std::optional<TimePoint> last_present;
+  std::optional<std::int64_t> last_index;  // the display retrace of the last present
   std::vector<NodeFrameRecord> unsent;
   std::int64_t presented = 0;
 
@@ -145,9 +146,14 @@ struct NodeCore::Impl {
     std::int64_t index = target_local;
     if (display.retrace_time(index) < now) index = display.index_at_or_after(now);
     current->target_local = target_local;
-    const TimePoint window_opens = display.retrace_time(index - 1) + kHandOverGuard;
+    // Never onto the retrace the previous frame flipped on.
+    if (last_index && index <= *last_index) index = *last_index + 1;
+    const Duration period = display.period_rounded();
+    const Duration slew(static_cast<std::int64_t>(2.0 * static_cast<double>(period.count()) *
+                                                  max_slew_ppm * 1e-6));
+    const TimePoint window_opens = display.retrace_time(index - 1) + kHandOverGuard + slew;
     current->present = PresentRequest{current->start.frame, index, display.retrace_time(index),
-                                      std::max(now, window_opens)};
+                                      std::max(now, window_opens), period};
     out.present = current->present;
   }
 
@@ -180,12 +186,9 @@ struct NodeCore::Impl {
     require(current && current->present && current->present->frame == frame,
             "on_presented() for a frame that was not asked to present");
     const FrameWork& w = *current;
-    std::int64_t index = w.present->local_retrace;
-    TimePoint t_present = display.retrace_time(index);
-    if (submitted > t_present) {
-      index = display.index_at_or_after(submitted);
-      t_present = display.retrace_time(index);
-    }
+    // The display flips on the first retrace at or after the hand-over.
+    const std::int64_t index = display.index_at_or_after(submitted);
+    const TimePoint t_present = display.retrace_time(index);
     const TimePoint t_true = to_true(t_present);
     NodeFrameRecord r;
     r.node = self;
@@ -201,13 +204,14 @@ struct NodeCore::Impl {
     r.ms_between_presents = last_present ? to_ms(t_present - *last_present)
                                          : std::numeric_limits<double>::quiet_NaN();
     r.ms_until_displayed = to_ms(t_present - w.t_start_received);
-    r.missed_retraces = index - w.target_local;
+    r.missed_retraces = std::max<std::int64_t>(0, index - w.target_local);
     r.wake_error_us = to_us(submitted - w.present->submit_local);
     r.t_swap_received_true_ns = w.t_swap_received ? to_ns(to_true(*w.t_swap_received)) : 0;
     // Records wait for the next Ready; keep them within one message.
     if (unsent.size() >= kMaxRecordsPerReady) unsent.erase(unsent.begin());
     unsent.push_back(r);
     last_present = t_present;
+    last_index = index;
     ++presented;
     current.reset();
     try_start_render(std::max(now, submitted), out);

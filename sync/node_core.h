@@ -27,8 +27,11 @@
 // with genlock off, the first one at or after it. With swaplock off the core
 // presents on the first retrace after rendering without waiting for Swap.
 // The swap is handed over as early as it can be without flipping a retrace
-// early: kHandOverGuard after the retrace before the target (or at once, when
-// the Swap comes later than that). A node process woken late, or starved by
+// early: a guard (kHandOverGuard plus what the genlock slew can move the
+// display in two periods) after the retrace before the target, or at once
+// when the Swap comes later than that. The display flips on the first retrace
+// at or after the hand-over, and that is what the record says, even where a
+// genlock phase step moved the display under an outstanding swap. A node process woken late, or starved by
 // a busy machine, still makes the target while it hands over before the
 // target retrace itself; a later hand-over slips to the next retrace at or
 // after it (missed_retraces counts the slip).
@@ -79,6 +82,8 @@ struct PresentRequest {
   std::int64_t local_retrace = 0;  // index on the node's RetraceClock
   TimePoint at_local{};            // that retrace's local time: the flip
   TimePoint submit_local{};        // hand the swap over at this local time
+  Duration period{};               // the display's refresh period (a late hand-over
+                                   // flips a whole number of periods after at_local)
 };
 
 struct NodeOutput {

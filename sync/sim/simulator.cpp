@@ -132,7 +132,11 @@ struct Simulator::Impl {
           rng.uniform(0.0, static_cast<double>(to_ns(options.wake_jitter)))));
       const TimePoint now_local = sn.clock.to_local(clock.now());
       sn.submitted_local = std::max(now_local, out.present->submit_local + late);
-      const TimePoint done_local = std::max(sn.submitted_local, out.present->at_local);
+      TimePoint done_local = out.present->at_local;  // the flip
+      if (sn.submitted_local > done_local && out.present->period > Duration::zero()) {
+        const std::int64_t p = to_ns(out.present->period);
+        done_local += Duration((to_ns(sn.submitted_local - done_local) + p - 1) / p * p);
+      }
       push({std::max(t, to_ns(sn.clock.to_base(done_local))), 0, Kind::kNodePresent, n, sn.gen,
             out.present->frame.value, 0});
     }

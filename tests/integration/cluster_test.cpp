@@ -83,8 +83,9 @@ TEST(ClusterTest, FourNodesPresentEverySixtyHertzFrameOnOneScheduledRetrace) {
   EXPECT_EQ(splits_seen, split_frames.size());
   for (const std::int64_t f : split_frames) {
     const std::int64_t t = first_present.at(f);
-    EXPECT_TRUE(probe.stalled_within(t - 20'000'000, t + 1'000'000, 1'500'000))
-        << "frame " << f << " split while the machine ran without a stall";
+    EXPECT_TRUE(probe.realtime() && probe.stalled_within(t - 20'000'000, t + 1'000'000, 1'500'000))
+        << "frame " << f << " split while the machine ran without a stall"
+        << (probe.realtime() ? "" : " (no real-time stall probe: no split is excused)");
   }
   EXPECT_EQ(r.summary["cluster"]["split_swaps"], split_frames.size());
   std::printf("note: %zu split swaps; the stall probe (real-time: %s) saw %zu machine stalls over 1 ms\n",

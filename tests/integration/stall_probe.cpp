@@ -18,10 +18,19 @@ std::int64_t mono_ns() {
 
 StallProbe::StallProbe(std::chrono::microseconds threshold)
     : threshold_ns_(threshold.count() * 1000) {
-  const long cpus = sysconf(_SC_NPROCESSORS_ONLN);
-  per_cpu_.resize(static_cast<std::size_t>(cpus > 0 ? cpus : 1));
-  for (std::size_t i = 0; i < per_cpu_.size(); ++i) {
-    threads_.emplace_back([this, i] { run(static_cast<int>(i), &per_cpu_[i]); });
+  // One probe per CPU this process may use.
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  std::vector<int> cpus;
+  if (sched_getaffinity(0, sizeof allowed, &allowed) == 0) {
+    for (int c = 0; c < CPU_SETSIZE; ++c) {
+      if (CPU_ISSET(c, &allowed)) cpus.push_back(c);
+    }
+  }
+  if (cpus.empty()) cpus.push_back(-1);  // unpinned
+  per_cpu_.resize(cpus.size());
+  for (std::size_t i = 0; i < cpus.size(); ++i) {
+    threads_.emplace_back([this, i, cpu = cpus[i]] { run(cpu, &per_cpu_[i]); });
   }
 }
 
@@ -46,13 +55,17 @@ bool StallProbe::stalled_within(std::int64_t from_ns, std::int64_t to_ns,
 }
 
 void StallProbe::run(int cpu, std::vector<Stall>* out) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
-  pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+  // A probe that is not pinned and real-time is no witness: realtime() is false.
+  bool pinned = false;
+  if (cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    pinned = pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0;
+  }
   sched_param p{};
   p.sched_priority = 30;
-  if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) != 0) realtime_ = false;
+  if (!pinned || pthread_setschedparam(pthread_self(), SCHED_FIFO, &p) != 0) realtime_ = false;
   std::int64_t deadline = mono_ns();
   while (!stop_) {
     deadline += 1'000'000;

@@ -5,8 +5,8 @@
 // records each wake-up later than `threshold`: while such a thread cannot run,
 // nothing of lower priority on that CPU can either, so a stall it saw is the
 // machine's (a virtual CPU not scheduled, an interrupt storm), not wallsync's.
-// Where real-time priority is refused the probe runs at normal priority and
-// realtime() says so. Thread safety: stalls() after stop() only.
+// Where real-time priority or pinning is refused the probe runs as it can and
+// realtime() is false: its stalls then explain nothing. Thread safety: stalls() after stop() only.
 #pragma once
 
 #include <atomic>

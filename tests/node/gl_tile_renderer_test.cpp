@@ -132,6 +132,9 @@ TEST(GlTileRenderer, SavesTheFrontBufferEveryNthFrame) {
   GlTileRenderer& r = **made;
   ASSERT_TRUE(r.render({0, 0.0, glm::dvec3(0.0)}).ok());
   r.swap();
+  // Handed over, not yet displayed: the save happens at the flip.
+  EXPECT_FALSE(std::filesystem::exists(dir + "/r0c1.png"));
+  r.display();
   const render::Image frame0 = r.wall_renderer().read_front(1);
   Result<render::Image> saved = render::read_png(dir + "/r0c1.png");
   ASSERT_TRUE(saved.ok()) << saved.error().to_string();
@@ -139,10 +142,12 @@ TEST(GlTileRenderer, SavesTheFrontBufferEveryNthFrame) {
   // Frame 1 is not a multiple of 2: the saved image stays frame 0's.
   ASSERT_TRUE(r.render({1, 3.0, glm::dvec3(0.0)}).ok());
   r.swap();
+  r.display();
   ASSERT_NE(r.wall_renderer().read_front(1).rgba, frame0.rgba);
   EXPECT_EQ(render::read_png(dir + "/r0c1.png")->rgba, frame0.rgba);
   ASSERT_TRUE(r.render({2, 6.0, glm::dvec3(0.0)}).ok());
   r.swap();
+  r.display();
   EXPECT_EQ(render::read_png(dir + "/r0c1.png")->rgba, r.wall_renderer().read_front(1).rgba);
 }
 

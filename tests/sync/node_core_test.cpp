@@ -117,8 +117,10 @@ TEST(NodeCoreTest, FrameFlowRendersSendsReadyAndPresentsOnTheTargetRetrace) {
   EXPECT_LT(out.present->at_local - target_local, Duration(kPeriodNs + 1));
   const TimePoint retrace = out.present->at_local;
   // The swap is handed over just after the retrace before its own.
-  EXPECT_EQ(out.present->submit_local, core.display().retrace_time(out.present->local_retrace - 1) +
-                                           NodeCore::kHandOverGuard);
+  // (guard plus twice what a 1000 ppm slew moves the display in a period: 33 us).
+  const TimePoint opens = core.display().retrace_time(out.present->local_retrace - 1);
+  EXPECT_NEAR(static_cast<double>(to_ns(out.present->submit_local - opens)),
+              static_cast<double>(to_ns(NodeCore::kHandOverGuard)) + 2.0 * kPeriodNs * 1e-3, 2.0);
   const TimePoint woke = out.present->submit_local + std::chrono::microseconds(30);
   core.on_presented(FrameNumber{0}, woke, retrace + std::chrono::microseconds(40));
   EXPECT_EQ(core.frames_presented(), 1);
@@ -214,6 +216,25 @@ TEST(NodeCoreTest, AHandOverAfterTheRetraceSlipsToTheNextOneAndCountsIt) {
   const NodeFrameRecord r = record_of_frame_zero(core, late);
   EXPECT_EQ(r.missed_retraces, 1);
   EXPECT_NEAR(static_cast<double>(r.t_present_ns - to_ns(p.at_local)), kPeriodNs, 1000.0);
+}
+
+TEST(NodeCoreTest, AFrameAfterASlipNeverTargetsTheRetraceTheSlipFlippedOn) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  const PresentRequest p = swap_frame_zero(core, join(core, at_us(0)));
+  // Handed over just late: frame 0 flips one retrace after its target. A
+  // caller that reports at once (before that flip) lets frame 1 start early.
+  const TimePoint late = p.at_local + std::chrono::microseconds(1);
+  core.on_presented(FrameNumber{0}, late, late);
+  core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, late);
+  core.on_rendered(FrameNumber{1}, late + std::chrono::microseconds(10), 0.0);
+  // A Swap naming the retrace frame 0 slipped onto: frame 1 must go later.
+  const std::int64_t slipped_onto =
+      core.house().nearest_index(core.clock_sync().to_master(p.at_local + p.period));
+  const auto out = core.on_message(msg::Swap{FrameNumber{1}, slipped_onto, 0},
+                                   late + std::chrono::microseconds(20));
+  ASSERT_TRUE(out.present.has_value());
+  EXPECT_EQ(out.present->local_retrace, p.local_retrace + 2);
 }
 
 TEST(NodeCoreTest, TheHandOverComesAfterTheRetraceBeforeTheTarget) {
