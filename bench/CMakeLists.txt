@@ -13,3 +13,10 @@ target_link_libraries(wallsync_bench_sim PRIVATE wallsync_sync benchmark::benchm
 # Stencil pipeline: per-pass GPU ms, z-pass versus z-fail, volume fill, culling saving.
 add_executable(wallsync_bench_stencil stencil_bench.cpp)
 target_link_libraries(wallsync_bench_stencil PRIVATE wallsync_render benchmark::benchmark)
+
+# Machine-stall witness for bench/barrier_bench (the integration tests' probe).
+add_executable(wallsync_stall_probe stall_probe_main.cpp
+               ${PROJECT_SOURCE_DIR}/tests/integration/stall_probe.cpp)
+target_include_directories(wallsync_stall_probe PRIVATE ${PROJECT_SOURCE_DIR})
+find_package(Threads REQUIRED)
+target_link_libraries(wallsync_stall_probe PRIVATE Threads::Threads)
