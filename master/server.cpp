@@ -16,6 +16,8 @@
 #include <vector>
 
 #include "master/handshake.h"
+#include "sync/master_core.h"
+#include "sync/node_core.h"
 
 namespace wallsync::master {
 
@@ -61,9 +63,12 @@ struct ServerCore {
   ServerCore(asio::io_context& io_in, const config::Config& cfg, ServerListener& l, ServerOptions o)
       : io(io_in), config(cfg), listener(l), options(std::move(o)), acceptor(io_in),
         by_node(cfg.nodes.size()),
+        unreported(cfg.nodes.size()),
         replace_after(std::max<SteadyClock::duration>(
             std::chrono::seconds(1),
-            4 * std::chrono::milliseconds(cfg.sync.clock_sync_interval_ms))),
+            4 * std::min<SteadyClock::duration>(
+                    std::chrono::milliseconds(cfg.sync.clock_sync_interval_ms),
+                    sync::NodeCore::kMaxRequestGap))),
         max_handshaking(2 * cfg.nodes.size() + 8) {}
 
   void log(const std::string& line) const {
@@ -83,6 +88,10 @@ struct ServerCore {
   std::optional<std::string> join(const std::shared_ptr<Session>& s, config::NodeId node,
                                   const sync::msg::Hello& hello);
   void forget(Session* s);
+  // Tells the listener of a joined node's disconnect from the loop, later; until
+  // then the node is neither connected nor free to join (join() tells it first).
+  void report_later(config::NodeId node, const std::string& reason);
+  void report_now_if_pending(config::NodeId node);
   bool is_stale(config::NodeId node) const;
   std::size_t handshaking_count() const;
   void turn_away(asio::ip::tcp::socket socket);
@@ -94,10 +103,12 @@ struct ServerCore {
   asio::ip::tcp::acceptor acceptor;
   std::set<std::shared_ptr<Session>> sessions;
   std::vector<std::shared_ptr<Session>> by_node;  // joined sessions, per NodeId
+  std::vector<std::optional<std::string>> unreported;  // a deferred disconnect reason, per NodeId
   std::uint16_t bound_port = 0;
   bool stopped = false;
-  // A live node sends a TimeRequest every clock_sync_interval_ms (at most 250 ms
-  // apart), so a joined session this quiet belongs to a dead or hung peer.
+  // A live node sends a TimeRequest at least every NodeCore::kMaxRequestGap
+  // whatever clock_sync_interval_ms says, so a joined session this quiet
+  // belongs to a dead or hung peer.
   const SteadyClock::duration replace_after;
   // Bound on connections that have not joined: each holds a buffer and a
   // descriptor until handshake_timeout_ms, so a flood must not grow them.
@@ -145,13 +156,26 @@ class Session : public std::enable_shared_from_this<Session> {
     if (!writing_) write();
   }
 
-  // Replaced by a new connection for the same node: Quit with the reason,
-  // then close once it is written. The caller tells the listener.
+  // Replaced by a new connection for the same node: the unsent backlog is
+  // dropped (a process that wakes up must read the Quit next, not stale
+  // frames), the Quit goes out, and the connection is closed once it is
+  // written or after kRetireGrace, whichever is first. The caller tells the listener.
   void retire(const std::string& reason) {
     node_.reset();
     retired_ = true;
-    send(sync::msg::Quit{reason});
-    close_after_flush();
+    closing_ = true;
+    pending_.clear();  // whole messages only: what is in flight stays whole
+    sync::encode_to(sync::msg::Quit{reason}, pending_);
+    if (!writing_) write();
+    timer_.expires_after(kRetireGrace);
+    timer_.async_wait([self = shared_from_this()](const std::error_code& ec) {
+      if (ec || self->closed_ || !self->server_) return;
+      // Reset instead of FIN: the peer may never read what is still queued.
+      std::error_code ignored;
+      self->socket_.set_option(asio::socket_base::linger(true, 0), ignored);
+      self->fail("replaced connection did not take its Quit within " +
+                 std::to_string(ms_of(kRetireGrace)) + " ms");
+    });
   }
 
   void close_after_flush() {
@@ -191,6 +215,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // Messages start small; the buffer grows only as a message needs.
   static constexpr std::size_t kInitialInputBytes = 4096;
   static constexpr std::size_t kMaxInputBytes = 2 * sync::kMaxMessageBytes;
+  static constexpr SteadyClock::duration kRetireGrace = std::chrono::milliseconds(500);
 
   enum class Report { kNow, kDeferred };
 
@@ -207,10 +232,7 @@ class Session : public std::enable_shared_from_this<Session> {
       server->listener.on_disconnected(*node, reason);
       return;
     }
-    asio::post(server->io, [server, alive = std::weak_ptr<int>(server->alive), node = *node,
-                            reason, keep] {
-      if (!alive.expired() && keep->server_) server->listener.on_disconnected(node, reason);
-    });
+    server->report_later(*node, reason);
   }
 
   void read() {
@@ -338,11 +360,14 @@ bool ServerCore::is_stale(config::NodeId node) const {
 Result<config::NodeId> ServerCore::check_hello(const Session* asking,
                                                  const sync::msg::Hello& hello) {
   const auto named = config.find_node(hello.node_name);
-  // The listener counts the silent node as connected until join() drops it;
-  // its check runs then, once the token has been proven.
-  const bool replacing = named && is_stale(*named);
-  Result<config::NodeId> node =
-      replacing ? Result<config::NodeId>(*named) : listener.check_hello(hello);
+  // The listener counts a silent node (or one whose disconnect it has not
+  // heard yet) as connected until join() drops it, so here only the config's
+  // rules apply; the listener's own check runs in join().
+  const bool replacing = named && (is_stale(*named) || unreported[named->value]);
+  using sync::MasterCore;
+  Result<config::NodeId> node = replacing
+                                    ? MasterCore::check_hello_ignoring_connected(config, hello)
+                                    : listener.check_hello(hello);
   if (!node) return node;
   if (by_node[node->value] && !replacing) {
     return make_error(ErrorCode::kRefused, "node '" + hello.node_name + "' is already connected");
@@ -358,9 +383,15 @@ Result<config::NodeId> ServerCore::check_hello(const Session* asking,
 
 std::optional<std::string> ServerCore::join(const std::shared_ptr<Session>& s, config::NodeId node,
                                             const sync::msg::Hello& hello) {
+  // The listener hears of the node's last connection ending before this one joins.
+  report_now_if_pending(node);
+  if (stopped) return "the master is stopping";
   if (const std::shared_ptr<Session> old = by_node[node.value]) {
     // It may have spoken again since the Hello: then the newcomer is the duplicate.
     if (!is_stale(node)) return "node '" + hello.node_name + "' is already connected";
+    // Only a Hello the node could join with may retire the live connection.
+    Result<config::NodeId> fits = sync::MasterCore::check_hello_ignoring_connected(config, hello);
+    if (!fits) return fits.error().message;
     const std::string quiet_ms = std::to_string(ms_of(old->quiet_for()));
     const std::string reason =
         "replaced by a new connection from " + s->peer() + " after " + quiet_ms + " ms of silence";
@@ -370,10 +401,11 @@ std::optional<std::string> ServerCore::join(const std::shared_ptr<Session>& s, c
     old->retire(reason);
     listener.on_disconnected(node, reason);
     if (stopped) return "the master is stopping";
-    Result<config::NodeId> again = listener.check_hello(hello);
-    if (!again) return again.error().message;
-    if (by_node[node.value]) return "node '" + hello.node_name + "' is already connected";
   }
+  // Again: the Hello may have skipped it (replacing), and the listener's state can change.
+  Result<config::NodeId> again = listener.check_hello(hello);
+  if (!again) return again.error().message;
+  if (by_node[node.value]) return "node '" + hello.node_name + "' is already connected";
   s->set_joined(node);
   by_node[node.value] = s;
   listener.on_joined(node);
@@ -406,6 +438,19 @@ void ServerCore::turn_away(asio::ip::tcp::socket socket) {
   log(line);
   turned_away_logged_at = now;
   turned_away_unlogged = 0;
+}
+
+void ServerCore::report_later(config::NodeId node, const std::string& reason) {
+  unreported[node.value] = reason;
+  asio::post(io, [this, alive = std::weak_ptr<int>(alive), node] {
+    if (!alive.expired()) report_now_if_pending(node);
+  });
+}
+
+void ServerCore::report_now_if_pending(config::NodeId node) {
+  std::optional<std::string> reason = std::move(unreported[node.value]);
+  unreported[node.value].reset();
+  if (reason) listener.on_disconnected(node, *reason);
 }
 
 void ServerCore::forget(Session* s) {
@@ -508,6 +553,7 @@ void Server::stop() {
   }
   impl_->sessions.clear();
   for (auto& b : impl_->by_node) b.reset();
+  for (auto& u : impl_->unreported) u.reset();
   impl_->alive.reset();
 }
 

@@ -13,11 +13,15 @@
 // with one log line naming the peer and the reason. At most 2 x nodes + 8
 // connections may be joining at once; more are closed on accept.
 // Rejoin: a node whose joined session has received nothing for
-// max(1 s, 4 x sync.clock_sync_interval_ms) may join again on a new
-// connection; once that one has answered the challenge, the old session gets a
-// Quit naming the replacement and is closed, and the listener hears
-// on_disconnected for it before on_joined for the new one. A duplicate while
-// the old session still talks is refused ("already connected").
+// max(1 s, 4 x min(sync.clock_sync_interval_ms, NodeCore::kMaxRequestGap)) -- 1 s --
+// may join again on a new connection whose Hello passes the config's checks
+// (MasterCore::check_hello_ignoring_connected); once that one has answered the
+// challenge, the old session's unsent backlog is dropped, it gets a Quit naming
+// the replacement and is closed once that is written or after 500 ms at most,
+// and the listener hears on_disconnected for it before on_joined for the new
+// one. A duplicate while the old session still talks is refused ("already
+// connected"). A disconnect reported later from the loop (overflow) is always
+// reported before the same node's next on_joined.
 // A master on a non-loopback address without a token refuses to start
 // (checked on the resolved address, beside the config loader's check).
 // Thread safety: none. Everything runs on the io_context's one thread; the

@@ -413,8 +413,12 @@ MasterCore::~MasterCore() = default;
 MasterCore::MasterCore(MasterCore&&) noexcept = default;
 MasterCore& MasterCore::operator=(MasterCore&&) noexcept = default;
 
-Result<config::NodeId> MasterCore::check_hello(const msg::Hello& hello) const {
-  const auto& c = impl_->config;
+namespace {
+
+// The Hello rules; `connected` says whether a node is already in the cluster.
+template <typename Connected>
+Result<config::NodeId> check_hello_rules(const config::Config& c, const msg::Hello& hello,
+                                         Connected connected) {
   auto refuse = [](std::string why) { return make_error(ErrorCode::kRefused, std::move(why)); };
   // Names a peer sent are echoed cut short, so a Refuse always fits in one message.
   auto peer = [](const std::string& name) { return name.size() <= 64 ? name : name.substr(0, 64) + "..."; };
@@ -425,7 +429,7 @@ Result<config::NodeId> MasterCore::check_hello(const msg::Hello& hello) const {
     return refuse("cluster '" + peer(hello.cluster) + "' is not this cluster ('" + c.cluster.name + "')");
   const auto id = c.find_node(hello.node_name);
   if (!id) return refuse("unknown node '" + peer(hello.node_name) + "'");
-  if (impl_->connected(*id)) return refuse("node '" + hello.node_name + "' is already connected");
+  if (connected(*id)) return refuse("node '" + hello.node_name + "' is already connected");
   std::vector<std::string> want;
   for (const auto t : c.node(*id).tiles) want.push_back(c.tile(t).name);
   if (hello.tiles != want) {
@@ -434,6 +438,18 @@ Result<config::NodeId> MasterCore::check_hello(const msg::Hello& hello) const {
     return refuse("node '" + hello.node_name + "' must drive tiles [" + list + "]");
   }
   return *id;
+}
+
+}  // namespace
+
+Result<config::NodeId> MasterCore::check_hello(const msg::Hello& hello) const {
+  return check_hello_rules(impl_->config, hello,
+                           [this](config::NodeId n) { return impl_->connected(n); });
+}
+
+Result<config::NodeId> MasterCore::check_hello_ignoring_connected(const config::Config& config,
+                                                                  const msg::Hello& hello) {
+  return check_hello_rules(config, hello, [](config::NodeId) { return false; });
 }
 
 MasterOutput MasterCore::on_joined(config::NodeId node, TimePoint now) {

@@ -108,6 +108,10 @@ class MasterCore {
   // Cluster, version, node name, tiles and "already connected" checks.
   // Error code kRefused; the message is the Refuse reason.
   Result<config::NodeId> check_hello(const msg::Hello& hello) const;
+  // The same checks except "already connected": whether a Hello may replace a
+  // connection of its node that the transport found silent (the config alone decides).
+  static Result<config::NodeId> check_hello_ignoring_connected(const config::Config& config,
+                                                               const msg::Hello& hello);
   // Requires: check_hello() accepted this node and it is kAbsent.
   MasterOutput on_joined(config::NodeId node, TimePoint now);
   // Ready, TimeRequest, GenlockReport, Quit; anything else from a node is ignored.

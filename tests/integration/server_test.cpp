@@ -9,12 +9,14 @@
 #include <atomic>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <future>
 #include <mutex>
 #include <sstream>
 #include <thread>
 
 #include "config/config_loader.h"
+#include "master/handshake.h"
 #include "cluster_harness.h"
 #include "raw_client.h"
 
@@ -36,17 +38,24 @@ class RecordingListener final : public master::ServerListener {
   void on_joined(config::NodeId node) override {
     std::lock_guard lock(mu_);
     joined_.push_back(node);
+    history_.push_back("joined " + std::to_string(node.value));
     server->send(node, sync::msg::Welcome{node, 0, 16'666'666'666'667, sync::FrameNumber{1}});
   }
   void on_message(config::NodeId node, const sync::Message& m) override {
-    std::lock_guard lock(mu_);
-    messages_.emplace_back(node, m);
+    {
+      std::lock_guard lock(mu_);
+      messages_.emplace_back(node, m);
+    }
+    if (on_message_hook) on_message_hook(node);
   }
   void on_disconnected(config::NodeId node, const std::string& reason) override {
     std::lock_guard lock(mu_);
     left_.emplace_back(node, reason);
+    history_.push_back("left " + std::to_string(node.value) + ": " + reason);
     if (inside_send) reported_inside_send = true;
   }
+  // Runs on the loop after each message is recorded; set it from the loop.
+  std::function<void(config::NodeId from)> on_message_hook;
   // Set by a test around its Server::send calls (on the loop thread).
   std::atomic<bool> inside_send{false};
   std::atomic<bool> reported_inside_send{false};
@@ -62,6 +71,15 @@ class RecordingListener final : public master::ServerListener {
     std::lock_guard lock(mu_);
     return left_;
   }
+  std::size_t joins() {
+    std::lock_guard lock(mu_);
+    return joined_.size();
+  }
+  // "joined N" and "left N: reason", in the order the listener heard them.
+  std::vector<std::string> history() {
+    std::lock_guard lock(mu_);
+    return history_;
+  }
 
  private:
   const config::Config& config_;
@@ -69,6 +87,7 @@ class RecordingListener final : public master::ServerListener {
   std::vector<config::NodeId> joined_;
   std::vector<std::pair<config::NodeId, sync::Message>> messages_;
   std::vector<std::pair<config::NodeId, std::string>> left_;
+  std::vector<std::string> history_;
 };
 
 class ServerTest : public ::testing::Test {
@@ -291,6 +310,136 @@ TEST_F(ServerTest, NodeThatKeepsTalkingIsNotReplaced) {
   EXPECT_TRUE(listener_->left().empty());
   ASSERT_TRUE(first.send(sync::msg::TimeRequest{99}));
   ASSERT_TRUE(wait_until([&] { return listener_->message_count() == 14; }, 3000ms));
+}
+
+TEST_F(ServerTest, SilentNodeIsNotReplacedByAHelloForTheWrongTiles) {
+  RawClient old_conn(server_->port(), 2s);
+  ASSERT_TRUE(old_conn.join(hello(0), "").welcomed);
+  std::this_thread::sleep_for(kPastStale);
+  // The right token, but tiles the config does not give n0: refused before the
+  // live (only quiet) connection is touched.
+  auto wrong = hello(0);
+  wrong.tiles = {"r0c1"};
+  RawClient other(server_->port(), 2s);
+  const auto j = other.join(wrong, "");
+  ASSERT_TRUE(j.refused) << "welcomed=" << j.welcomed << "\n" << log();
+  EXPECT_NE(j.refused->find("must drive tiles [r0c0]"), std::string::npos) << *j.refused;
+  EXPECT_TRUE(listener_->left().empty()) << log();
+  ASSERT_TRUE(old_conn.send(sync::msg::TimeRequest{5}));
+  ASSERT_TRUE(wait_until([&] { return listener_->message_count() == 1; }, 3000ms));
+  EXPECT_TRUE(on_loop([&] { return server_->is_connected(config::NodeId{0}); }));
+  sync::Message m;
+  EXPECT_EQ(old_conn.read(m, 200ms), RawClient::Read::kTimeout);  // no Quit, still open
+}
+
+TEST_F(ServerTest, DisconnectReportedFromTheLoopComesBeforeTheNodesNextJoin) {
+  RawClient old_conn(server_->port(), 2s);  // never reads: overflows below
+  ASSERT_TRUE(old_conn.join(hello(0), "").welcomed);
+  RawClient trigger(server_->port(), 2s);
+  ASSERT_TRUE(trigger.join(hello(1), "").welcomed);
+  std::this_thread::sleep_for(kPastStale);
+  RawClient fresh(server_->port(), 2s);
+  ASSERT_TRUE(fresh.send(hello(0)));
+  sync::Message m;
+  ASSERT_EQ(fresh.read(m, 3s), RawClient::Read::kMessage);
+  ASSERT_TRUE(std::holds_alternative<sync::msg::Challenge>(m));
+  sync::msg::Auth auth;
+  auth.mac = master::compute_join_mac("", std::get<sync::msg::Challenge>(m).nonce, "n0");
+  // A message from n1 makes the listener overflow n0's queue, as a master's
+  // frame output would; its disconnect is reported later, from the loop.
+  on_loop([&] {
+    listener_->on_message_hook = [this](config::NodeId from) {
+      if (from != config::NodeId{1} || listener_->joins() != 2) return;
+      const sync::msg::Quit big{std::string(60000, 'x')};
+      for (int i = 0; i < 700; ++i) server_->send(config::NodeId{0}, big);
+    };
+  });
+  // Both arrive while the loop is busy, so it handles them in one batch: the
+  // overflow first, then n0's new Auth, before the deferred report could run.
+  asio::post(io_, [] { std::this_thread::sleep_for(300ms); });
+  std::this_thread::sleep_for(50ms);
+  ASSERT_TRUE(trigger.send(sync::msg::TimeRequest{1}));
+  ASSERT_TRUE(fresh.send(auth));
+  ASSERT_EQ(fresh.read(m, 3s), RawClient::Read::kMessage) << log();
+  ASSERT_TRUE(std::holds_alternative<sync::msg::Welcome>(m)) << log();
+  on_loop([&] { listener_->on_message_hook = nullptr; });
+  const auto h = listener_->history();
+  ASSERT_EQ(h.size(), 4u) << log();
+  EXPECT_EQ(h[0], "joined 0");
+  EXPECT_EQ(h[1], "joined 1");
+  EXPECT_EQ(h[2].rfind("left 0: send queue over", 0), 0u) << h[2];
+  EXPECT_EQ(h[3], "joined 0") << h[2];
+  EXPECT_TRUE(on_loop([&] { return server_->is_connected(config::NodeId{0}); }));
+  // Nothing more is reported for n0 later.
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(listener_->history().size(), 4u);
+}
+
+TEST_F(ServerTest, ReplacedConnectionThatNeverReadsIsClosedWithinASecond) {
+  RawClient old_conn(server_->port(), 2s);  // never reads
+  ASSERT_TRUE(old_conn.join(hello(0), "").welcomed);
+  // Fill the kernel's buffers, then leave MiBs queued in the session.
+  const sync::msg::Quit big{std::string(60000, 'x')};
+  for (int round = 0; round < 40; ++round) {
+    const std::size_t queued = on_loop([&] {
+      if (server_->queued_bytes(config::NodeId{0}) < (5u << 20)) {
+        for (int i = 0; i < 20; ++i) server_->send(config::NodeId{0}, big);
+      }
+      return server_->queued_bytes(config::NodeId{0});
+    });
+    if (queued >= (5u << 20)) break;
+    std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_GE(on_loop([&] { return server_->queued_bytes(config::NodeId{0}); }), 5u << 20);
+  std::this_thread::sleep_for(kPastStale);
+  RawClient fresh(server_->port(), 2s);
+  ASSERT_TRUE(fresh.join(hello(0), "").welcomed) << log();
+  // The backlog is dropped and the Quit is not waited for past a short grace:
+  // the old socket goes, leaving only the new one.
+  EXPECT_TRUE(
+      wait_until([&] { return on_loop([&] { return server_->session_count(); }) == 1; }, 1500ms))
+      << log();
+  EXPECT_NE(log().find("did not take its Quit"), std::string::npos) << log();
+  EXPECT_TRUE(old_conn.wait_closed(3s));
+  ASSERT_EQ(listener_->left().size(), 1u);
+  EXPECT_NE(listener_->left()[0].second.find("replaced by a new connection"), std::string::npos);
+}
+
+TEST(ServerRejoinIntervalTest, SilentNodeIsReplacedAfterOneSecondWhateverTheClockSyncInterval) {
+  ClusterSpec spec;
+  spec.nodes = default_nodes(2);
+  std::string toml = config_toml(spec);
+  // Nodes send a TimeRequest at least every 250 ms whatever this says, so it
+  // must not stretch the 1 s limit (4 x 1000 ms would be 4 s).
+  const auto at = toml.find("[sync]\n");
+  ASSERT_NE(at, std::string::npos);
+  toml.insert(at + 7, "clock_sync_interval_ms = 1000\n");
+  auto loaded = config::parse_config(toml, "interval_test.toml");
+  ASSERT_TRUE(loaded) << loaded.error().to_string();
+  const config::Config cfg = std::move(loaded).value();
+  ASSERT_EQ(cfg.sync.clock_sync_interval_ms, 1000);
+  asio::io_context io;
+  RecordingListener listener(cfg);
+  master::ServerOptions options;
+  options.any_port = true;
+  options.log = [](const std::string&) {};
+  master::Server server(io, cfg, listener, options);
+  listener.server = &server;
+  ASSERT_TRUE(server.start());
+  std::thread loop([&] { io.run_for(10s); });
+  sync::msg::Hello h;
+  h.cluster = "itest";
+  h.node_name = "n0";
+  h.tiles = {"r0c0"};
+  RawClient old_conn(server.port(), 2s);
+  ASSERT_TRUE(old_conn.join(h, "").welcomed);
+  std::this_thread::sleep_for(kPastStale);
+  RawClient fresh(server.port(), 2s);
+  const auto j = fresh.join(h, "");
+  EXPECT_TRUE(j.welcomed) << (j.refused ? *j.refused : std::string("closed"));
+  EXPECT_EQ(listener.left().size(), 1u);
+  asio::post(io, [&] { server.stop(); io.stop(); });
+  loop.join();
 }
 
 TEST(ServerRejoinTokenTest, WrongTokenNeverReplacesASilentNode) {

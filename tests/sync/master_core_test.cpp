@@ -66,6 +66,34 @@ TEST(MasterCoreTest, CheckHelloRefusesEachWrongJoinWithItsReason) {
   EXPECT_NE(m.check_hello(good).error().message.find("already connected"), std::string::npos);
 }
 
+TEST(MasterCoreTest, CheckIgnoringConnectedAppliesEveryOtherRule) {
+  const auto c = make_config(2, 60.0, 1.0);
+  MasterCore m(c, {});
+  m.on_joined(kA, at_us(0));
+  msg::Hello good{kProtocolVersion, "test", "n0", {"r0c0"}};
+  ASSERT_FALSE(m.check_hello(good).ok());
+  // A replacement for a connected node: only "already connected" is waived.
+  ASSERT_TRUE(MasterCore::check_hello_ignoring_connected(c, good).ok());
+  EXPECT_EQ(MasterCore::check_hello_ignoring_connected(c, good).value(), kA);
+  auto bad = good;
+  bad.tiles = {"r0c1"};
+  EXPECT_NE(MasterCore::check_hello_ignoring_connected(c, bad).error().message.find(
+                "must drive tiles [r0c0]"),
+            std::string::npos);
+  bad = good;
+  bad.cluster = "other";
+  EXPECT_NE(
+      MasterCore::check_hello_ignoring_connected(c, bad).error().message.find("cluster 'other'"),
+      std::string::npos);
+  bad = good;
+  bad.protocol_version = 99;
+  EXPECT_EQ(MasterCore::check_hello_ignoring_connected(c, bad).error().code, ErrorCode::kRefused);
+  bad = good;
+  bad.node_name = "n7";
+  EXPECT_NE(MasterCore::check_hello_ignoring_connected(c, bad).error().message.find("unknown node"),
+            std::string::npos);
+}
+
 TEST(MasterCoreTest, RefusalOfAHugeHelloStillFitsInOneMessage) {
   const auto c = make_config(2, 60.0, 1.0);
   MasterCore m(c, {});
