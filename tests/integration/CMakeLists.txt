@@ -7,6 +7,7 @@ set(INTEGRATION_TESTS
   stall_probe.cpp
   join_test.cpp
   server_test.cpp
+  server_rejoin_test.cpp
   master_units_test.cpp
 )
 # Tests that need wallsync-node (added once node/ builds it).
