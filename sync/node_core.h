@@ -12,8 +12,9 @@
 //              on_rendered() when done;
 //   present    wait until `submit_local` (absolute deadline), hand the swap
 //              to the display (it flips on the first retrace at or after the
-//              hand-over, as a vsynced SwapBuffers does), wait for the flip at
-//              `at_local`, then call on_presented();
+//              hand-over, as a vsynced SwapBuffers does), wait for the flip
+//              (`at_local`, or whole `period`s later after a late
+//              hand-over), then call on_presented();
 //   wake_at    call on_wake() no later than this local time (early is harmless);
 //   quit       the master ended the connection (Quit or Refuse): exit with it.
 // At most one render and one present are outstanding; the core never asks to
