@@ -187,7 +187,16 @@ std::string exec_form(const std::string& command) {
   if (!is_simple_command(command)) return command;
   const std::size_t i = command_word_start(command);
   if (i == std::string::npos) return command;  // an unbalanced quote: sh reports it
-  if (command.compare(i, 5, "exec ") == 0) return command;
+  // exec runs programs: a builtin or reserved word as the command word
+  // (`eval ssh …`, `command ssh …`) would fail as "exec: eval: not found".
+  const std::size_t end = command.find_first_of(" \t\n", i);
+  const std::string first = command.substr(i, end == std::string::npos ? end : end - i);
+  static const char* const kNotPrograms[] = {"exec",  "eval",  ".",     "source", "command",
+                                             "builtin", "cd",  "export", "set",   "trap",
+                                             "ulimit", "umask", ":",     "time",  "!"};
+  for (const char* word : kNotPrograms) {
+    if (first == word) return command;
+  }
   return command.substr(0, i) + "exec " + command.substr(i);
 }
 

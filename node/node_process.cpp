@@ -33,7 +33,6 @@ struct RenderJob {
 struct PresentJob {
   sync::PresentRequest request;
   sync::TimePoint submit_mono;  // hand the swap over
-  sync::TimePoint flip_mono;    // the retrace it flips on
 };
 using Job = std::variant<RenderJob, PresentJob>;
 
@@ -120,8 +119,7 @@ struct NodeProcess::Impl {
     if (out.present) poll_until.reset();
     if (out.render) push(RenderJob{*out.render});
     if (out.present) {
-      push(PresentJob{*out.present, local.to_base(out.present->submit_local),
-                      local.to_base(out.present->at_local)});
+      push(PresentJob{*out.present, local.to_base(out.present->submit_local)});
     }
     if (out.wake_at) arm_wake(*out.wake_at);
     if (out.quit) end(quit_code, *out.quit);
@@ -281,37 +279,42 @@ struct NodeProcess::Impl {
   // Hands the swap over at its submit time (the display flips on the next
   // retrace, as a vsynced SwapBuffers does), then waits for that flip: the back
   // buffer is busy until then. Only the hand-over's lateness can slip a frame.
-  // One real-time scope covers the wait, the hand-over and its time stamp.
+  // One real-time scope covers the wait, the hand-over and its time stamp;
+  // display() (windows, PNG saves) runs after it at normal priority.
   void present(TileRenderer& renderer, const PresentJob& job) {
-    const RealtimeScope rt(kRealtimeWaitPriority);
-    PreciseWaitOptions wait;
-    wait.cancel = &cancel;
-    const WaitResult due = wait_until(job.submit_mono, wait);
-    if (due.cancelled) return;
-    if (!said_realtime) {
-      said_realtime = true;
-      asio::post(io, [this, raised = rt.raised()] {
-        log(raised ? "retrace waits run at real-time priority (SCHED_FIFO)"
-                   : "real-time priority refused by the system; retrace waits run at normal priority");
-      });
+    {
+      const RealtimeScope rt(kRealtimeWaitPriority);
+      PreciseWaitOptions wait;
+      wait.cancel = &cancel;
+      const WaitResult due = wait_until(job.submit_mono, wait);
+      if (due.cancelled) return;
+      if (!said_realtime) {
+        said_realtime = true;
+        asio::post(io, [this, raised = rt.raised()] {
+          log(raised ? "retrace waits run at real-time priority (SCHED_FIFO)"
+                     : "real-time priority refused by the system; retrace waits run at normal "
+                       "priority");
+        });
+      }
+      renderer.swap();
+      const sync::TimePoint handed = SystemClock::read();  // after the exchange
+      const sync::TimePoint handed_local = local.to_local(handed);
+      // The display flips on the first retrace at or after the hand-over,
+      // counted on the display's own (local) timeline as NodeCore counts it.
+      sync::TimePoint flip_local = job.request.at_local;
+      const bool slipped = handed_local > flip_local;
+      if (slipped && job.request.period > sync::Duration::zero()) {
+        const std::int64_t p = sync::to_ns(job.request.period);
+        flip_local += sync::Duration((sync::to_ns(handed_local - flip_local) + p - 1) / p * p);
+      }
+      const WaitResult flipped = wait_until(local.to_base(flip_local), wait);
+      if (flipped.cancelled) return;
+      const sync::TimePoint flipped_local = local.to_local(flipped.woke);
+      const sync::Duration error = handed - job.submit_mono;
+      asio::post(io, [this, frame = job.request.frame, handed_local, flipped_local, error,
+                      slipped] { on_presented(frame, handed_local, flipped_local, error, slipped); });
     }
-    renderer.swap();
-    const sync::TimePoint handed = SystemClock::read();  // after the exchange
-    const bool slipped = handed > job.flip_mono;
-    sync::TimePoint flip = job.flip_mono;
-    if (slipped && job.request.period > sync::Duration::zero()) {
-      // The display flips on the first retrace after the late hand-over.
-      const std::int64_t p = sync::to_ns(job.request.period);
-      flip += sync::Duration((sync::to_ns(handed - flip) + p - 1) / p * p);
-    }
-    const WaitResult flipped = wait_until(flip, wait);
-    if (flipped.cancelled) return;
     renderer.display();
-    const sync::TimePoint submitted_local = local.to_local(handed);
-    const sync::TimePoint flipped_local = local.to_local(flipped.woke);
-    const sync::Duration error = handed - job.submit_mono;
-    asio::post(io, [this, frame = job.request.frame, submitted_local, flipped_local, error,
-                    slipped] { on_presented(frame, submitted_local, flipped_local, error, slipped); });
   }
 
   void stop_frame_thread() {

@@ -143,6 +143,12 @@ TEST(LaunchCommandTest, ExecFormPutsExecAfterLeadingAssignments) {
             "exec ssh h 'a; b' \"c | d\" e\\;f 2>&1 >|log <&0 # x; y");
   EXPECT_EQ(master::exec_form("ssh ${SSH_OPTS:-${X}} h c\n"), "exec ssh ${SSH_OPTS:-${X}} h c\n");
   EXPECT_EQ(master::exec_form("ssh a#b c"), "exec ssh a#b c");
+  // exec runs programs, not builtins: those stay as they are.
+  for (const std::string builtin : {"eval ssh $OPTS h c", "command ssh h c", ". ./env h c",
+                                    "FAKE=1 builtin ssh h"}) {
+    EXPECT_EQ(master::exec_form(builtin), builtin) << builtin;
+  }
+  EXPECT_EQ(master::exec_form("evaluate h"), "exec evaluate h");
 }
 
 TEST(LaunchCommandTest, ExecFormLeavesCompoundCommandsToTheShell) {
