@@ -190,5 +190,57 @@ TEST(NodeProcess, RendererThatCannotStartEndsTheNodeWithTheReason) {
       << log.text();
 }
 
+// When a renderer hands each frame over and when it is told the frame is on
+// the display (CLOCK_MONOTONIC ns), per frame. Written on the frame thread,
+// read after NodeProcess::run() returned.
+class RecordingRenderer final : public TileRenderer {
+ public:
+  struct Times {
+    std::int64_t swap_ns = 0;
+    std::int64_t display_ns = 0;
+  };
+  explicit RecordingRenderer(std::map<std::int64_t, Times>* out) : out_(out) {}
+  Result<RenderTiming> render(const FrameInput& in) override {
+    back_ = in.frame;
+    return RenderTiming{};
+  }
+  void swap() override {
+    front_ = back_;
+    (*out_)[front_].swap_ns = sync::to_ns(SystemClock::read());
+  }
+  void display() override { (*out_)[front_].display_ns = sync::to_ns(SystemClock::read()); }
+
+ private:
+  std::map<std::int64_t, Times>* out_;
+  std::int64_t back_ = -1;
+  std::int64_t front_ = -1;
+};
+
+TEST(NodeProcess, AFrameIsHandedOverBeforeItsRetraceAndDisplayedAtTheFlip) {
+  const config::Config c = one_node();
+  ScriptedMaster master;
+  testing::FrameScript script;
+  std::thread t([&] { script.run(master, kToken, 4); });
+  LogFile log;
+  std::map<std::int64_t, RecordingRenderer::Times> times;
+  NodeRunOptions o = options_for(master.port(), log.f);
+  o.make_renderer = [&times](const std::atomic<bool>*) -> Result<std::unique_ptr<TileRenderer>> {
+    return std::unique_ptr<TileRenderer>(std::make_unique<RecordingRenderer>(&times));
+  };
+  NodeProcess node(c, config::NodeId{0}, o);
+  EXPECT_EQ(node.run(), 0) << log.text();
+  t.join();
+  ASSERT_TRUE(script.failure.empty()) << script.failure << "\n" << log.text();
+  ASSERT_EQ(script.records.size(), 4u);
+  for (const auto& [frame, r] : script.records) {
+    SCOPED_TRACE("frame " + std::to_string(frame));
+    ASSERT_TRUE(times.count(frame));
+    const auto& tm = times.at(frame);
+    // The record's present is the flip (true time = CLOCK_MONOTONIC here).
+    EXPECT_LE(tm.swap_ns, r.t_present_true_ns);
+    EXPECT_GE(tm.display_ns, r.t_present_true_ns);
+  }
+}
+
 }  // namespace
 }  // namespace wallsync::node
