@@ -58,12 +58,11 @@ bool set_minimal_timer_slack() {
 WaitResult wait_until(sync::TimePoint deadline_mono, const PreciseWaitOptions& options) {
   thread_local const bool slack_set = set_minimal_timer_slack();
   (void)slack_set;
-  const sync::TimePoint sleep_end = deadline_mono - options.spin;
   WaitResult r;
   std::optional<RealtimeScope> rt;
   if (options.realtime) rt.emplace();
   r.realtime = rt && rt->raised();
-  for (sync::TimePoint now = SystemClock::read(); now < sleep_end; now = SystemClock::read()) {
+  for (sync::TimePoint now = SystemClock::read(); now < deadline_mono; now = SystemClock::read()) {
     if (cancelled(options)) {
       r.woke = now;
       r.error = now - deadline_mono;
@@ -71,10 +70,9 @@ WaitResult wait_until(sync::TimePoint deadline_mono, const PreciseWaitOptions& o
       return r;
     }
     const sync::TimePoint slice_end = now + options.slice;
-    sleep_until(slice_end < sleep_end ? slice_end : sleep_end);
+    sleep_until(slice_end < deadline_mono ? slice_end : deadline_mono);
   }
-  sync::TimePoint now = SystemClock::read();
-  while (now < deadline_mono) now = SystemClock::read();  // the spin, or a last early wake
+  const sync::TimePoint now = SystemClock::read();
   r.woke = now;
   r.error = now - deadline_mono;
   return r;

@@ -4,9 +4,7 @@
 // after lowering the calling thread's timer slack to 1 ns
 // (prctl(PR_SET_TIMERSLACK, 1); the default 50 µs slack would be added to
 // every wake-up). An absolute deadline does not accumulate the error of a
-// relative sleep that was itself late to start. Optionally the last `spin`
-// before the deadline is busy-waited, trading CPU for a smaller wake-up error.
-// It never returns before the deadline, unless cancelled: long waits sleep in
+// relative sleep that was itself late to start. It never returns before the deadline, unless cancelled: long waits sleep in
 // slices so that a cancel flag set by another thread ends them promptly (the
 // node must exit within a second of the master's death). The returned wake-up
 // error (woke − deadline, >= 0) is what the node records as wake_error_us.
@@ -29,7 +27,6 @@
 namespace wallsync::node {
 
 struct PreciseWaitOptions {
-  sync::Duration spin = sync::Duration::zero();          // busy-wait this long at the end
   const std::atomic<bool>* cancel = nullptr;             // checked between slices
   sync::Duration slice = std::chrono::milliseconds(20);  // longest single sleep
   bool realtime = false;                                 // SCHED_FIFO for the wait, if allowed
@@ -65,7 +62,7 @@ class RealtimeScope {
 // the kernel refused (the wait still works, with coarser wake-ups).
 bool set_minimal_timer_slack();
 
-// Requires: options.slice > 0 and options.spin >= 0.
+// Requires: options.slice > 0.
 WaitResult wait_until(sync::TimePoint deadline_mono, const PreciseWaitOptions& options = {});
 
 }  // namespace wallsync::node

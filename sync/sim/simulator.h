@@ -14,7 +14,7 @@
 //   master_message_cost per message (this is what makes a central barrier's
 //   latency grow with the node count).
 // - render cost: render_ms + uniform(−render_jitter_ms, +render_jitter_ms), >= 0.
-// - wake-ups: the node process wakes uniform(0, wake_jitter) late.
+// - wake-ups: the node process hands its swap over uniform(0, wake_jitter) late.
 // - faults: kCrash (the node process dies; the master sees the connection
 //   drop), kRestart (dies, and a new process starts duration_s later and
 //   rejoins), kStall (the process is frozen for duration_s: nothing it would

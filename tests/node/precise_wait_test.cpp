@@ -30,15 +30,6 @@ TEST(PreciseWait, NeverWakesBeforeTheDeadlineAndReportsTheWakeError) {
   }
 }
 
-TEST(PreciseWait, FinalSpinStillNeverWakesEarly) {
-  PreciseWaitOptions o;
-  o.spin = microseconds(200);
-  const sync::TimePoint deadline = SystemClock::read() + milliseconds(1);
-  const WaitResult r = wait_until(deadline, o);
-  EXPECT_GE(r.woke, deadline);
-  EXPECT_EQ(r.error, r.woke - deadline);
-}
-
 TEST(PreciseWait, DeadlineInThePastReturnsAtOnceWithItsLateness) {
   const sync::TimePoint deadline = SystemClock::read() - milliseconds(5);
   const WaitResult r = wait_until(deadline);
