@@ -64,11 +64,6 @@ struct ServerCore {
       : io(io_in), config(cfg), listener(l), options(std::move(o)), acceptor(io_in),
         by_node(cfg.nodes.size()),
         unreported(cfg.nodes.size()),
-        replace_after(std::max<SteadyClock::duration>(
-            std::chrono::seconds(1),
-            4 * std::min<SteadyClock::duration>(
-                    std::chrono::milliseconds(cfg.sync.clock_sync_interval_ms),
-                    sync::NodeCore::kMaxRequestGap))),
         max_handshaking(2 * cfg.nodes.size() + 8) {}
 
   void log(const std::string& line) const {
@@ -108,8 +103,8 @@ struct ServerCore {
   bool stopped = false;
   // A live node sends a TimeRequest at least every NodeCore::kMaxRequestGap
   // whatever clock_sync_interval_ms says, so a joined session this quiet
-  // belongs to a dead or hung peer.
-  const SteadyClock::duration replace_after;
+  // belongs to a dead or hung peer (four requests missed: 1 s).
+  static constexpr SteadyClock::duration replace_after = 4 * sync::NodeCore::kMaxRequestGap;
   // Bound on connections that have not joined: each holds a buffer and a
   // descriptor until handshake_timeout_ms, so a flood must not grow them.
   const std::size_t max_handshaking;

@@ -13,7 +13,7 @@
 // with one log line naming the peer and the reason. At most 2 x nodes + 8
 // connections may be joining at once; more are closed on accept.
 // Rejoin: a node whose joined session has received nothing for
-// max(1 s, 4 x min(sync.clock_sync_interval_ms, NodeCore::kMaxRequestGap)) -- 1 s --
+// 4 x NodeCore::kMaxRequestGap (1 s, whatever sync.clock_sync_interval_ms says)
 // may join again on a new connection whose Hello passes the config's checks
 // (MasterCore::check_hello_ignoring_connected); once that one has answered the
 // challenge, the old session's unsent backlog is dropped, it gets a Quit naming
