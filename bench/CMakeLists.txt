@@ -20,3 +20,6 @@ add_executable(wallsync_stall_probe stall_probe_main.cpp
 target_include_directories(wallsync_stall_probe PRIVATE ${PROJECT_SOURCE_DIR})
 find_package(Threads REQUIRED)
 target_link_libraries(wallsync_stall_probe PRIVATE Threads::Threads)
+
+# The floor under a master-based barrier: one sender, N receiver processes, loopback TCP.
+add_executable(wallsync_loopback_fanout loopback_fanout.cpp)
