@@ -40,6 +40,10 @@ using Job = std::variant<RenderJob, PresentJob>;
 // leaves without it (the one-second exit rule when the master is gone).
 constexpr auto kFrameThreadGrace = std::chrono::milliseconds(600);
 constexpr int kRealtimeNetworkPriority = kRealtimeWaitPriority - 1;
+// Below every node's network thread: on a machine running several nodes, a
+// Swap handed to one frame thread must not delay the next node's Swap stamp.
+// The hand-over and flip waits run at kRealtimeWaitPriority.
+constexpr int kRealtimeJobPriority = kRealtimeNetworkPriority - 1;
 constexpr auto kQuitFlushGrace = std::chrono::milliseconds(200);
 constexpr sync::Duration kMasterSilence = std::chrono::milliseconds(800);
 static_assert(kMasterSilence >= 3 * sync::NodeCore::kMaxRequestGap);
@@ -71,6 +75,7 @@ struct NodeProcess::Impl {
   sync::NodeCore core;
   asio::io_context io;
   asio::steady_timer wake_timer;
+  std::optional<sync::TimePoint> pending_wake;  // local time wake_timer is armed for
   asio::signal_set signals;
   std::unique_ptr<Client> client;
   int exit_code = -1;
@@ -125,10 +130,17 @@ struct NodeProcess::Impl {
     if (out.quit) end(quit_code, *out.quit);
   }
 
+  // Keeps the earliest requested wake-up (on_wake early is harmless): the
+  // core asks again after every message, and re-arming costs syscalls on the
+  // path from a Swap's arrival to the next node's.
   void arm_wake(sync::TimePoint at_local) {
+    if (pending_wake && *pending_wake <= at_local) return;
+    pending_wake = at_local;
     wake_timer.expires_at(SystemClock::to_steady(local.to_base(at_local)));
     wake_timer.async_wait([this](const asio::error_code& e) {
-      if (!e && exit_code < 0) apply(core.on_wake(local.now()));
+      if (e) return;
+      pending_wake.reset();
+      if (exit_code < 0) apply(core.on_wake(local.now()));
     });
   }
 
@@ -244,7 +256,7 @@ struct NodeProcess::Impl {
       {
         // Waiting for a job is the sync's time: a Swap handed over by the
         // network thread must not queue behind the machine's other work.
-        RealtimeScope rt(kRealtimeWaitPriority);
+        RealtimeScope rt(kRealtimeJobPriority);
         std::unique_lock lock(mutex);
         cv.wait(lock, [this] { return stop_jobs || !jobs.empty(); });
         if (stop_jobs) return;
