@@ -31,11 +31,10 @@ if(TARGET wallsync_master)
   target_link_libraries(wallsync PRIVATE wallsync_master)
 endif()
 
-# Processes over TCP: standalone Asio (header-only), libsodium for the join HMAC.
+# Processes over TCP: standalone Asio (header-only).
 find_path(ASIO_INCLUDE_DIR asio.hpp REQUIRED)
-pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 if(TARGET wallsync_master)
   target_include_directories(wallsync_master SYSTEM PUBLIC ${ASIO_INCLUDE_DIR})
   target_compile_definitions(wallsync_master PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
-  target_link_libraries(wallsync_master PUBLIC wallsync_sync PkgConfig::SODIUM Threads::Threads)
+  target_link_libraries(wallsync_master PUBLIC wallsync_sync Threads::Threads)
 endif()

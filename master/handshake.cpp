@@ -1,53 +1,8 @@
 #include "master/handshake.h"
 
-#include <sodium.h>
-
-#include <cstdio>
-#include <cstdlib>
 #include <utility>
 
 namespace wallsync::master {
-
-namespace {
-
-// sodium_init is idempotent and thread-safe; failing means no usable RNG at all.
-void ensure_sodium() {
-  if (sodium_init() < 0) {
-    std::fprintf(stderr, "wallsync: bug: libsodium could not be initialised\n");
-    std::abort();
-  }
-}
-
-}  // namespace
-
-Nonce make_nonce() {
-  ensure_sodium();
-  Nonce nonce{};
-  randombytes_buf(nonce.data(), nonce.size());
-  return nonce;
-}
-
-Mac compute_join_mac(std::string_view token, const Nonce& nonce, std::string_view node_name) {
-  ensure_sodium();
-  crypto_auth_hmacsha256_state state;
-  crypto_auth_hmacsha256_init(&state, reinterpret_cast<const unsigned char*>(token.data()),
-                              token.size());
-  crypto_auth_hmacsha256_update(&state, nonce.data(), nonce.size());
-  crypto_auth_hmacsha256_update(&state, reinterpret_cast<const unsigned char*>(node_name.data()),
-                                node_name.size());
-  Mac mac{};
-  crypto_auth_hmacsha256_final(&state, mac.data());
-  sodium_memzero(&state, sizeof state);
-  return mac;
-}
-
-bool verify_join_mac(std::string_view token, const Nonce& nonce, std::string_view node_name,
-                     const Mac& mac) {
-  // crypto_auth_hmacsha256_verify takes only 32-byte keys; the token may be any
-  // length, so compute the HMAC and compare in constant time as verify does.
-  const Mac expected = compute_join_mac(token, nonce, node_name);
-  return crypto_verify_32(expected.data(), mac.data()) == 0;
-}
 
 ServerHandshake::ServerHandshake(std::string token, HelloCheck check)
     : token_(std::move(token)), check_(std::move(check)) {}
@@ -73,7 +28,7 @@ ServerHandshake::Step ServerHandshake::on_message(const sync::Message& message) 
     Result<config::NodeId> node = check_(*hello);
     if (!node) return refuse(node.error().message);
     node_ = *node;
-    nonce_ = make_nonce();
+    nonce_ = sync::make_join_nonce();
     state_ = State::kAwaitAuth;
     Step step;
     step.node = node_;

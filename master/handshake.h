@@ -6,9 +6,7 @@
 // answers Auth{mac}; a mac that verifies completes the join (the caller then
 // sends MasterCore's Welcome), anything else is refused. Every refusal is a
 // Refuse{reason} to send, and the same reason for the master's log.
-// The MAC is HMAC-SHA-256 keyed by the cluster token's bytes (any length; an
-// empty token is an empty key) over the 32-byte nonce followed by the node
-// name's bytes.
+// The MAC is sync/join_mac.h's, which the node computes with the same code.
 // Thread safety: the free functions are reentrant; a ServerHandshake has one owner.
 #pragma once
 
@@ -21,22 +19,15 @@
 
 #include "config/config.h"
 #include "config/result.h"
+#include "sync/join_mac.h"
 #include "sync/protocol.h"
 
 namespace wallsync::master {
 
-using Nonce = std::array<std::uint8_t, sync::kNonceBytes>;
-using Mac = std::array<std::uint8_t, sync::kMacBytes>;
-
-// 32 fresh random bytes (libsodium randombytes_buf).
-Nonce make_nonce();
-
-// HMAC-SHA-256(key = token, message = nonce || node_name).
-Mac compute_join_mac(std::string_view token, const Nonce& nonce, std::string_view node_name);
-
-// Constant-time comparison of `mac` against the expected one.
-bool verify_join_mac(std::string_view token, const Nonce& nonce, std::string_view node_name,
-                     const Mac& mac);
+using Nonce = sync::JoinNonce;
+using Mac = sync::JoinMac;
+using sync::compute_join_mac;
+using sync::verify_join_mac;
 
 class ServerHandshake {
  public:

@@ -14,12 +14,11 @@ set(NODE_LOOP_SOURCES
 add_library(wallsync_node ${NODE_SOURCES} ${NODE_LOOP_SOURCES})
 target_include_directories(wallsync_node PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(wallsync_node PUBLIC wallsync_config wallsync_render PRIVATE spdlog::spdlog)
-# The frame loop: the sync/ cores, standalone Asio (header-only), libsodium for the join HMAC.
+# The frame loop: the sync/ cores, standalone Asio (header-only).
 find_path(ASIO_INCLUDE_DIR asio.hpp REQUIRED)
-pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
 target_include_directories(wallsync_node SYSTEM PUBLIC ${ASIO_INCLUDE_DIR})
 target_compile_definitions(wallsync_node PUBLIC ASIO_STANDALONE ASIO_NO_DEPRECATED)
-target_link_libraries(wallsync_node PUBLIC wallsync_sync PkgConfig::SODIUM Threads::Threads)
+target_link_libraries(wallsync_node PUBLIC wallsync_sync Threads::Threads)
 
 # The `wallsync-node` executable: one file per subcommand (commands.h).
 set(NODE_CLI_SOURCES

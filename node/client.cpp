@@ -1,7 +1,5 @@
 #include "node/client.h"
 
-#include <sodium.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -23,20 +21,6 @@ sync::Duration Backoff::next() {
     current_ = sync::Duration(static_cast<std::int64_t>(capped));
   }
   return std::min(current_, policy_.max);
-}
-
-JoinMac compute_join_mac(std::string_view token,
-                         std::span<const std::uint8_t, sync::kNonceBytes> nonce,
-                         std::string_view node_name) {
-  JoinMac mac{};
-  crypto_auth_hmacsha256_state state;
-  crypto_auth_hmacsha256_init(&state, reinterpret_cast<const unsigned char*>(token.data()),
-                              token.size());
-  crypto_auth_hmacsha256_update(&state, nonce.data(), nonce.size());
-  crypto_auth_hmacsha256_update(&state, reinterpret_cast<const unsigned char*>(node_name.data()),
-                                node_name.size());
-  crypto_auth_hmacsha256_final(&state, mac.data());
-  return mac;
 }
 
 namespace {

@@ -31,6 +31,7 @@
 #include <string_view>
 
 #include "config/result.h"
+#include "sync/join_mac.h"
 #include "sync/protocol.h"
 #include "sync/time.h"
 
@@ -65,12 +66,8 @@ class Backoff {
   sync::Duration current_{};
 };
 
-using JoinMac = std::array<std::uint8_t, sync::kMacBytes>;
-
-// HMAC-SHA-256(key = token, message = nonce || node_name), via libsodium.
-JoinMac compute_join_mac(std::string_view token,
-                         std::span<const std::uint8_t, sync::kNonceBytes> nonce,
-                         std::string_view node_name);
+using sync::compute_join_mac;  // sync/join_mac.h, as the master checks it
+using sync::JoinMac;
 
 struct ClientOptions {
   std::string host = "127.0.0.1";

@@ -6,9 +6,10 @@ set(SYNC_CLOCK_SOURCES
   sim_clock.cpp
   sim/genlock_harness.cpp
 )
-# Wire protocol, swap barrier, frame statistics.
+# Wire protocol, the join MAC, frame statistics.
 set(SYNC_WIRE_SOURCES
   frame_record.cpp
+  join_mac.cpp
   percentiles.cpp
   protocol.cpp
 )
@@ -23,4 +24,6 @@ set(SYNC_CORE_SOURCES
 )
 add_library(wallsync_sync ${SYNC_CLOCK_SOURCES} ${SYNC_WIRE_SOURCES} ${SYNC_CORE_SOURCES})
 target_include_directories(wallsync_sync PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(wallsync_sync PUBLIC wallsync_config)
+# libsodium: the join handshake's HMAC and nonces (join_mac.cpp).
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+target_link_libraries(wallsync_sync PUBLIC wallsync_config PkgConfig::SODIUM)

@@ -57,7 +57,7 @@ TEST(JoinMacTest, IsHmacSha256OfNonceThenNameKeyedByToken) {
 }
 
 TEST(JoinMacTest, NoncesAreFreshEachTime) {
-  EXPECT_NE(master::make_nonce(), master::make_nonce());
+  EXPECT_NE(sync::make_join_nonce(), sync::make_join_nonce());
 }
 
 TEST(ServerHandshakeTest, HelloThenCorrectAuthJoins) {
