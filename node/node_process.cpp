@@ -40,10 +40,6 @@ using Job = std::variant<RenderJob, PresentJob>;
 // leaves without it (the one-second exit rule when the master is gone).
 constexpr auto kFrameThreadGrace = std::chrono::milliseconds(600);
 constexpr int kRealtimeNetworkPriority = kRealtimeWaitPriority - 1;
-// Below every node's network thread: on a machine running several nodes, a
-// Swap handed to one frame thread must not delay the next node's Swap stamp.
-// The hand-over and flip waits run at kRealtimeWaitPriority.
-constexpr int kRealtimeJobPriority = kRealtimeNetworkPriority - 1;
 constexpr auto kQuitFlushGrace = std::chrono::milliseconds(200);
 constexpr sync::Duration kMasterSilence = std::chrono::milliseconds(800);
 static_assert(kMasterSilence >= 3 * sync::NodeCore::kMaxRequestGap);
@@ -131,8 +127,8 @@ struct NodeProcess::Impl {
   }
 
   // Keeps the earliest requested wake-up (on_wake early is harmless): the
-  // core asks again after every message, and re-arming costs syscalls on the
-  // path from a Swap's arrival to the next node's.
+  // core asks again after every message, and each re-arm costs a
+  // timerfd_settime and a cancelled handler.
   void arm_wake(sync::TimePoint at_local) {
     if (pending_wake && *pending_wake <= at_local) return;
     pending_wake = at_local;
@@ -256,7 +252,7 @@ struct NodeProcess::Impl {
       {
         // Waiting for a job is the sync's time: a Swap handed over by the
         // network thread must not queue behind the machine's other work.
-        RealtimeScope rt(kRealtimeJobPriority);
+        RealtimeScope rt(kRealtimeWaitPriority);
         std::unique_lock lock(mutex);
         cv.wait(lock, [this] { return stop_jobs || !jobs.empty(); });
         if (stop_jobs) return;
