@@ -33,6 +33,7 @@ struct NodeSlot {
   std::int64_t next_frame = 0;  // swaplock off: the frame it renders next
   std::optional<std::int64_t> drain_frame;  // swaplock off: its last FrameStart
   bool done = false;            // swaplock off: drained
+  std::optional<TimePoint> dropped_at;  // the late policy dropped it (state kDropped)
 };
 
 // A frame whose nodes' records are still on their way (they ride in Ready f+1).
@@ -154,6 +155,7 @@ struct MasterCore::Impl {
     }
     for (const auto n : step.late) {
       slots[n.value].state = MasterNodeState::kDropped;
+      slots[n.value].dropped_at = now;
       ++departures;
       out.events.push_back(event(n, "late", "missed the barrier timeout"));
       out.events.push_back(event(n, "dropped", "late policy drop"));
@@ -265,15 +267,33 @@ struct MasterCore::Impl {
     }
   }
 
-  bool complete(const PendingFrame& p) const {
+  bool complete(const PendingFrame& p, TimePoint now) const {
     if (p.records.size() == p.expected.size()) return true;
     if (p.departures_then == departures) return false;  // nobody left: some are still on the way
     for (const auto n : p.expected) {
       const bool have = n.value < p.got.size() && p.got[n.value];
-      // A node that left (or was dropped) will not send it.
-      if (!have && slots[n.value].state == MasterNodeState::kActive) return false;
+      if (have) continue;
+      const NodeSlot& s = slots[n.value];
+      if (s.state == MasterNodeState::kActive) return false;
+      // Dropped but connected: its record may still come, for a while. A node
+      // that left will not send it.
+      if (s.state == MasterNodeState::kDropped && s.dropped_at &&
+          now < *s.dropped_at + MasterCore::kDroppedRecordWait)
+        return false;
     }
     return true;
+  }
+
+  // The next time a pending frame stops waiting for a dropped node's record.
+  std::optional<TimePoint> record_wait_ends(TimePoint now) const {
+    if (pending.empty()) return std::nullopt;
+    std::optional<TimePoint> at;
+    for (const auto& s : slots) {
+      if (s.state != MasterNodeState::kDropped || !s.dropped_at) continue;
+      const TimePoint t = *s.dropped_at + MasterCore::kDroppedRecordWait;
+      if (t > now && (!at || t < *at)) at = t;
+    }
+    return at;
   }
 
   void emit(std::int64_t frame, PendingFrame& p, MasterOutput& out) {
@@ -288,17 +308,16 @@ struct MasterCore::Impl {
     }
   }
 
-  void emit_complete(MasterOutput& out, bool all) {
+  void emit_complete(MasterOutput& out, bool all, TimePoint now) {
     while (!pending.empty()) {
       auto it = pending.begin();
-      if (!all && !complete(it->second)) break;
+      if (!all && !complete(it->second, now)) break;
       if (!it->second.expected.empty()) emit(it->first, it->second, out);
       pending.erase(it);
     }
   }
 
   void end_run(TimePoint now, const std::string& reason, MasterOutput& out) {
-    (void)now;
     if (finished) return;
     finished = true;
     for (std::uint32_t i = 0; i < slots.size(); ++i) {
@@ -306,7 +325,7 @@ struct MasterCore::Impl {
       out.send.push_back({config::NodeId{i}, msg::Quit{reason}});
       out.disconnect.push_back(config::NodeId{i});
     }
-    emit_complete(out, true);
+    emit_complete(out, true, now);
     out.finished = true;
   }
 
@@ -330,12 +349,12 @@ struct MasterCore::Impl {
         start_free(n, now, out);
       }
       if (free_run_over()) {
-        emit_complete(out, false);
+        emit_complete(out, false, now);
         end_run(now, "run complete", out);
         return;
       }
     }
-    emit_complete(out, false);
+    emit_complete(out, false, now);
   }
 
   void on_report(config::NodeId n, const msg::GenlockReport& r, TimePoint now, MasterOutput& out) {
@@ -388,17 +407,18 @@ struct MasterCore::Impl {
       const BarrierStep step = barrier.remove(n, now);
       if (was_in) on_step(step, now, out);
     } else if (started && free_run_over()) {
-      emit_complete(out, false);
+      emit_complete(out, false, now);
       end_run(now, "run complete", out);
       return;
     }
-    emit_complete(out, false);
+    emit_complete(out, false, now);
   }
 
-  void set_wake(MasterOutput& out) const {
+  void set_wake(MasterOutput& out, TimePoint now) const {
     if (finished) return;
     std::optional<TimePoint> wake;
     if (const auto d = barrier.deadline()) wake = *d;
+    if (const auto t = record_wait_ends(now); t && (!wake || *t < *wake)) wake = *t;
     if (!started && first_join) {
       const TimePoint t = *first_join + options.start_timeout;
       if (!wake || t < *wake) wake = t;
@@ -465,7 +485,7 @@ MasterOutput MasterCore::on_joined(config::NodeId node, TimePoint now) {
   w.house_period_fs = s.house.period_fs;
   w.join_frame = FrameNumber{s.next_frame + 1};
   out.send.push_back({node, w});
-  s.set_wake(out);
+  s.set_wake(out, now);
   return out;
 }
 
@@ -483,7 +503,7 @@ MasterOutput MasterCore::on_message(config::NodeId from, const Message& message,
     s.remove(from, now, "left: " + q->reason, out);
     out.disconnect.push_back(from);
   }
-  s.set_wake(out);
+  s.set_wake(out, now);
   return out;
 }
 
@@ -491,7 +511,7 @@ MasterOutput MasterCore::on_disconnected(config::NodeId node, TimePoint now) {
   MasterOutput out;
   if (impl_->finished || node.value >= impl_->slots.size()) return out;
   impl_->remove(node, now, "disconnected", out);
-  impl_->set_wake(out);
+  impl_->set_wake(out, now);
   return out;
 }
 
@@ -513,7 +533,8 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
     }
   }
   if (s.config.sync.swaplock && s.barrier.is_open()) s.on_step(s.barrier.poll(now), now, out);
-  s.set_wake(out);
+  if (!s.finished) s.emit_complete(out, false, now);
+  s.set_wake(out, now);
   return out;
 }
 

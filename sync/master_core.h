@@ -99,6 +99,11 @@ class MasterCore {
   static constexpr Duration kDefaultLatency = std::chrono::milliseconds(1);
   static constexpr Duration kMinLatency = std::chrono::microseconds(20);
   static constexpr Duration kMaxLatency = std::chrono::milliseconds(20);
+  // How long a frame's cluster record waits for the record of a node the late
+  // policy dropped but that is still connected (a slow node often presented
+  // that frame late: without its record a split would not show). At most the
+  // reports' flush interval, so a stopped node delays cluster.csv by 1 s.
+  static constexpr Duration kDroppedRecordWait = std::chrono::seconds(1);
 
   MasterCore(const config::Config& config, MasterOptions options);
   ~MasterCore();

@@ -209,6 +209,57 @@ TEST(MasterCoreTest, BarrierTimeoutDropsTheLateNodeAndWakesAtTheDeadline) {
   EXPECT_EQ(m.node_state(kB), MasterNodeState::kAdmitted);
 }
 
+// Frame 0 released with both nodes; frame 1's barrier drops kB (timeout
+// 100 ms from its opening at 1.2 ms). kA's record of frame 0 is in; kB's, which
+// would ride in its Ready for frame 1, is not.
+MasterCore pair_with_b_dropped(const config::Config& c, NodeFrameRecord ra) {
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1200));
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {ra}}, at_us(18'000));
+  const auto drop = m.on_tick(at_us(101'200));
+  EXPECT_EQ(m.node_state(kB), MasterNodeState::kDropped);
+  EXPECT_TRUE(drop.cluster.empty());  // frame 0 waits for kB's record
+  return m;
+}
+
+NodeFrameRecord record_of_frame0(std::int64_t retrace, std::int64_t t_present_ns) {
+  NodeFrameRecord r;
+  r.frame = FrameNumber{0};
+  r.retrace = retrace;
+  r.t_present_true_ns = t_present_ns;
+  r.t_swap_received_true_ns = 1'300'000;
+  return r;
+}
+
+TEST(MasterCoreTest, ADroppedNodesLateRecordStillCountsInItsFramesClusterRecord) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.barrier_timeout_ms = 100;
+  auto m = pair_with_b_dropped(c, record_of_frame0(1, 16'666'666));
+  EXPECT_TRUE(m.on_tick(at_us(120'000)).cluster.empty());
+  // The slow node presented frame 0 a retrace late: a split the row must show.
+  const auto out =
+      m.on_message(kB, msg::Ready{FrameNumber{1}, {record_of_frame0(2, 33'333'333)}}, at_us(150'000));
+  ASSERT_EQ(out.cluster.size(), 1u);
+  EXPECT_EQ(out.cluster[0].frame, FrameNumber{0});
+  EXPECT_TRUE(out.cluster[0].split);
+}
+
+TEST(MasterCoreTest, AFramesClusterRecordWaitsForADroppedNodeOnlyForALimitedTime) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.barrier_timeout_ms = 100;
+  auto m = pair_with_b_dropped(c, record_of_frame0(1, 16'666'666));
+  const TimePoint dropped = at_us(101'200);
+  const auto waiting = m.on_tick(dropped + MasterCore::kDroppedRecordWait - std::chrono::microseconds(1));
+  EXPECT_TRUE(waiting.cluster.empty());
+  ASSERT_TRUE(waiting.wake_at.has_value());  // asks to be woken when the wait ends
+  EXPECT_LE(*waiting.wake_at, dropped + MasterCore::kDroppedRecordWait);
+  const auto out = m.on_tick(dropped + MasterCore::kDroppedRecordWait);
+  ASSERT_EQ(out.cluster.size(), 1u);
+  EXPECT_EQ(out.cluster[0].frame, FrameNumber{0});
+  EXPECT_FALSE(out.cluster[0].split);  // only kA's record
+}
+
 TEST(MasterCoreTest, DisconnectLeavesTheBarrierAtOnce) {
   const auto c = make_config(2, 60.0, 1.0);
   auto m = started_pair(c);
