@@ -127,22 +127,45 @@ TEST(ClusterTest, NodeWith22MsRenderAt60HzPresentsAt30HzWaiting11MsForVsync) {
   spec.nodes[0].render_ms = 22.0;
   spec.nodes[0].render_jitter_ms = 0.0;
   const std::string out = dir.str("out");
+  // The stall probe witnesses machine stalls; its 1 kHz wake-ups also keep
+  // the CPUs from idling, which on a virtual machine spares most multi-ms
+  // delays in waking an idle virtual CPU.
+  StallProbe probe;
   ChildProcess launch(launch_args(write_config(dir, spec), out, {"--frames", "150"}),
                       dir.str("launch.log"));
   ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
   ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+  probe.stop();
 
   const RunReport r = read_report(out);
   const double period_ms = 1000.0 / 60.0;
   const auto between = r.column("n0", "ms_between_presents");
   const auto vsync = r.column("n0", "ms_vsync_wait");
   ASSERT_GE(between.size(), 140u);
+  // Medians: a noisy machine moves single frames, not the typical one. The
+  // 1 ms and 1.5 ms tolerances are a few times the wake-up error of a node
+  // woken at real-time priority here (tens to hundreds of µs).
   EXPECT_NEAR(median(between), 2 * period_ms, 1.0);
   EXPECT_NEAR(median(vsync), 2 * period_ms - 22.0, 1.5);
-  const auto two_refreshes = std::count_if(between.begin(), between.end(), [&](double ms) {
-    return std::abs(ms - 2 * period_ms) < 2.0;
-  });
-  EXPECT_GE(static_cast<double>(two_refreshes), 0.9 * static_cast<double>(between.size()));
+  // At least 90 % of the intervals are two refreshes, not counting one the
+  // probe saw the machine stall 1.5 ms or more in (and none when it cannot
+  // run real-time).
+  const NodeSpec& n0 = spec.nodes[0];
+  std::size_t intervals = 0, two_refreshes = 0;
+  for (const auto& row : r.frames.rows) {
+    if (row.at("node") != "n0" || row.at("ms_between_presents").empty()) continue;
+    const double ms = std::stod(row.at("ms_between_presents"));
+    const auto t = static_cast<std::int64_t>((std::stod(row.at("t_present_ns")) - n0.clock_offset_ms * 1e6) /
+                                             (1.0 + n0.clock_drift_ppm * 1e-6));
+    const bool paced = std::abs(ms - 2 * period_ms) < 2.0;
+    if (!paced && probe.realtime() &&
+        probe.stalled_within(t - static_cast<std::int64_t>(ms * 1e6), t, 1'500'000))
+      continue;
+    ++intervals;
+    two_refreshes += paced ? 1 : 0;
+  }
+  EXPECT_GE(static_cast<double>(two_refreshes), 0.9 * static_cast<double>(intervals));
+  EXPECT_GE(intervals, 100u);  // excusing is for single frames, not for the run
 }
 
 TEST(ClusterTest, SigintStopsTheRunInOrderWithCompleteParsableFramesCsv) {
