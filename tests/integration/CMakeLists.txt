@@ -1,5 +1,6 @@
 # Multi-process tests: real `wallsync` and `wallsync-node` processes on 127.0.0.1.
-# Each test uses its own port (17400 + offset) and a temporary output folder.
+# Each test uses a loopback port that was free when it started (free_port()) and a
+# temporary output folder.
 set(INTEGRATION_TESTS
   cluster_harness.cpp
   raw_client.cpp

@@ -37,6 +37,10 @@ class TempDir {
   std::filesystem::path path_;
 };
 
+// A loopback port that was free a moment ago (bind to 0, read it, close), so that
+// no two tests, or two suites on one machine, share a port.
+std::uint16_t free_port();
+
 struct NodeSpec {
   std::string name;
   double render_ms = 2.0;
@@ -49,7 +53,7 @@ struct NodeSpec {
 
 struct ClusterSpec {
   std::string name = "itest";
-  std::uint16_t port = 17400;
+  std::uint16_t port = free_port();
   std::string token;
   double refresh_hz = 60.0;
   bool swaplock = true;
@@ -91,10 +95,6 @@ class ChildProcess {
   std::string log_path_;
   std::optional<int> status_;
 };
-
-// A loopback port that was free a moment ago (bind to 0, read it, close), for
-// fixtures whose tests would otherwise share one port under `ctest -j`.
-std::uint16_t free_port();
 
 void install_subreaper();
 // For a process that is not a ChildProcess (e.g. a node orphaned by a killed

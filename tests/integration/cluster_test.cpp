@@ -30,7 +30,6 @@ std::vector<std::string> launch_args(const std::string& config, const std::strin
 TEST(ClusterTest, FourNodesPresentEverySixtyHertzFrameOnOneScheduledRetrace) {
   TempDir dir("wallsync-four");
   ClusterSpec spec;
-  spec.port = 17420;
   spec.nodes = default_nodes(4);
   const std::string out = dir.str("out");
   StallProbe probe;
@@ -122,7 +121,6 @@ TEST(ClusterTest, FourNodesPresentEverySixtyHertzFrameOnOneScheduledRetrace) {
 TEST(ClusterTest, NodeWith22MsRenderAt60HzPresentsAt30HzWaiting11MsForVsync) {
   TempDir dir("wallsync-30hz");
   ClusterSpec spec;
-  spec.port = 17421;
   spec.nodes = default_nodes(1);
   spec.nodes[0].render_ms = 22.0;
   spec.nodes[0].render_jitter_ms = 0.0;
@@ -171,7 +169,6 @@ TEST(ClusterTest, NodeWith22MsRenderAt60HzPresentsAt30HzWaiting11MsForVsync) {
 TEST(ClusterTest, SigintStopsTheRunInOrderWithCompleteParsableFramesCsv) {
   TempDir dir("wallsync-sigint");
   ClusterSpec spec;
-  spec.port = 17422;
   spec.nodes = default_nodes(3);
   const std::string out = dir.str("out");
   ChildProcess launch(launch_args(write_config(dir, spec), out, {"--seconds", "60"}),
@@ -215,7 +212,6 @@ TEST(ClusterTest, SigintStopsTheRunInOrderWithCompleteParsableFramesCsv) {
 TEST(ClusterTest, GarbageAndOversizedLengthOnTheMasterPortLeaveTheWallRunning) {
   TempDir dir("wallsync-garbage");
   ClusterSpec spec;
-  spec.port = 17423;
   spec.nodes = default_nodes(2);
   const std::string out = dir.str("out");
   ChildProcess launch(launch_args(write_config(dir, spec), out, {"--frames", "360"}),

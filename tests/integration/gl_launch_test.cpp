@@ -30,7 +30,6 @@ std::pair<std::uint32_t, std::uint32_t> png_size(const std::string& path) {
 TEST(GlLaunchTest, LaunchStitchesTheLastSavedFrameIntoWallPng) {
   TempDir dir("wallsync-gl-launch");
   ClusterSpec spec;
-  spec.port = free_port();
   spec.nodes = default_nodes(2);
   // config_toml() writes 64x36 tiles in a 1 x N grid; GL rendering and saving on top.
   const std::string config = dir.str("cluster.toml");

@@ -129,7 +129,6 @@ TEST_F(JoinTest, SilentConnectionIsClosedAfterTheHandshakeTimeout) {
 TEST(MasterOverflowTest, NodeThatNeverReadsIsDroppedAndTheReportsStayWhole) {
   TempDir dir("wallsync-overflow");
   ClusterSpec spec;
-  spec.port = 17461;
   spec.nodes = default_nodes(2);
   const std::string config = write_config(dir, spec);
   const std::string out = dir.str("out");
@@ -178,7 +177,6 @@ TEST(MasterOverflowTest, NodeThatNeverReadsIsDroppedAndTheReportsStayWhole) {
 TEST(MasterStartTest, NonLoopbackAddressWithoutTokenIsRefusedAtStart) {
   TempDir dir("wallsync-bind");
   ClusterSpec spec;
-  spec.port = 17419;
   spec.nodes = default_nodes(1);
   std::string toml = config_toml(spec);
   const std::string from = "master_host = \"127.0.0.1\"";

@@ -15,7 +15,6 @@ using namespace std::chrono_literals;
 TEST(NodeConnect, NodesStartedBeforeTheMasterRetryAndJoinOnceItIsUp) {
   TempDir dir("wallsync-node-connect");
   ClusterSpec spec;
-  spec.port = 17450;
   spec.nodes = default_nodes(2);
   const std::string config = write_config(dir, spec);
   const std::string out = dir.str("out");
@@ -52,21 +51,19 @@ TEST(NodeConnect, NodesStartedBeforeTheMasterRetryAndJoinOnceItIsUp) {
 TEST(NodeConnect, NodeGivesUpWithStatusOneWhenNoMasterComes) {
   TempDir dir("wallsync-node-connect");
   ClusterSpec spec;
-  spec.port = 17451;
   spec.nodes = default_nodes(1);
   const std::string config = write_config(dir, spec);
   ChildProcess node({node_exe(), config, "--node", "n0", "--connect-timeout", "0.5"},
                     dir.str("n0.log"));
   ASSERT_TRUE(node.wait_for(10s)) << node.log();
   EXPECT_EQ(node.exit_code(), 1);
-  EXPECT_NE(node.log().find("master 127.0.0.1:17451 not reachable"), std::string::npos)
+  EXPECT_NE(node.log().find("master 127.0.0.1:" + std::to_string(spec.port) + " not reachable"), std::string::npos)
       << node.log();
 }
 
 TEST(NodeConnect, UnknownNodeNameIsBadUsageNamingTheConfig) {
   TempDir dir("wallsync-node-connect");
   ClusterSpec spec;
-  spec.port = 17452;
   spec.nodes = default_nodes(2);
   const std::string config = write_config(dir, spec);
   ChildProcess node({node_exe(), config, "--node", "n7"}, dir.str("n7.log"));

@@ -29,7 +29,6 @@ class RejoinTest : public ::testing::Test {
 
 TEST_F(RejoinTest, RestartOfAStoppedNodeReplacesItsSilentConnection) {
   ClusterSpec spec;
-  spec.port = 17460;
   spec.nodes = default_nodes(3);
   const std::string config = write_config(dir_, spec);
   const std::string out = dir_.str("out");
