@@ -1,6 +1,7 @@
 // `wallsync check` as a user runs it: the built executable, its exit status,
 // stdout and stderr.
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
@@ -25,10 +26,14 @@ std::string slurp(const std::string& path) {
 }
 
 // Runs `wallsync ARGS` through the shell; ARGS are trusted test strings.
+// Output files are named after the test and the process: ctest -j runs these
+// tests as parallel processes sharing one temporary folder.
 Outcome wallsync(const std::string& args) {
-  const std::string dir = testing::TempDir();
-  const std::string out = dir + "/wallsync_check_out.txt";
-  const std::string err = dir + "/wallsync_check_err.txt";
+  const std::string stem = testing::TempDir() + "/wallsync_check_" +
+                           testing::UnitTest::GetInstance()->current_test_info()->name() + "_" +
+                           std::to_string(getpid());
+  const std::string out = stem + "_out.txt";
+  const std::string err = stem + "_err.txt";
   const std::string command =
       std::string("'") + WALLSYNC_EXE + "' " + args + " >'" + out + "' 2>'" + err + "'";
   Outcome run;
@@ -36,6 +41,8 @@ Outcome wallsync(const std::string& args) {
   run.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
   run.out = slurp(out);
   run.err = slurp(err);
+  std::remove(out.c_str());
+  std::remove(err.c_str());
   return run;
 }
 
