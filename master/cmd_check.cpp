@@ -1,4 +1,5 @@
-// `wallsync check CONFIG`: validate and print the wall layout.
+// `wallsync check CONFIG`: validate, print the wall layout, and warn (on
+// stderr, exit status still 0) about valid settings worth knowing before a run.
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
@@ -12,6 +13,7 @@
 #include "config/config_loader.h"
 #include "config/wall_geometry.h"
 #include "master/commands.h"
+#include "master/launcher.h"
 
 namespace wallsync::master {
 
@@ -118,6 +120,21 @@ void print_layout(std::ostream& out, const Config& cfg) {
   print_table(out, rows);
 }
 
+// What `launch` would say at its first remote node, said before the run.
+void print_warnings(std::ostream& err, const std::string& path, const Config& cfg) {
+  for (const config::NodeConfig& node : cfg.nodes) {
+    if (is_local_host(node.host)) continue;
+    const std::string command =
+        expand_launch_command(cfg.cluster.launch_command, node.host, "wallsync-node", node.name);
+    if (is_simple_command(command)) continue;
+    err << path
+        << ": warning: cluster.launch_command is not one simple command, so it runs under "
+           "/bin/sh -c without exec: the remote command's processes are cleaned up only "
+           "through the run's process group, not PDEATHSIG\n";
+    return;
+  }
+}
+
 }  // namespace
 
 int run_check(const std::string& config_path, std::ostream& out, std::ostream& err) {
@@ -128,6 +145,7 @@ int run_check(const std::string& config_path, std::ostream& out, std::ostream& e
   }
   print_summary(out, *cfg);
   print_layout(out, *cfg);
+  print_warnings(err, config_path, *cfg);
   return 0;
 }
 

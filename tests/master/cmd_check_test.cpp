@@ -97,6 +97,36 @@ TEST(CheckCommandTest, BrokenConfigIsOneErrorLineAndExitTwo) {
   std::remove(path.c_str());
 }
 
+// A wall with one node on another host, started through `launch_command`.
+std::string remote_wall_toml(const std::string& launch_command) {
+  return "[cluster]\nname = \"far\"\nmaster_host = \"192.0.2.1\"\ntoken = \"t\"\n"
+         "launch_command = \"" + launch_command + "\"\n\n"
+         "[display]\nrefresh_hz = 60.0\nresolution = [640, 360]\n\n"
+         "[wall]\nrows = 1\ncolumns = 1\ntile_size_m = [0.6, 0.3375]\n\n"
+         "[[node]]\nname = \"n0\"\nhost = \"render-1\"\ntiles = [\"r0c0\"]\n";
+}
+
+TEST(CheckCommandTest, CompoundLaunchTemplateIsAWarningAndStillExitZero) {
+  const std::string path = testing::TempDir() + "/wallsync_compound_launch.toml";
+  std::ofstream(path) << remote_wall_toml("cd /opt/wall && ssh -n {host} {command}");
+  const Outcome run = wallsync("check '" + path + "'");
+  EXPECT_EQ(run.status, 0) << run.err;
+  EXPECT_EQ(run.err.rfind(path + ": warning: cluster.launch_command is not one simple command", 0),
+            0u)
+      << run.err;
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  std::remove(path.c_str());
+}
+
+TEST(CheckCommandTest, SimpleLaunchTemplateGivesNoWarning) {
+  const std::string path = testing::TempDir() + "/wallsync_simple_launch.toml";
+  std::ofstream(path) << remote_wall_toml("ssh -n {host} {command}");
+  const Outcome run = wallsync("check '" + path + "'");
+  EXPECT_EQ(run.status, 0) << run.err;
+  EXPECT_EQ(run.err, "");
+  std::remove(path.c_str());
+}
+
 TEST(CheckCommandTest, MissingFileIsOneErrorLineAndExitTwo) {
   const Outcome run = wallsync("check /nonexistent/wall.toml");
   EXPECT_EQ(run.status, 2);
