@@ -98,9 +98,11 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
         });
   }
 
-  void connect_failed(const asio::error_code& ec) {
+  void connect_failed(const asio::error_code& ec) { connect_failed(ec.message()); }
+
+  void connect_failed(const std::string& reason) {
     if (state != State::kConnecting) return;
-    last_connect_error = ec.message();
+    last_connect_error = reason;
     asio::error_code ignored;
     socket.close(ignored);
     const sync::Duration delay = backoff.next();
@@ -155,6 +157,15 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     if (state == State::kClosed) return;
     if (ec) {
       const bool eof = ec == asio::error::eof || ec == asio::error::connection_reset;
+      if (state == State::kAwaitChallenge && rx.empty()) {
+        // Closed before any answer: a master turning connections away while
+        // many join, or one stopping. Retried like a refused connect, within
+        // the connect deadline; a refusal always comes as a Refuse first.
+        deadline_timer.cancel();
+        state = State::kConnecting;
+        connect_failed("it closed the connection before answering the join");
+        return;
+      }
       if (state == State::kJoined) {
         fail(make_error(ErrorCode::kIo, eof ? "connection closed" : ec.message()));
       } else {

@@ -200,6 +200,31 @@ TEST(Client, RetriesWithBackoffUntilAMasterThatStartsLateIsUp) {
   EXPECT_GE(client.connect_attempts(), 3);
 }
 
+TEST(Client, AConnectionClosedBeforeTheJoinIsAnsweredIsRetried) {
+  ScriptedMaster master;
+  std::optional<ScriptedMaster::JoinResult> seen;
+  std::thread script([&] {
+    ASSERT_TRUE(master.accept());
+    master.close_connection();  // turned away, as a master does while many join
+    ASSERT_TRUE(master.accept());
+    seen = master.join(kToken, welcome());
+    master.close_connection();
+  });
+  asio::io_context io;
+  std::vector<std::string> lines;
+  ClientOptions o = options_for(master.port());
+  o.log = [&](const std::string& l) { lines.push_back(l); };
+  Client client(io, o);
+  const Outcome out = run_client(client, io);
+  script.join();
+  ASSERT_TRUE(out.join && out.join->ok()) << (out.join ? out.join->error().message : "no join");
+  EXPECT_TRUE(seen && seen->mac_ok);
+  EXPECT_EQ(client.connect_attempts(), 2);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_NE(lines[0].find("closed the connection before answering the join"), std::string::npos)
+      << lines[0];
+}
+
 TEST(Client, GivesUpAfterTheConnectDeadlineNamingTheMaster) {
   const std::uint16_t port = ScriptedMaster::free_port();
   asio::io_context io;
