@@ -57,8 +57,8 @@ void receive(int fd, bool poll, std::atomic<std::int64_t>* stamps, int iteration
   std::int64_t i = 0;
   std::size_t have = 0;
   for (;;) {
-    const ssize_t n = recv(fd, reinterpret_cast<char*>(&i) + have, sizeof i - have,
-                           poll ? MSG_DONTWAIT : 0);
+    const ssize_t n =
+        recv(fd, reinterpret_cast<char*>(&i) + have, sizeof i - have, poll ? MSG_DONTWAIT : 0);
     if (n == 0) return;
     if (n < 0) {
       if (errno == EAGAIN || errno == EINTR) {
@@ -162,8 +162,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: no message arrived\n", argv[0]);
     return 1;
   }
-  std::printf("loopback_fanout receivers=%d mode=%s iterations=%d p50_us=%.1f p99_us=%.1f lost=%d\n",
-              receivers, poll ? "poll" : "sleep", iterations, percentile(us, 0.50),
-              percentile(us, 0.99), lost);
+  std::printf(
+      "loopback_fanout receivers=%d mode=%s iterations=%d p50_us=%.1f p99_us=%.1f lost=%d\n",
+      receivers, poll ? "poll" : "sleep", iterations, percentile(us, 0.50), percentile(us, 0.99),
+      lost);
   return 0;
 }

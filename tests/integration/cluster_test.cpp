@@ -87,8 +87,9 @@ TEST(ClusterTest, FourNodesPresentEverySixtyHertzFrameOnOneScheduledRetrace) {
         << (probe.realtime() ? "" : " (no real-time stall probe: no split is excused)");
   }
   EXPECT_EQ(r.summary["cluster"]["split_swaps"], split_frames.size());
-  std::printf("note: %zu split swaps; the stall probe (real-time: %s) saw %zu machine stalls over 1 ms\n",
-              split_frames.size(), probe.realtime() ? "yes" : "no", probe.stalls().size());
+  std::printf(
+      "note: %zu split swaps; the stall probe (real-time: %s) saw %zu machine stalls over 1 ms\n",
+      split_frames.size(), probe.realtime() ? "yes" : "no", probe.stalls().size());
   ASSERT_TRUE(r.summary.is_object());
   EXPECT_EQ(r.summary["schema"], "wallsync.summary/1");
   for (const char* metric : {"swap_skew_us", "barrier_latency_us"}) {
@@ -153,8 +154,9 @@ TEST(ClusterTest, NodeWith22MsRenderAt60HzPresentsAt30HzWaiting11MsForVsync) {
   for (const auto& row : r.frames.rows) {
     if (row.at("node") != "n0" || row.at("ms_between_presents").empty()) continue;
     const double ms = std::stod(row.at("ms_between_presents"));
-    const auto t = static_cast<std::int64_t>((std::stod(row.at("t_present_ns")) - n0.clock_offset_ms * 1e6) /
-                                             (1.0 + n0.clock_drift_ppm * 1e-6));
+    const auto t =
+        static_cast<std::int64_t>((std::stod(row.at("t_present_ns")) - n0.clock_offset_ms * 1e6) /
+                                  (1.0 + n0.clock_drift_ppm * 1e-6));
     const bool paced = std::abs(ms - 2 * period_ms) < 2.0;
     if (!paced && probe.realtime() &&
         probe.stalled_within(t - static_cast<std::int64_t>(ms * 1e6), t, 1'500'000))
@@ -184,7 +186,7 @@ TEST(ClusterTest, SigintStopsTheRunInOrderWithCompleteParsableFramesCsv) {
 
   const std::string text = read_file(out + "/frames.csv");
   ASSERT_FALSE(text.empty());
-  EXPECT_EQ(text.back(), '\n');  // no torn last row
+  EXPECT_EQ(text.back(), '\n');          // no torn last row
   const RunReport r = read_report(out);  // read_csv fails the test on a malformed row
   ASSERT_EQ(r.frames.header.size(), 12u);
   for (const auto& row : r.frames.rows) {
@@ -244,7 +246,9 @@ TEST(ClusterTest, GarbageAndOversizedLengthOnTheMasterPortLeaveTheWallRunning) {
   }
   const std::string log = launch.log();
   std::size_t closed = 0;
-  for (auto p = log.find("malformed input"); p != std::string::npos; p = log.find("malformed input", p + 1)) ++closed;
+  for (auto p = log.find("malformed input"); p != std::string::npos;
+       p = log.find("malformed input", p + 1))
+    ++closed;
   EXPECT_EQ(closed, 2u) << log;
 }
 

@@ -20,9 +20,8 @@ class FailureTest : public ::testing::Test {
   static void SetUpTestSuite() { install_subreaper(); }
 
   // Starts `wallsync launch` over `nodes` nodes and waits until frame ~100 is in frames.csv.
-  void launch_and_reach_frame(std::uint16_t port, int nodes, const std::string& run_length,
+  void launch_and_reach_frame(int nodes, const std::string& run_length,
                               std::int64_t frame, int barrier_timeout_ms = 1000) {
-    spec_.port = port;
     spec_.barrier_timeout_ms = barrier_timeout_ms;
     spec_.nodes = default_nodes(nodes);
     config_ = write_config(dir_, spec_);
@@ -47,7 +46,7 @@ class FailureTest : public ::testing::Test {
 };
 
 TEST_F(FailureTest, KilledNodeIsDroppedOthersPresentEveryFrameAndARestartRejoins) {
-  launch_and_reach_frame(free_port(), 3, "480", 100);
+  launch_and_reach_frame(3, "480", 100);
   const std::int64_t at_kill = max_frame_in(out_ + "/frames.csv");
   kill(node_pid("n1"), SIGKILL);
   std::this_thread::sleep_for(1s);
@@ -76,7 +75,7 @@ TEST_F(FailureTest, KilledNodeIsDroppedOthersPresentEveryFrameAndARestartRejoins
 }
 
 TEST_F(FailureTest, StoppedNodeIsDroppedAfterTheBarrierTimeoutAndRejoinsAfterSigcont) {
-  launch_and_reach_frame(free_port(), 3, "480", 100, /*barrier_timeout_ms=*/300);
+  launch_and_reach_frame(3, "480", 100, /*barrier_timeout_ms=*/300);
   const pid_t victim = node_pid("n1");
   const std::int64_t at_stop = max_frame_in(out_ + "/frames.csv");
   kill(victim, SIGSTOP);
@@ -108,7 +107,6 @@ TEST_F(FailureTest, StoppedNodeIsDroppedAfterTheBarrierTimeoutAndRejoinsAfterSig
 constexpr auto kNodeExitBound = 1500ms;
 
 TEST_F(FailureTest, EveryNodeExitsWithinOneSecondWhenTheMasterIsKilled) {
-  spec_.port = free_port();
   spec_.nodes = default_nodes(3);
   config_ = write_config(dir_, spec_);
   out_ = dir_.str("out");
@@ -142,7 +140,7 @@ TEST_F(FailureTest, EveryNodeExitsWithinOneSecondWhenTheMasterIsKilled) {
 }
 
 TEST_F(FailureTest, KillingTheLauncherLeavesNoProcessOfTheRun) {
-  launch_and_reach_frame(free_port(), 3, "100000", 30);
+  launch_and_reach_frame(3, "100000", 30);
   std::vector<pid_t> pids;
   for (const auto& n : spec_.nodes) pids.push_back(node_pid(n.name));
   const pid_t group = getpgid(pids[0]);

@@ -57,7 +57,8 @@ TEST(NodeConnect, NodeGivesUpWithStatusOneWhenNoMasterComes) {
                     dir.str("n0.log"));
   ASSERT_TRUE(node.wait_for(10s)) << node.log();
   EXPECT_EQ(node.exit_code(), 1);
-  EXPECT_NE(node.log().find("master 127.0.0.1:" + std::to_string(spec.port) + " not reachable"), std::string::npos)
+  EXPECT_NE(node.log().find("master 127.0.0.1:" + std::to_string(spec.port) + " not reachable"),
+            std::string::npos)
       << node.log();
 }
 

@@ -14,8 +14,7 @@ using namespace std::chrono_literals;
 
 class NodeMasterGone : public ::testing::Test {
  protected:
-  void start(std::uint16_t port) {
-    spec_.port = port;
+  void start() {
     spec_.nodes = default_nodes(2);
     config_ = write_config(dir_, spec_);
     out_ = dir_.str("out");
@@ -40,7 +39,7 @@ class NodeMasterGone : public ::testing::Test {
 };
 
 TEST_F(NodeMasterGone, KilledMasterEndsEveryNodeWithStatusOneAndTheReason) {
-  start(free_port());
+  start();
   master_->signal(SIGKILL);
   // The kernel closes a killed master's sockets, so the nodes see EOF at once
   // (the 1 s contract); the bound here only catches a hang, the reason below
@@ -48,14 +47,15 @@ TEST_F(NodeMasterGone, KilledMasterEndsEveryNodeWithStatusOneAndTheReason) {
   for (auto& node : nodes_) {
     ASSERT_TRUE(node->wait_for(3s)) << node->log();
     EXPECT_EQ(node->exit_code(), 1) << node->log();
-    EXPECT_NE(node->log().find("master 127.0.0.1:" + std::to_string(spec_.port) + " gone (connection closed)"),
+    EXPECT_NE(node->log().find("master 127.0.0.1:" + std::to_string(spec_.port) +
+                               " gone (connection closed)"),
               std::string::npos)
         << node->log();
   }
 }
 
 TEST_F(NodeMasterGone, StoppedMasterCountsAsGoneWithinOneSecond) {
-  start(free_port());
+  start();
   master_->signal(SIGSTOP);
   // A hung master keeps its sockets open: only its silence tells. The nodes
   // give up after 800 ms without a message; 1 s is the contract, the slack
@@ -65,7 +65,9 @@ TEST_F(NodeMasterGone, StoppedMasterCountsAsGoneWithinOneSecond) {
     ASSERT_TRUE(node->wait_for(10s)) << node->log();
     EXPECT_LT(std::chrono::steady_clock::now() - stopped, 1500ms) << node->log();
     EXPECT_EQ(node->exit_code(), 1) << node->log();
-    EXPECT_NE(node->log().find("master 127.0.0.1:" + std::to_string(spec_.port) + " gone (no message for"), std::string::npos)
+    EXPECT_NE(node->log().find("master 127.0.0.1:" + std::to_string(spec_.port) +
+                               " gone (no message for"),
+              std::string::npos)
         << node->log();
   }
   master_->signal(SIGKILL);
