@@ -67,6 +67,9 @@ struct MasterProcess::Impl final : ServerListener {
     apply(core->on_joined(node, clock.now()));
   }
   void on_message(config::NodeId node, const sync::Message& message) override {
+    // Yielding after a release is for the master's own bookkeeping: a node's
+    // message (the next Ready) is taken real-time again.
+    if (realtime_allowed && !realtime) set_realtime(true);
     apply(core->on_message(node, message, clock.now()));
   }
   void on_disconnected(config::NodeId node, const std::string& reason) override {
@@ -100,15 +103,24 @@ struct MasterProcess::Impl final : ServerListener {
   }
 
   int run() {
-    const bool raised = raise_to_realtime();
+    realtime_allowed = raise_to_realtime();
     signals.add(SIGINT);
     signals.add(SIGTERM);
     wait_signal();
     schedule_flush();
     schedule_poll();
     apply(core->on_tick(clock.now()));
-    io.run();
-    if (raised) {
+    while (!io.stopped()) {
+      if (realtime_allowed && !realtime) {
+        // After a release: finish what is ready at normal priority, then
+        // sleep real-time again so the next Ready is taken at once.
+        io.poll();
+        if (!realtime) set_realtime(true);
+        continue;
+      }
+      if (io.run_one() == 0) break;
+    }
+    if (realtime_allowed) {
       // What follows the loop (a launcher's stop and stitch) needs no priority.
       sched_param p{};
       sched_setscheduler(0, SCHED_OTHER, &p);
@@ -122,13 +134,21 @@ struct MasterProcess::Impl final : ServerListener {
   // node woken by the first Swap does not delay the rest on a shared core.
   // Reset on fork: launched nodes and helper threads get the normal policy.
   bool raise_to_realtime() {
-    sched_param p{};
-    p.sched_priority = kRealtimePriority;
-    if (sched_setscheduler(0, SCHED_FIFO | SCHED_RESET_ON_FORK, &p) != 0) {
+    if (!set_realtime(true)) {
       log("real-time priority refused by the system; the master loop runs at normal priority");
       return false;
     }
     return true;
+  }
+
+  bool set_realtime(bool on) {
+    sched_param p{};
+    p.sched_priority = on ? kRealtimePriority : 0;
+    const int policy = (on ? SCHED_FIFO : SCHED_OTHER) | SCHED_RESET_ON_FORK;
+    const bool ok = sched_setscheduler(0, policy, &p) == 0;
+    if (ok) realtime = on;
+    if (on && !ok) realtime_allowed = false;  // refused now: the loop stays normal
+    return ok;
   }
 
   void wait_signal() {
@@ -165,7 +185,15 @@ struct MasterProcess::Impl final : ServerListener {
 
   // True when `out` ends the run.
   bool carry_out(sync::MasterOutput out) {
-    for (auto& o : out.send) server.send(o.to, o.message);
+    bool released = false;
+    for (auto& o : out.send) {
+      server.send(o.to, o.message);
+      released = released || std::holds_alternative<sync::msg::Swap>(o.message);
+    }
+    // The Swaps are out: the records, the next FrameStarts and the rest must
+    // not hold a core the woken nodes are queued for (they are behind a
+    // real-time master on a shared core). run() raises the loop again.
+    if (released && realtime) set_realtime(false);
     for (const auto n : out.disconnect) server.close_after_flush(n);
     for (const auto& r : out.frames) writer->append(r);
     const auto now = clock.now();
@@ -319,6 +347,8 @@ struct MasterProcess::Impl final : ServerListener {
   std::optional<sync::TimePoint> pending_wake;
   std::deque<sync::MasterOutput> queued_outputs;
   bool applying = false;
+  bool realtime_allowed = false;  // the system let the loop run SCHED_FIFO
+  bool realtime = false;          // it does now
   std::deque<std::pair<sync::TimePoint, std::int64_t>> released_history;
   std::deque<std::pair<sync::TimePoint, double>> recent_skews;
   std::optional<sync::TimePoint> first_frame_at;

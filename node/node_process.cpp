@@ -157,8 +157,13 @@ struct NodeProcess::Impl {
   }
 
   void on_message(const sync::Message& m) {
+    const sync::TimePoint now = local.now();
+    // Stamped: handing the Swap on, and the rest (the next FrameStart,
+    // records), yield to the nodes on this core still waiting for theirs.
+    // run_loop raises the thread again before it sleeps.
+    if (std::holds_alternative<sync::msg::Swap>(m)) set_network_realtime(false);
     const int code = std::holds_alternative<sync::msg::Refuse>(m) ? 2 : 0;
-    apply(core.on_message(m, local.now()), code);
+    apply(core.on_message(m, now), code);
   }
 
   void on_rendered(sync::FrameNumber frame, sync::TimePoint done_local, double ms_gpu,
@@ -209,7 +214,11 @@ struct NodeProcess::Impl {
         continue;
       }
       poll_until.reset();
-      set_network_realtime(true);
+      if (network_rt_allowed && !network_rt) {
+        io.poll();  // what is ready (after a Swap, or polling), at normal priority
+        set_network_realtime(true);
+        continue;  // it may have sent a Ready to poll for
+      }
       if (io.run_one() == 0) break;
     }
   }
@@ -219,6 +228,7 @@ struct NodeProcess::Impl {
     sched_param p{};
     p.sched_priority = on ? kRealtimeNetworkPriority : 0;
     network_rt = pthread_setschedparam(pthread_self(), on ? SCHED_FIFO : SCHED_OTHER, &p) == 0 && on;
+    if (on && !network_rt) network_rt_allowed = false;  // refused now: stays normal
   }
 
   // ---- frame thread ----
