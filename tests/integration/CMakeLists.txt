@@ -17,6 +17,7 @@ set(INTEGRATION_NODE_TESTS
   failure_test.cpp
   rejoin_test.cpp
   gl_launch_test.cpp
+  priority_test.cpp
 )
 # The node's own integration tests (node_*_test.cpp).
 set(INTEGRATION_NODE_OWN_TESTS
