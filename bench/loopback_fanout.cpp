@@ -27,13 +27,12 @@
 #include <string>
 #include <vector>
 
+#include "sample_stats.h"
+
 namespace {
 
-std::int64_t now_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
+using wallsync::bench::now_ns;
+using wallsync::bench::percentile;
 
 void set_fifo(int priority) {
   sched_param p{};
@@ -72,12 +71,6 @@ void receive(int fd, bool poll, std::atomic<std::int64_t>* stamps, int iteration
     have = 0;
     if (i >= 0 && i < iterations) stamps[i].store(now_ns(), std::memory_order_relaxed);
   }
-}
-
-double percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5);
-  return v[std::min(k, v.size() - 1)];
 }
 
 }  // namespace

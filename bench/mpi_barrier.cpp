@@ -13,21 +13,10 @@
 #include <cstdlib>
 #include <vector>
 
-namespace {
+#include "sample_stats.h"
 
-std::int64_t now_ns() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-double percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5);
-  return v[std::min(i, v.size() - 1)];
-}
-
-}  // namespace
+using wallsync::bench::now_ns;
+using wallsync::bench::percentile;
 
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
