@@ -35,6 +35,24 @@ void child_common_setup(pid_t pgid, pid_t launcher) {
   for (int sig : {SIGINT, SIGTERM, SIGPIPE, SIGHUP, SIGCHLD}) signal(sig, SIG_DFL);
 }
 
+// The group's anchor and guard: it lives until the group is killed, and when
+// the launcher dies, however it dies, it kills the whole group. A node has its
+// own PDEATHSIG, but a compound template's shell children (its ssh) do not.
+[[noreturn]] void guard_group(pid_t launcher) {
+  sigset_t death;
+  sigemptyset(&death);
+  sigaddset(&death, SIGUSR1);
+  sigprocmask(SIG_BLOCK, &death, nullptr);
+  prctl(PR_SET_PDEATHSIG, SIGUSR1);
+  if (getppid() == launcher) {
+    int sig = 0;
+    while (sigwait(&death, &sig) != 0) {
+    }
+  }
+  kill(0, SIGKILL);  // the group, this process included
+  _exit(0);
+}
+
 }  // namespace
 
 bool is_local_host(const std::string& host) {
@@ -235,7 +253,7 @@ Status Launcher::ensure_group() {
   if (pid == 0) {
     child_common_setup(0, launcher);
     close_range(3, ~0U, 0);
-    for (;;) pause();  // the group's anchor: lives until the group is killed
+    guard_group(launcher);
   }
   setpgid(pid, pid);  // also here, so the group exists before the first node forks
   pgid_ = pid;
@@ -271,8 +289,8 @@ void Launcher::note_shell_template(config::NodeId node) {
   if (options_.notice_out == nullptr) return;
   std::fprintf(options_.notice_out,
                "launch: cluster.launch_command is not one simple command, so it runs under "
-               "/bin/sh -c without exec: the remote command's processes are cleaned up only "
-               "through the run's process group, not PDEATHSIG\n");
+               "/bin/sh -c without exec: a node's .pid file names that shell, not the "
+               "template's program\n");
   std::fflush(options_.notice_out);
 }
 

@@ -1,10 +1,10 @@
 // Starts and supervises the node processes of one run.
 //
 // Every child lives in the run's own process group, anchored by a small
-// placeholder child that does nothing but wait, so the group survives any node
-// exiting and restarted nodes can join it again. Every child gets
-// PR_SET_PDEATHSIG(SIGKILL): if the launcher dies, however it dies, the kernel
-// kills its children. stop_all() signals the whole group and reaps it, so no
+// child that does nothing but wait, so the group survives any node exiting and
+// restarted nodes can join it again. Every child gets PR_SET_PDEATHSIG: if the
+// launcher dies, however it dies, the kernel kills the nodes, and the anchor,
+// told the same way, kills the whole group. stop_all() signals the whole group and reaps it, so no
 // process of the run outlives the Launcher (the destructor calls stop_all).
 // Local hosts (127.0.0.1, localhost, ::1) run the node executable directly;
 // other hosts run the config's launch_command template through /bin/sh -c
@@ -13,7 +13,8 @@
 // child, keeps PDEATHSIG and stays in the group. A template that is more than
 // one simple command (`cd /x && ssh ...`) runs without exec, since exec would
 // cut it short; its processes are then grandchildren without PDEATHSIG, killed
-// only through the group, and the launcher says so once per run on
+// through the group (by stop_all, or by the anchor when the launcher dies), and
+// the node's pid is the shell's: the launcher says so once per run on
 // LaunchOptions::notice_out. Each node's stdout and
 // stderr go to <log_dir>/<node>.log; its pid is also written to
 // <log_dir>/<node>.pid so a supervisor or a test can signal it.

@@ -326,7 +326,7 @@ TEST_F(LauncherTest, RemoteTemplateProgramIsTheLaunchersDirectChild) {
   EXPECT_FALSE(group_alive(group));
 }
 
-TEST_F(LauncherTest, CompoundTemplateRunsWholeAndSaysCleanupIsByGroupOnly) {
+TEST_F(LauncherTest, CompoundTemplateRunsWholeAndSaysThePidIsTheShells) {
   for (const std::string prefix : {"cd /tmp && ", "cd /tmp; ", "cd /tmp\n"}) {
     SCOPED_TRACE(prefix);
     const std::string tmpl = fake_ssh_template();
@@ -358,8 +358,8 @@ TEST_F(LauncherTest, CompoundTemplateRunsWholeAndSaysCleanupIsByGroupOnly) {
     std::fclose(notices);
     EXPECT_EQ(said,
               "launch: cluster.launch_command is not one simple command, so it runs under "
-              "/bin/sh -c without exec: the remote command's processes are cleaned up only "
-              "through the run's process group, not PDEATHSIG\n");
+              "/bin/sh -c without exec: a node's .pid file names that shell, not the "
+              "template's program\n");
     const pid_t group = launcher.process_group();
     launcher.stop_all(1s);
     EXPECT_FALSE(group_alive(group));
@@ -369,39 +369,55 @@ TEST_F(LauncherTest, CompoundTemplateRunsWholeAndSaysCleanupIsByGroupOnly) {
 
 TEST_F(LauncherTest, RemoteTemplateProgramDiesWithAKilledLauncher) {
   install_subreaper();  // the orphaned program is handed here, so it can be reaped
-  const auto config = make_config(fake_ssh_template());
-  ASSERT_TRUE(config);
-  const master::LaunchOptions launch_options = options();
-  const pid_t launcher_pid = fork();
-  ASSERT_GE(launcher_pid, 0);
-  if (launcher_pid == 0) {  // the launching process, to be killed with SIGKILL
-    prctl(PR_SET_PDEATHSIG, SIGKILL);
-    master::Launcher launcher(*config, launch_options);
-    if (!launcher.start_node(config::NodeId{2})) _exit(1);
-    for (;;) pause();
-  }
-  // Whatever happens below, neither process outlives the test.
-  struct Cleanup {
-    pid_t launcher;
-    std::optional<pid_t> ssh;
-    ~Cleanup() {
-      for (const std::optional<pid_t> pid : {std::optional<pid_t>(launcher), ssh}) {
-        if (pid && *pid > 0 && !gone_or_reaped(*pid)) {
-          kill(*pid, SIGKILL);
-          waitpid(*pid, nullptr, 0);
+  // One simple command (its program is the launcher's child, with PDEATHSIG),
+  // and a compound one (its program is the shell's child: the group's anchor kills it).
+  for (const std::string prefix : {"", "cd /tmp && "}) {
+    SCOPED_TRACE(prefix);
+    std::filesystem::remove(dir_.str("ssh.pid"));
+    const auto config = make_config(prefix + fake_ssh_template());
+    ASSERT_TRUE(config);
+    master::LaunchOptions launch_options = options();
+    launch_options.notice_out = nullptr;
+    const pid_t launcher_pid = fork();
+    ASSERT_GE(launcher_pid, 0);
+    if (launcher_pid == 0) {  // the launching process, to be killed with SIGKILL
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
+      master::Launcher launcher(*config, launch_options);
+      if (!launcher.start_node(config::NodeId{2})) _exit(1);
+      for (;;) pause();
+    }
+    // Whatever happens below, neither process outlives the test.
+    struct Cleanup {
+      pid_t launcher;
+      std::optional<pid_t> ssh;
+      ~Cleanup() {
+        for (const std::optional<pid_t> pid : {std::optional<pid_t>(launcher), ssh}) {
+          if (pid && *pid > 0 && !gone_or_reaped(*pid)) {
+            kill(*pid, SIGKILL);
+            waitpid(*pid, nullptr, 0);
+          }
         }
       }
+    } cleanup{launcher_pid, std::nullopt};
+    ASSERT_TRUE(wait_until([&] { return read_pid_file(dir_.str("ssh.pid")).has_value(); }, 3000ms));
+    const pid_t ssh = *read_pid_file(dir_.str("ssh.pid"));
+    cleanup.ssh = ssh;
+    const pid_t group = getpgid(ssh);
+    if (prefix.empty()) {
+      EXPECT_EQ(parent_of(ssh), launcher_pid);
+    } else {
+      EXPECT_NE(parent_of(ssh), launcher_pid);  // the shell's child: no PDEATHSIG of its own
     }
-  } cleanup{launcher_pid, std::nullopt};
-  ASSERT_TRUE(wait_until([&] { return read_pid_file(dir_.str("ssh.pid")).has_value(); }, 3000ms));
-  const pid_t ssh = *read_pid_file(dir_.str("ssh.pid"));
-  cleanup.ssh = ssh;
-  EXPECT_EQ(parent_of(ssh), launcher_pid);
-  kill(launcher_pid, SIGKILL);
-  ASSERT_EQ(waitpid(launcher_pid, nullptr, 0), launcher_pid);
-  cleanup.launcher = 0;  // reaped: its pid may be reused
-  EXPECT_TRUE(wait_until([&] { return gone_or_reaped(ssh); }, 1000ms))
-      << "pid " << ssh << " outlived its launcher";
+    kill(launcher_pid, SIGKILL);
+    ASSERT_EQ(waitpid(launcher_pid, nullptr, 0), launcher_pid);
+    cleanup.launcher = 0;  // reaped: its pid may be reused
+    EXPECT_TRUE(wait_until([&] { return gone_or_reaped(ssh); }, 1000ms))
+        << "pid " << ssh << " outlived its launcher";
+    EXPECT_TRUE(wait_until([&] {
+      reap_group(group);  // the anchor and the shell, orphaned to us
+      return !group_alive(group);
+    }, 1000ms));
+  }
 }
 
 TEST(ProgressTest, LineShowsFrameRateSkewAndNodes) {
