@@ -4,8 +4,9 @@
 // child that does nothing but wait, so the group survives any node exiting and
 // restarted nodes can join it again. Every child gets PR_SET_PDEATHSIG: if the
 // launcher dies, however it dies, the kernel kills the nodes, and the anchor,
-// told the same way, kills the whole group. stop_all() signals the whole group and reaps it, so no
-// process of the run outlives the Launcher (the destructor calls stop_all).
+// told the same way, kills the whole group. stop_all() signals the whole group
+// and reaps it, so no process of the run outlives the Launcher (the destructor
+// calls stop_all).
 // Local hosts (127.0.0.1, localhost, ::1) run the node executable directly;
 // other hosts run the config's launch_command template through /bin/sh -c
 // with {host}, {command} and {node} substituted, as `exec TEMPLATE`: the
