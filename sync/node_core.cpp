@@ -80,6 +80,8 @@ struct NodeCore::Impl {
   std::deque<msg::FrameStart> queued;  // FrameStarts waiting for the back buffer
   std::deque<TimePoint> queued_at;
   std::optional<FrameWork> current;
+  // The last present's flip as recorded: the back buffer is busy until then,
+  // even where the display moved under the swap after the caller's flip wait.
   std::optional<TimePoint> last_present;
   std::optional<std::int64_t> last_index;  // the display retrace of the last present
   std::vector<NodeFrameRecord> unsent;
@@ -92,6 +94,9 @@ struct NodeCore::Impl {
   void finish(NodeOutput& out) const {
     if (phase == NodePhase::kSyncing || phase == NodePhase::kRunning) {
       out.wake_at = next_request < next_report ? next_request : next_report;
+      // A queued frame with no render under way waits only for the flip.
+      if (!current && !queued.empty() && last_present && *last_present < *out.wake_at)
+        out.wake_at = *last_present;
     }
   }
 
@@ -132,6 +137,7 @@ struct NodeCore::Impl {
 
   void try_start_render(TimePoint now, NodeOutput& out) {
     if (current || queued.empty()) return;
+    if (last_present && now < *last_present) return;  // finish() sets the wake
     FrameWork w;
     w.start = queued.front();
     w.t_start_received = queued_at.front();
@@ -292,6 +298,7 @@ NodeOutput NodeCore::on_wake(TimePoint now_local) {
     s.next_report += s.options.report_interval;
     if (s.next_report <= now_local) s.next_report = now_local + s.options.report_interval;
   }
+  if (s.phase == NodePhase::kRunning) s.try_start_render(now_local, out);
   s.finish(out);
   return out;
 }

@@ -18,8 +18,10 @@
 //   wake_at    call on_wake() no later than this local time (early is harmless);
 //   quit       the master ended the connection (Quit or Refuse): exit with it.
 // At most one render and one present are outstanding; the core never asks to
-// render a frame before the previous one is presented (the back buffer is
-// busy until the swap).
+// render a frame before the previous one is presented and its recorded flip
+// has come (the back buffer is busy until the swap; a display moved under an
+// outstanding swap can flip later than the caller waited): until then it
+// asks for a wake-up at the flip.
 //
 // Frame flow: FrameStart f (queued if f-1 is not yet presented) → render →
 // Ready f with every record not yet sent → Swap f → present on the local

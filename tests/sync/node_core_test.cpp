@@ -126,7 +126,7 @@ TEST(NodeCoreTest, FrameFlowRendersSendsReadyAndPresentsOnTheTargetRetrace) {
   EXPECT_EQ(core.frames_presented(), 1);
 
   // The record rides in the next Ready.
-  t = woke;
+  t = retrace + std::chrono::microseconds(40);
   out = core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, t);
   ASSERT_TRUE(out.render.has_value());
   ready = sent<msg::Ready>(core.on_rendered(FrameNumber{1}, t + std::chrono::milliseconds(5), 0.0));
@@ -194,6 +194,35 @@ NodeFrameRecord record_of_frame_zero(NodeCore& core, TimePoint t) {
   return ready.at(0).records.at(0);
 }
 
+TEST(NodeCoreTest, ADisplayMovedLaterUnderTheSwapHoldsTheNextRenderUntilTheFlip) {
+  const auto c = make_config(1, 60.0, 1.0);  // genlock on
+  NodeCore core(c, kSelf);
+  const TimePoint t = join(core, at_us(0));
+  const PresentRequest p = swap_frame_zero(core, t);
+  // Before the flip the master's clock seems to fall back 100 us, and the
+  // servo moves the display's phase later: by less than the hand-over guard,
+  // so the swap still flips on its retrace, only later.
+  TimePoint now = t + std::chrono::milliseconds(7);
+  for (int i = 0; i < 4 && core.display().retrace_time(p.local_retrace) == p.at_local; ++i) {
+    now += std::chrono::milliseconds(2);
+    const std::int64_t t1 = to_ns(now) - 100'000;
+    const std::int64_t t2 = t1 + 50'000 - 100'000;
+    core.on_message(msg::TimeResponse{t1, t2, t2}, now);
+  }
+  const TimePoint flip = core.display().retrace_time(p.local_retrace);
+  ASSERT_GT(flip, p.at_local);
+  ASSERT_LT(flip - p.at_local, NodeCore::kHandOverGuard);
+  // FrameStart 1 is queued; the caller's flip wait ended at the old retrace.
+  core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, now);
+  auto out = core.on_presented(FrameNumber{0}, p.submit_local, p.at_local);
+  EXPECT_FALSE(out.render.has_value());
+  ASSERT_TRUE(out.wake_at.has_value());
+  EXPECT_EQ(*out.wake_at, flip);
+  out = core.on_wake(flip);
+  ASSERT_TRUE(out.render.has_value());
+  EXPECT_EQ(out.render->frame, FrameNumber{1});
+}
+
 TEST(NodeCoreTest, AHandOverLateButBeforeTheRetraceStillFlipsOnTheTarget) {
   Flow f;
   NodeCore core(f.config, kSelf);
@@ -212,27 +241,32 @@ TEST(NodeCoreTest, AHandOverAfterTheRetraceSlipsToTheNextOneAndCountsIt) {
   NodeCore core(f.config, kSelf);
   const PresentRequest p = swap_frame_zero(core, join(core, at_us(0)));
   const TimePoint late = p.at_local + std::chrono::microseconds(1);
-  core.on_presented(FrameNumber{0}, late, late);
-  const NodeFrameRecord r = record_of_frame_zero(core, late);
+  const TimePoint after_flip = p.at_local + p.period + std::chrono::microseconds(1);
+  core.on_presented(FrameNumber{0}, late, after_flip);
+  const NodeFrameRecord r = record_of_frame_zero(core, after_flip);
   EXPECT_EQ(r.missed_retraces, 1);
   EXPECT_NEAR(static_cast<double>(r.t_present_ns - to_ns(p.at_local)), kPeriodNs, 1000.0);
 }
 
-TEST(NodeCoreTest, AFrameAfterASlipNeverTargetsTheRetraceTheSlipFlippedOn) {
+TEST(NodeCoreTest, AFrameAfterASlipStartsAtTheFlipAndNeverTargetsItsRetrace) {
   Flow f;
   NodeCore core(f.config, kSelf);
   const PresentRequest p = swap_frame_zero(core, join(core, at_us(0)));
   // Handed over just late: frame 0 flips one retrace after its target. A
-  // caller that reports at once (before that flip) lets frame 1 start early.
+  // caller that reports at once (before that flip) gets frame 1 at the flip.
   const TimePoint late = p.at_local + std::chrono::microseconds(1);
   core.on_presented(FrameNumber{0}, late, late);
-  core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, late);
-  core.on_rendered(FrameNumber{1}, late + std::chrono::microseconds(10), 0.0);
+  auto out = core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, late);
+  EXPECT_FALSE(out.render.has_value());
+  const TimePoint flip = core.display().retrace_time(p.local_retrace + 1);
+  ASSERT_TRUE(out.wake_at.has_value());
+  EXPECT_EQ(*out.wake_at, flip);
+  ASSERT_TRUE(core.on_wake(flip).render.has_value());
+  core.on_rendered(FrameNumber{1}, flip + std::chrono::microseconds(10), 0.0);
   // A Swap naming the retrace frame 0 slipped onto: frame 1 must go later.
-  const std::int64_t slipped_onto =
-      core.house().nearest_index(core.clock_sync().to_master(p.at_local + p.period));
-  const auto out = core.on_message(msg::Swap{FrameNumber{1}, slipped_onto, 0},
-                                   late + std::chrono::microseconds(20));
+  const std::int64_t slipped_onto = core.house().nearest_index(core.clock_sync().to_master(flip));
+  out = core.on_message(msg::Swap{FrameNumber{1}, slipped_onto, 0},
+                        flip + std::chrono::microseconds(20));
   ASSERT_TRUE(out.present.has_value());
   EXPECT_EQ(out.present->local_retrace, p.local_retrace + 2);
 }
