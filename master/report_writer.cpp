@@ -82,7 +82,8 @@ const char* to_string(TrueTimeSource source) {
     case TrueTimeSource::kNodeMachineClocks:
       break;
   }
-  return "each node's machine clock (nodes on other hosts: swap skew compares unrelated clocks)";
+  return "each node's machine clock (nodes on other hosts: swap skew, split swaps and retraces "
+         "compare unrelated clocks)";
 }
 
 TrueTimeSource true_time_source(const config::Config& config) {
@@ -301,7 +302,8 @@ std::string format_summary_table(const RunSummary& summary) {
                      static_cast<unsigned long long>(c.frames), c.swap_skew_us.p50,
                      c.swap_skew_us.p99, c.swap_skew_us.max);
   if (summary.true_time_source != TrueTimeSource::kSharedLocalClock)
-    out += "         (nodes on other hosts: swap skew compares their unrelated machine clocks)\n";
+    out += "         (nodes on other hosts: swap skew and split swaps compare their unrelated "
+           "machine clocks)\n";
   out += format_line("         split swaps %llu, barrier latency p50 %.1f us, p99 %.1f us\n",
                      static_cast<unsigned long long>(c.split_swaps), c.barrier_latency_us.p50,
                      c.barrier_latency_us.p99);

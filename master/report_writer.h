@@ -10,8 +10,9 @@
 // kAutoFlushBytes is written at once, so a long simulated run that appends
 // faster than it flushes stays in bounded memory. write_summary() writes
 // summary.json (schema "wallsync.summary/1", with "true_time_source" saying
-// which clock the true present times behind swap_skew_us are on). Nodes are
-// named in the files by their config name (node_names[NodeId]).
+// which clock the true present times behind swap_skew_us, split and retrace
+// are on). Nodes are named in the files by their config name
+// (node_names[NodeId]).
 // Number formatting is fixed and locale-independent (std::to_chars): `ms_`
 // columns with 4 decimals, `_us` with 3, t_s with 3; a NaN metric ("does not
 // apply") is an empty cell. Identical records give byte-identical files.
@@ -35,11 +36,12 @@
 
 namespace wallsync::master {
 
-// Which clock a run's "true" times (t_present_true_ns, so swap_skew_us) are on.
+// Which clock a run's "true" times (t_present_true_ns, so swap_skew_us, split
+// and the retrace column) are on.
 // Each node maps its present time through its machine's CLOCK_MONOTONIC and its
 // known simulated clock: one shared clock only when every node runs on the
 // master's machine. On other hosts the machines' clocks are unrelated, so swap
-// skew compares different clocks. kSharedLocalClock is the default and also
+// skew, split swaps and retraces compare different clocks. kSharedLocalClock is the default and also
 // holds for `simulate`, whose virtual true time is exact.
 enum class TrueTimeSource { kSharedLocalClock, kNodeMachineClocks };
 // The summary.json value: "shared local clock" or a phrase naming the caveat.
