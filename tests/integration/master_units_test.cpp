@@ -403,10 +403,10 @@ TEST_F(LauncherTest, RemoteTemplateProgramDiesWithAKilledLauncher) {
     const pid_t ssh = *read_pid_file(dir_.str("ssh.pid"));
     cleanup.ssh = ssh;
     const pid_t group = getpgid(ssh);
+    // (A compound template's program is the shell's child here; a shell that
+    // exec'd its last command would make it the launcher's.)
     if (prefix.empty()) {
       EXPECT_EQ(parent_of(ssh), launcher_pid);
-    } else {
-      EXPECT_NE(parent_of(ssh), launcher_pid);  // the shell's child: no PDEATHSIG of its own
     }
     kill(launcher_pid, SIGKILL);
     ASSERT_EQ(waitpid(launcher_pid, nullptr, 0), launcher_pid);
