@@ -388,7 +388,12 @@ struct MasterCore::Impl {
     const Duration sample(to_ns(now) - (r.t1_ns + *s.offset_estimate_ns));
     s.latency_samples.push_back(sample);
     if (s.latency_samples.size() > kLatencySamples) s.latency_samples.pop_front();
-    const Duration m = *std::max_element(s.latency_samples.begin(), s.latency_samples.end());
+    // From three samples on, the second largest: one exchange delayed by a
+    // stalled machine must not push every target a retrace later until it
+    // leaves the window (two seconds at the default interval).
+    std::vector<Duration> v(s.latency_samples.begin(), s.latency_samples.end());
+    std::sort(v.begin(), v.end(), std::greater<>());
+    const Duration m = v.size() >= 3 ? v[1] : v[0];
     s.latency = std::clamp(m, kMinLatency, kMaxLatency);
   }
 

@@ -12,9 +12,10 @@
 // Swap{f, target, release} goes to the arrived nodes and FrameStart f+1 right
 // after it. target = the first house retrace at or after
 // release + max one-way latency estimate over the members + swap_margin_us.
-// The one-way estimate of a node is the largest of its last 8 TimeRequest
-// delays seen through its reported offset (t2 − (t1 + offset estimate)),
-// clamped to [kMinLatency, kMaxLatency]; kDefaultLatency until it reports.
+// The one-way estimate of a node is the second largest of its last 8
+// TimeRequest delays seen through its reported offset (t2 − (t1 + offset
+// estimate)), the largest while it has fewer than 3, clamped to
+// [kMinLatency, kMaxLatency]; kDefaultLatency until it reports.
 // With swaplock off there is no barrier: each node gets FrameStart f+1 as soon
 // as its Ready f arrives and presents without a Swap; the run records the
 // event "swaplock_off" and cluster records show what the nodes did.

@@ -161,6 +161,28 @@ TEST(MasterCoreTest, LatencyEstimateComesFromTimeRequestsThroughTheNodesOffset) 
   EXPECT_EQ(m.latency_estimate(kA), std::chrono::microseconds(300));
 }
 
+TEST(MasterCoreTest, OneDelayedTimeRequestDoesNotRaiseTheLatencyEstimateButTwoDo) {
+  const auto c = make_config(1, 60.0, 1.0);
+  MasterCore m(c, {});
+  m.on_joined(kA, at_us(0));
+  m.on_message(kA, locked_report(), at_us(10));  // offset estimate 0
+  std::int64_t t1 = 1'000'000;
+  auto request = [&](std::int64_t delay_us) {
+    m.on_message(kA, msg::TimeRequest{t1}, from_ns(t1 + delay_us * 1000));
+    t1 += 250'000'000;
+  };
+  for (int i = 0; i < 5; ++i) request(300);
+  EXPECT_EQ(m.latency_estimate(kA), std::chrono::microseconds(300));
+  request(12'000);  // a stalled machine
+  EXPECT_EQ(m.latency_estimate(kA), std::chrono::microseconds(300));
+  request(400);
+  EXPECT_EQ(m.latency_estimate(kA), std::chrono::microseconds(400));
+  request(9'000);  // a second one within the last 8: the path itself is slow
+  EXPECT_EQ(m.latency_estimate(kA), std::chrono::microseconds(9'000));
+  for (int i = 0; i < 8; ++i) request(300);  // both left the window
+  EXPECT_EQ(m.latency_estimate(kA), std::chrono::microseconds(300));
+}
+
 TEST(MasterCoreTest, RecordsOfAFrameArriveInTheNextReadyAndMakeItsClusterRecord) {
   const auto c = make_config(2, 60.0, 1.0);
   auto m = started_pair(c);
