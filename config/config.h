@@ -114,6 +114,7 @@ struct SyncConfig {
   std::int64_t clock_sync_interval_ms = 250;
   double genlock_max_slew_ppm = 1000.0;     // bound on the servo's period adjustment (0.1 %)
   std::int64_t swap_poll_us = 0;  // node polls for Swap this long after Ready; 0: sleeps
+  bool keep_cpus_awake = false;   // nodes spin idle-class threads so no CPU halts
 };
 
 struct NodeConfig {

@@ -101,7 +101,8 @@ void read_sync(TableReader& root, SyncConfig& sync) {
   if (!table) return;
   TableReader t(*table, "sync", root.diag(),
                 {"swaplock", "genlock", "barrier_timeout_ms", "late_policy", "swap_margin_us",
-                 "clock_sync_interval_ms", "genlock_max_slew_ppm", "swap_poll_us"});
+                 "clock_sync_interval_ms", "genlock_max_slew_ppm", "swap_poll_us",
+                 "keep_cpus_awake"});
   t.read_bool("swaplock", sync.swaplock);
   t.read_bool("genlock", sync.genlock);
   t.read_int("barrier_timeout_ms", sync.barrier_timeout_ms, 1, 60000, "ms");
@@ -111,6 +112,7 @@ void read_sync(TableReader& root, SyncConfig& sync) {
   t.read_int("swap_margin_us", sync.swap_margin_us, 0, 1000000, "us");
   t.read_int("clock_sync_interval_ms", sync.clock_sync_interval_ms, 1, 60000, "ms");
   t.read_int("swap_poll_us", sync.swap_poll_us, 0, 5000, "us");
+  t.read_bool("keep_cpus_awake", sync.keep_cpus_awake);
   t.read_double("genlock_max_slew_ppm", sync.genlock_max_slew_ppm,
                 Range{0.0, 100000.0, true, false, "ppm"});
 }

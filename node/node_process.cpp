@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
+#include <cstdio>
 #include <cstdlib>
 #include <deque>
 #include <mutex>
@@ -18,6 +19,7 @@
 #include <asio.hpp>
 
 #include "node/client.h"
+#include "node/keep_awake.h"
 #include "node/null_tile_renderer.h"
 #include "node/precise_wait.h"
 #include "node/system_clock.h"
@@ -88,6 +90,7 @@ struct NodeProcess::Impl {
 
   // The frame thread and its queue.
   std::thread frame_thread;
+  std::optional<KeepCpusAwake> awake;  // sync.keep_cpus_awake
   std::mutex mutex;
   std::condition_variable cv;
   std::deque<Job> jobs;
@@ -356,6 +359,14 @@ struct NodeProcess::Impl {
     frame_thread.join();
   }
 
+  void keep_cpus_awake() {
+    awake.emplace();
+    char line[120];
+    std::snprintf(line, sizeof line, "keeping %d of %d CPUs out of idle (sync.keep_cpus_awake)",
+                  awake->spinning(), awake->cpus());
+    log(line);
+  }
+
   int run() {
     ::signal(SIGPIPE, SIG_IGN);
     ClientOptions co;
@@ -371,6 +382,7 @@ struct NodeProcess::Impl {
     co.silence_timeout = options.silence_timeout.value_or(kMasterSilence);
     co.log = [this](const std::string& line) { log(line); };
     client = std::make_unique<Client>(io, co);
+    if (config.sync.keep_cpus_awake) keep_cpus_awake();
 
     frame_thread = std::thread([this] { frame_main(); });
     // The network thread stamps Swap arrivals and hands them on; under load an

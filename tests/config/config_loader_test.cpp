@@ -54,6 +54,7 @@ barrier_timeout_ms = 40
 late_policy = "stop"
 swap_margin_us = 1500
 swap_poll_us = 300
+keep_cpus_awake = true
 clock_sync_interval_ms = 100
 genlock_max_slew_ppm = 500.0
 
@@ -105,6 +106,7 @@ duration_s = 0.5
   EXPECT_EQ(cfg->sync.late_policy, LatePolicy::kStop);
   EXPECT_EQ(cfg->sync.swap_margin_us, 1500);
   EXPECT_EQ(cfg->sync.swap_poll_us, 300);
+  EXPECT_TRUE(cfg->sync.keep_cpus_awake);
   EXPECT_EQ(cfg->scene.model_path, "configs/models/room.obj");  // relative to the config
   EXPECT_EQ(cfg->scene.mirror_depth, 3);
   ASSERT_EQ(cfg->scene.lights.size(), 1u);

@@ -72,7 +72,7 @@ std::string config_toml(const ClusterSpec& s) {
   o << "\n[sync]\nswaplock = " << (s.swaplock ? "true" : "false")
     << "\ngenlock = " << (s.genlock ? "true" : "false")
     << "\nbarrier_timeout_ms = " << s.barrier_timeout_ms << "\nlate_policy = \"" << s.late_policy
-    << "\"\n";
+    << "\"\nkeep_cpus_awake = " << (s.keep_cpus_awake ? "true" : "false") << "\n";
   for (std::size_t i = 0; i < s.nodes.size(); ++i) {
     const NodeSpec& n = s.nodes[i];
     o << "\n[[node]]\nname = \"" << n.name << "\"\nhost = \"127.0.0.1\"\ntiles = [\"r0c" << i

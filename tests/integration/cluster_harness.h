@@ -64,6 +64,7 @@ struct ClusterSpec {
   int barrier_timeout_ms = 1000;
   std::string late_policy = "drop";
   int handshake_timeout_ms = 2000;
+  bool keep_cpus_awake = false;
   std::vector<NodeSpec> nodes;  // node i drives tile r0c{i} of a 1 x N grid
 };
 

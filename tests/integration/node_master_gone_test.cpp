@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include "cluster_harness.h"
 
 namespace wallsync::integration {
@@ -14,8 +16,9 @@ using namespace std::chrono_literals;
 
 class NodeMasterGone : public ::testing::Test {
  protected:
-  void start() {
+  void start(bool keep_cpus_awake = false) {
     spec_.nodes = default_nodes(2);
+    spec_.keep_cpus_awake = keep_cpus_awake;
     config_ = write_config(dir_, spec_);
     out_ = dir_.str("out");
     master_ = std::make_unique<ChildProcess>(
@@ -52,6 +55,27 @@ TEST_F(NodeMasterGone, KilledMasterEndsEveryNodeWithStatusOneAndTheReason) {
               std::string::npos)
         << node->log();
   }
+}
+
+// The idle-class spinners of sync.keep_cpus_awake must not hold a node
+// whose master is gone, nor keep it from presenting while the master lives.
+TEST_F(NodeMasterGone, NodesKeepingTheCpusAwakePresentAndStillExitWithinOneSecond) {
+  start(/*keep_cpus_awake=*/true);
+  const CsvTable frames = read_csv(out_ + "/frames.csv");
+  std::map<std::string, int> presented;
+  for (const auto& row : frames.rows) {
+    if (std::stoll(row.at("frame")) <= 20) ++presented[row.at("node")];
+  }
+  const auto killed = std::chrono::steady_clock::now();
+  master_->signal(SIGKILL);
+  for (auto& node : nodes_) {
+    ASSERT_TRUE(node->wait_for(3s)) << node->log();
+    EXPECT_LT(std::chrono::steady_clock::now() - killed, 1s) << node->log();
+    EXPECT_EQ(node->exit_code(), 1) << node->log();
+    EXPECT_NE(node->log().find(" CPUs out of idle (sync.keep_cpus_awake)"), std::string::npos)
+        << node->log();
+  }
+  for (const auto& n : spec_.nodes) EXPECT_EQ(presented[n.name], 21) << n.name;  // frames 0..20
 }
 
 TEST_F(NodeMasterGone, StoppedMasterCountsAsGoneWithinOneSecond) {
