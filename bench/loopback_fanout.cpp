@@ -5,8 +5,10 @@
 // Receivers either sleep in recv() between messages (SCHED_FIFO 9, like a
 // node's network thread) or poll with MSG_DONTWAIT and sched_yield (normal
 // priority, like sync.swap_poll_us); the sender runs at SCHED_FIFO 12 like
-// the master's loop. One message every 2 ms, so idle cores do go idle.
-// Usage: wallsync_loopback_fanout N sleep|poll [ITERATIONS]
+// the master's loop. One message every 2 ms, so idle cores do go idle. In
+// mode "awake" receivers sleep as in "sleep", and each keeps the CPUs out of
+// idle as a node does with sync.keep_cpus_awake (node/keep_awake.h).
+// Usage: wallsync_loopback_fanout N sleep|poll|awake [ITERATIONS]
 // Prints: "loopback_fanout receivers=N mode=M iterations=I p50_us=… p99_us=…".
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -24,9 +26,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "node/keep_awake.h"
 #include "sample_stats.h"
 
 namespace {
@@ -77,11 +81,17 @@ void receive(int fd, bool poll, std::atomic<std::int64_t>* stamps, int iteration
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: %s N sleep|poll [ITERATIONS]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s N sleep|poll|awake [ITERATIONS]\n", argv[0]);
     return 2;
   }
   const int receivers = std::atoi(argv[1]);
-  const bool poll = std::string(argv[2]) == "poll";
+  const std::string mode = argv[2];
+  const bool poll = mode == "poll";
+  const bool awake = mode == "awake";
+  if (!poll && !awake && mode != "sleep") {
+    std::fprintf(stderr, "%s: mode must be sleep, poll or awake, not \"%s\"\n", argv[0], argv[2]);
+    return 2;
+  }
   const int iterations = argc > 3 ? std::atoi(argv[3]) : 2000;
   const int warmup = 100;
   if (receivers < 1 || receivers > 64 || iterations < 1) {
@@ -114,7 +124,11 @@ int main(int argc, char** argv) {
       if (fd < 0 || connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0)
         die("connect");
       no_delay(fd);
+      // Threads do not survive fork: each receiver starts its own spinners.
+      std::optional<wallsync::node::KeepCpusAwake> awake_cpus;
+      if (awake) awake_cpus.emplace();
       receive(fd, poll, stamps + static_cast<std::size_t>(r) * total, total);
+      awake_cpus.reset();
       _exit(0);
     }
     children.push_back(pid);
@@ -157,7 +171,7 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "loopback_fanout receivers=%d mode=%s iterations=%d p50_us=%.1f p99_us=%.1f lost=%d\n",
-      receivers, poll ? "poll" : "sleep", iterations, percentile(us, 0.50), percentile(us, 0.99),
+      receivers, mode.c_str(), iterations, percentile(us, 0.50), percentile(us, 0.99),
       lost);
   return 0;
 }

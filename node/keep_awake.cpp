@@ -45,7 +45,14 @@ void KeepCpusAwake::spin(int cpu) {
   if (ok) running_.fetch_add(1);
   settled_.fetch_add(1);
   if (!ok) return;
-  while (!stop_.load(std::memory_order_relaxed)) cpu_relax();
+  while (!stop_.load(std::memory_order_relaxed)) {
+    cpu_relax();
+    // SCHED_IDLE is only a small weight, not a lower class: the scheduler may
+    // pick a spinner over a runnable ordinary thread (one it preempted, not
+    // woke) and leave it there until the next tick, milliseconds. Yielding
+    // hands such a thread the CPU within one turn of this loop.
+    sched_yield();
+  }
   running_.fetch_sub(1);
 }
 
