@@ -2,14 +2,15 @@
 // (sync.keep_cpus_awake).
 //
 // A thread woken on an idle CPU waits for that CPU to leave its idle state:
-// tens of µs on a virtual machine (the host must run the halted vCPU again),
-// 50–200 µs from a deep C-state on bare metal, and now and then milliseconds.
-// That lands on every Swap arrival and every retrace wait. KeepCpusAwake runs
-// one thread per CPU of the process's affinity mask, pinned to it, under
-// SCHED_IDLE, spinning on a pause instruction: the CPU never halts, and any
-// normal or real-time thread that wakes there preempts the spinner at once,
-// so the spinners take only time nothing else wants. The price is power:
-// every CPU shows busy for the whole run.
+// tens of µs on a virtual machine (the host must run the halted vCPU again,
+// now and then milliseconds later), and on bare metal the exit latency of a
+// deep C-state (tens to over a hundred µs). That lands on every Swap arrival
+// and every retrace wait. KeepCpusAwake runs one thread per CPU of the
+// process's affinity mask, pinned to it, under SCHED_IDLE, spinning on a
+// pause instruction and sched_yield: the CPU never halts, and any normal or
+// real-time thread that wakes there preempts the spinner at once, so the
+// spinners take only time nothing else wants. The price is power: every CPU
+// shows busy for the whole run.
 // Thread safety: construct and destroy from one thread.
 #pragma once
 
