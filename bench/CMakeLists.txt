@@ -22,6 +22,6 @@ find_package(Threads REQUIRED)
 target_link_libraries(wallsync_stall_probe PRIVATE Threads::Threads)
 
 # The floor under a master-based barrier: one sender, N receiver processes, loopback TCP.
-add_executable(wallsync_loopback_fanout loopback_fanout.cpp ${PROJECT_SOURCE_DIR}/node/keep_awake.cpp)
-target_include_directories(wallsync_loopback_fanout PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(wallsync_loopback_fanout PRIVATE Threads::Threads)
+# Its "awake" receivers run the node's CPU spinners (node/keep_cpus_awake.h).
+add_executable(wallsync_loopback_fanout loopback_fanout.cpp)
+target_link_libraries(wallsync_loopback_fanout PRIVATE wallsync_node)

@@ -7,7 +7,7 @@
 // priority, like sync.swap_poll_us); the sender runs at SCHED_FIFO 12 like
 // the master's loop. One message every 2 ms, so idle cores do go idle. In
 // mode "awake" receivers sleep as in "sleep", and each keeps the CPUs out of
-// idle as a node does with sync.keep_cpus_awake (node/keep_awake.h).
+// idle as a node does with sync.keep_cpus_awake (node/keep_cpus_awake.h).
 // Usage: wallsync_loopback_fanout N sleep|poll|awake [ITERATIONS]
 // Prints: "loopback_fanout receivers=N mode=M iterations=I p50_us=… p99_us=…".
 #include <arpa/inet.h>
@@ -30,7 +30,7 @@
 #include <string>
 #include <vector>
 
-#include "node/keep_awake.h"
+#include "node/keep_cpus_awake.h"
 #include "sample_stats.h"
 
 namespace {
@@ -171,7 +171,6 @@ int main(int argc, char** argv) {
   }
   std::printf(
       "loopback_fanout receivers=%d mode=%s iterations=%d p50_us=%.1f p99_us=%.1f lost=%d\n",
-      receivers, mode.c_str(), iterations, percentile(us, 0.50), percentile(us, 0.99),
-      lost);
+      receivers, mode.c_str(), iterations, percentile(us, 0.50), percentile(us, 0.99), lost);
   return 0;
 }

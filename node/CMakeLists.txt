@@ -6,7 +6,7 @@ set(NODE_SOURCES
 # Networked frame loop (client, node process, precise waiting, null renderer).
 set(NODE_LOOP_SOURCES
   client.cpp
-  keep_awake.cpp
+  keep_cpus_awake.cpp
   node_process.cpp
   null_tile_renderer.cpp
   precise_wait.cpp

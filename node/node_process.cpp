@@ -9,6 +9,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <string>
 #include <deque>
 #include <mutex>
 #include <optional>
@@ -19,7 +20,7 @@
 #include <asio.hpp>
 
 #include "node/client.h"
-#include "node/keep_awake.h"
+#include "node/keep_cpus_awake.h"
 #include "node/null_tile_renderer.h"
 #include "node/precise_wait.h"
 #include "node/system_clock.h"
@@ -87,10 +88,11 @@ struct NodeProcess::Impl {
   bool network_rt_allowed = false;  // the network thread could be raised
   bool network_rt = false;          // it is raised now
   std::int64_t late_wakes = 0;  // handed the swap over after its retrace: the present slipped
+  // Idle-class spinners, one per CPU (sync.keep_cpus_awake).
+  std::optional<KeepCpusAwake> awake;
 
   // The frame thread and its queue.
   std::thread frame_thread;
-  std::optional<KeepCpusAwake> awake;  // sync.keep_cpus_awake
   std::mutex mutex;
   std::condition_variable cv;
   std::deque<Job> jobs;
@@ -361,9 +363,9 @@ struct NodeProcess::Impl {
 
   void keep_cpus_awake() {
     awake.emplace();
-    char line[120];
-    std::snprintf(line, sizeof line, "keeping %d of %d CPUs out of idle (sync.keep_cpus_awake)",
-                  awake->spinning(), awake->cpus());
+    std::string line = "keeping " + std::to_string(awake->spinning()) + " of " +
+                       std::to_string(awake->cpus()) + " CPUs out of idle (sync.keep_cpus_awake)";
+    if (!awake->shortfall().empty()) line += ": " + awake->shortfall();
     log(line);
   }
 
@@ -404,6 +406,7 @@ struct NodeProcess::Impl {
                   });
     swap_poll = std::chrono::microseconds(config.sync.swap_poll_us);
     run_loop();
+    if (awake) awake->stop();  // joined when the process object goes
     stop_frame_thread();
     if (exit_code < 0) exit_code = 1;  // the loop ran dry without an outcome: a bug, not success
     if (presented > 0 && exit_code != 2) {

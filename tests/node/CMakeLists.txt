@@ -7,7 +7,7 @@ set(NODE_GL_TESTS
 set(NODE_TESTS
   client_test.cpp
   cmd_run_test.cpp
-  keep_awake_test.cpp
+  keep_cpus_awake_test.cpp
   node_process_test.cpp
   null_tile_renderer_test.cpp
   precise_wait_test.cpp
