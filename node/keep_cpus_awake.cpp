@@ -177,6 +177,7 @@ KeepCpusAwake::KeepCpusAwake() {
     return;
   }
   const sched_param none{};
+  threads_.reserve(cpus.size());  // no allocation between a create and its record
   for (const int cpu : cpus) {
     pthread_t t{};
     if (const int rc = start_spinner(cpu, &stop_, t); rc != 0) {
