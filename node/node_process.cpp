@@ -9,10 +9,10 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
-#include <string>
 #include <deque>
 #include <mutex>
 #include <optional>
+#include <string>
 #include <thread>
 #include <utility>
 #include <variant>
