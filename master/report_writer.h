@@ -41,8 +41,9 @@ namespace wallsync::master {
 // Each node maps its present time through its machine's CLOCK_MONOTONIC and its
 // known simulated clock: one shared clock only when every node runs on the
 // master's machine. On other hosts the machines' clocks are unrelated, so swap
-// skew, split swaps and retraces compare different clocks. kSharedLocalClock is the default and also
-// holds for `simulate`, whose virtual true time is exact.
+// skew, split swaps and retraces compare different clocks. kSharedLocalClock
+// is the default and also holds for `simulate`, whose virtual true time is
+// exact.
 enum class TrueTimeSource { kSharedLocalClock, kNodeMachineClocks };
 // The summary.json value: "shared local clock" or a phrase naming the caveat.
 const char* to_string(TrueTimeSource source);

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 namespace wallsync::node {
@@ -115,6 +116,34 @@ bool has_token(const std::string& list, const std::string& token) {
   return false;
 }
 
+struct CpuLimit {
+  double cpus;         // quota / period
+  std::string source;  // "FILE: CONTENT"
+};
+
+// cgroup v2: cpu.max is "max PERIOD" (no limit) or "QUOTA PERIOD".
+std::optional<CpuLimit> v2_limit(const std::string& dir) {
+  const std::string file = dir + "/cpu.max";
+  const std::string text = read_first_line(file);
+  std::istringstream in(text);
+  std::string quota, period;
+  double q = 0, p = 0;
+  if (!(in >> quota >> period) || !parse_number(quota, q) || !parse_number(period, p) || p <= 0)
+    return std::nullopt;
+  return CpuLimit{q / p, file + ": " + text};
+}
+
+// cgroup v1: cpu.cfs_quota_us -1 is no limit.
+std::optional<CpuLimit> v1_limit(const std::string& dir) {
+  const std::string file = dir + "/cpu.cfs_quota_us";
+  const std::string quota = read_first_line(file);
+  double q = 0, p = 0;
+  if (!parse_number(quota, q) || q < 0 ||
+      !parse_number(read_first_line(dir + "/cpu.cfs_period_us"), p) || p <= 0)
+    return std::nullopt;
+  return CpuLimit{q / p, file + ": " + quota};
+}
+
 }  // namespace
 
 std::string cpu_quota_below(int cpus, const std::string& proc_self_cgroup,
@@ -126,33 +155,15 @@ std::string cpu_quota_below(int cpus, const std::string& proc_self_cgroup,
     const std::size_t b = a == std::string::npos ? a : line.find(':', a + 1);
     if (b == std::string::npos) continue;
     const std::string controllers = line.substr(a + 1, b - a - 1);
-    const std::string path = line.substr(b + 1);
-    if (controllers.empty()) {  // cgroup v2: "max 100000" or "QUOTA PERIOD"
-      for (const std::string& root : {cgroup_root, cgroup_root + "/unified"}) {
-        for (const auto& dir : self_and_ancestors(path)) {
-          const std::string file = root + dir + "/cpu.max";
-          const std::string text = read_first_line(file);
-          std::istringstream in(text);
-          std::string quota, period;
-          double q = 0, p = 0;
-          if (!(in >> quota >> period) || !parse_number(quota, q) || !parse_number(period, p)) {
-            continue;  // "max": no limit here
-          }
-          if (p > 0 && q / p < cpus) return file + ": " + text;
-        }
-      }
-    } else if (has_token(controllers, "cpu")) {  // v1: quota -1 is none
-      for (const std::string& root : {cgroup_root + "/" + controllers, cgroup_root + "/cpu"}) {
-        for (const auto& dir : self_and_ancestors(path)) {
-          const std::string file = root + dir + "/cpu.cfs_quota_us";
-          const std::string quota = read_first_line(file);
-          double q = 0, p = 0;
-          if (!parse_number(quota, q) || q < 0 ||
-              !parse_number(read_first_line(root + dir + "/cpu.cfs_period_us"), p)) {
-            continue;
-          }
-          if (p > 0 && q / p < cpus) return file + ": " + quota;
-        }
+    const bool v2 = controllers.empty();
+    if (!v2 && !has_token(controllers, "cpu")) continue;
+    const std::vector<std::string> roots =
+        v2 ? std::vector<std::string>{cgroup_root, cgroup_root + "/unified"}
+           : std::vector<std::string>{cgroup_root + "/" + controllers, cgroup_root + "/cpu"};
+    for (const auto& root : roots) {
+      for (const auto& dir : self_and_ancestors(line.substr(b + 1))) {
+        const auto limit = v2 ? v2_limit(root + dir) : v1_limit(root + dir);
+        if (limit && limit->cpus < cpus) return limit->source;
       }
     }
   }
