@@ -160,8 +160,16 @@ struct MasterProcess::Impl final : ServerListener {
         shutdown_now();
         return;
       }
-      log(name + ": stopping the run");
-      apply(core->finish(clock.now(), "master stopped by " + name));
+      const std::string reason = "master stopped by " + name;
+      if (stopping) {
+        log(name + " again: stopping without the last records");
+        apply(core->finish(clock.now(), reason));
+      } else {
+        // The open frame's Ready still brings the records of the last presented one.
+        log(name + ": stopping the run");
+        stopping = true;
+        apply(core->stop(clock.now(), reason));
+      }
       wait_signal();
     });
   }
@@ -354,6 +362,7 @@ struct MasterProcess::Impl final : ServerListener {
   std::optional<sync::TimePoint> first_frame_at;
   std::vector<bool> ever_active;
   sync::TimePoint drain_until{};
+  bool stopping = false;  // a signal asked for an orderly stop
   bool finished = false;
   int exit_code = 0;
 };

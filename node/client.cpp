@@ -105,9 +105,10 @@ struct Client::Impl : std::enable_shared_from_this<Client::Impl> {
     last_connect_error = reason;
     asio::error_code ignored;
     socket.close(ignored);
-    const sync::Duration delay = backoff.next();
     const auto now = std::chrono::steady_clock::now();
-    if (now + delay > connect_until) {
+    // The last try lands on the deadline, so the node waits as long as it said.
+    const auto delay = std::min<std::chrono::steady_clock::duration>(backoff.next(), connect_until - now);
+    if (now >= connect_until) {
       fail(make_error(ErrorCode::kUnavailable, "master " + peer + " not reachable after " +
                                                    std::to_string(attempts) + " attempts (" +
                                                    last_connect_error + ")"));

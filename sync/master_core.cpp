@@ -22,11 +22,15 @@ void require(bool cond, const char* what) {
 }
 
 constexpr std::size_t kLatencySamples = 8;
+// Frames a node may owe its record of at once: its record rides in the next
+// Ready, so one or two in practice; a node that never reports cannot grow it.
+constexpr std::size_t kMaxOwed = 64;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 struct NodeSlot {
   MasterNodeState state = MasterNodeState::kAbsent;
   bool ever_active = false;
+  bool ever_joined = false;
   std::optional<std::int64_t> offset_estimate_ns;  // master − local, from its reports
   std::deque<Duration> latency_samples;
   Duration latency = MasterCore::kDefaultLatency;
@@ -34,6 +38,8 @@ struct NodeSlot {
   std::optional<std::int64_t> drain_frame;  // swaplock off: its last FrameStart
   bool done = false;            // swaplock off: drained
   std::optional<TimePoint> dropped_at;  // the late policy dropped it (state kDropped)
+  std::deque<std::int64_t> owed;  // frames released to it whose record has not come, ascending
+  bool bad_record_reported = false;
 };
 
 // A frame whose nodes' records are still on their way (they ride in Ready f+1).
@@ -68,6 +74,9 @@ struct MasterCore::Impl {
   std::int64_t next_frame = 0;  // swaplock on: the next frame to open
   std::int64_t frames_released = 0;
   std::optional<std::int64_t> drain_frame;  // its Ready ends the run
+  std::string end_reason = "run complete";  // the Quit of a drained end
+  std::optional<TimePoint> stop_deadline;   // stop(): finish() if the drain is not done by then
+  std::vector<config::NodeId> waited_for;   // kWait: late in the open frame
   std::map<std::int64_t, PendingFrame> pending;
   bool diverged_reported = false;
   std::int64_t departures = 0;  // nodes that stopped being active, ever
@@ -116,10 +125,8 @@ struct MasterCore::Impl {
       auto& s = slots[i];
       if (s.state == MasterNodeState::kAdmitted) {
         s.state = MasterNodeState::kActive;
-        if (s.ever_active) {
-          out.events.push_back(event(config::NodeId{i}, "rejoined", "back in the barrier"));
-          out.status.emplace_back(config::NodeId{i}, "ok");
-        }
+        if (s.ever_active) out.events.push_back(event(config::NodeId{i}, "rejoined", "back in the barrier"));
+        out.status.emplace_back(config::NodeId{i}, "ok");
         s.ever_active = true;
       }
       any = any || s.state == MasterNodeState::kActive;
@@ -128,6 +135,7 @@ struct MasterCore::Impl {
     if (!first_frame_at) first_frame_at = now;
     if (!drain_frame && end_reached(next_frame, now)) drain_frame = next_frame;
     barrier.open(FrameNumber{next_frame}, now);
+    waited_for.clear();
     const msg::FrameStart fs = frame_start(next_frame);
     for (const auto n : barrier.members()) out.send.push_back({n, fs});
   }
@@ -137,6 +145,7 @@ struct MasterCore::Impl {
       case BarrierStep::Kind::kPending:
         return;
       case BarrierStep::Kind::kLate:
+        waited_for = step.late;
         for (const auto n : step.late)
           out.events.push_back(event(n, "late", "missed the barrier timeout; waiting (late policy wait)"));
         return;
@@ -144,7 +153,8 @@ struct MasterCore::Impl {
         std::string names;
         for (const auto n : step.late) names += (names.empty() ? "" : ", ") + name(n);
         for (const auto n : step.late) out.events.push_back(event(n, "late", "missed the barrier timeout"));
-        out.events.push_back(event(std::nullopt, "stopped",
+        const auto who = step.late.size() == 1 ? std::optional(step.late[0]) : std::nullopt;
+        out.events.push_back(event(who, "stopped",
                                    "late policy stop: " + names + " missed the barrier timeout"));
         for (const auto n : step.late) out.status.emplace_back(n, "late");
         end_run(now, "stopped: a node missed the barrier timeout", out);
@@ -163,20 +173,26 @@ struct MasterCore::Impl {
     }
     const std::int64_t frame = step.frame.value;
     if (drain_frame && frame >= *drain_frame) {
-      end_run(now, "run complete", out);
+      end_run(now, end_reason, out);
       return;
     }
     if (!step.arrived.empty()) {
       const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
       const msg::Swap swap{step.frame, house.index_at_or_after(now + max_latency(step.arrived) + margin),
                            to_ns(now)};
-      for (const auto n : step.arrived) out.send.push_back({n, swap});
+      for (const auto n : step.arrived) {
+        out.send.push_back({n, swap});
+        owe(n, frame);
+      }
       PendingFrame p;
       p.departures_then = departures;
       p.expected = step.arrived;
       if (step.last_arrival) p.facts.last_ready_true_ns = to_ns(*step.last_arrival);
       p.facts.nodes_in_barrier = step.nodes_in_barrier;
       p.facts.late_nodes = step.late;
+      for (const auto n : waited_for)  // kWait: late, yet in time for the release
+        if (!std::binary_search(step.late.begin(), step.late.end(), n)) p.facts.late_nodes.push_back(n);
+      std::sort(p.facts.late_nodes.begin(), p.facts.late_nodes.end());
       pending.emplace(frame, std::move(p));
       ++frames_released;
     }
@@ -199,6 +215,7 @@ struct MasterCore::Impl {
       auto& p = it->second;
       if (fresh) p.departures_then = departures;
       p.expected.insert(std::lower_bound(p.expected.begin(), p.expected.end(), n), n);
+      owe(n, f);
       frames_released = std::max(frames_released, f + 1);
     }
     out.send.push_back({n, frame_start(f)});
@@ -211,6 +228,7 @@ struct MasterCore::Impl {
       if (s.state != MasterNodeState::kAdmitted) continue;
       s.state = MasterNodeState::kActive;
       if (s.ever_active) out.events.push_back(event(config::NodeId{i}, "rejoined", "presenting again"));
+      out.status.emplace_back(config::NodeId{i}, "ok");
       s.ever_active = true;
       s.next_frame = std::max(s.next_frame, next_frame);
       start_free(config::NodeId{i}, now, out);
@@ -251,8 +269,30 @@ struct MasterCore::Impl {
     }
   }
 
+  // The node will send its record of `frame` in a later Ready.
+  void owe(config::NodeId n, std::int64_t frame) {
+    auto& owed = slots[n.value].owed;
+    owed.push_back(frame);
+    if (owed.size() > kMaxOwed) owed.pop_front();
+  }
+
+  // Only records the node owes count: one per frame released to it, so a
+  // buggy or hostile peer can neither count a frame twice nor invent one.
   void take_records(const std::vector<NodeFrameRecord>& records, config::NodeId from, MasterOutput& out) {
+    NodeSlot& slot = slots[from.value];
     for (auto r : records) {
+      const auto o = std::find(slot.owed.begin(), slot.owed.end(), r.frame.value);
+      if (o == slot.owed.end()) {
+        if (!slot.bad_record_reported) {
+          slot.bad_record_reported = true;
+          out.events.push_back(Event{r.frame, from, "bad_record",
+                                     "a record of frame " + std::to_string(r.frame.value) +
+                                         ", which was not released to it or came twice, was ignored "
+                                         "(and any more like it)"});
+        }
+        continue;
+      }
+      slot.owed.erase(o);
       r.node = from;  // a node speaks only for itself
       out.frames.push_back(r);
       auto it = pending.find(r.frame.value);
@@ -312,7 +352,8 @@ struct MasterCore::Impl {
     while (!pending.empty()) {
       auto it = pending.begin();
       if (!all && !complete(it->second, now)) break;
-      if (!it->second.expected.empty()) emit(it->first, it->second, out);
+      // A frame no node reported on (all left, or the run ended first) has no row.
+      if (!it->second.records.empty()) emit(it->first, it->second, out);
       pending.erase(it);
     }
   }
@@ -321,6 +362,9 @@ struct MasterCore::Impl {
     if (finished) return;
     finished = true;
     for (std::uint32_t i = 0; i < slots.size(); ++i) {
+      // Never in the wall: say so, unless it left ("disconnected" stands).
+      if (!slots[i].ever_active && connected(config::NodeId{i})) out.status.emplace_back(config::NodeId{i}, "joining");
+      if (!slots[i].ever_joined) out.status.emplace_back(config::NodeId{i}, "absent");
       if (!connected(config::NodeId{i})) continue;
       out.send.push_back({config::NodeId{i}, msg::Quit{reason}});
       out.disconnect.push_back(config::NodeId{i});
@@ -350,7 +394,7 @@ struct MasterCore::Impl {
       }
       if (free_run_over()) {
         emit_complete(out, false, now);
-        end_run(now, "run complete", out);
+        end_run(now, end_reason, out);
         return;
       }
     }
@@ -404,6 +448,7 @@ struct MasterCore::Impl {
     if (was_in) ++departures;
     NodeSlot fresh;
     fresh.ever_active = s.ever_active;
+    fresh.ever_joined = s.ever_joined;
     fresh.next_frame = s.next_frame;
     s = fresh;
     out.events.push_back(event(n, "dropped", why));
@@ -413,7 +458,7 @@ struct MasterCore::Impl {
       if (was_in) on_step(step, now, out);
     } else if (started && free_run_over()) {
       emit_complete(out, false, now);
-      end_run(now, "run complete", out);
+      end_run(now, end_reason, out);
       return;
     }
     emit_complete(out, false, now);
@@ -424,6 +469,7 @@ struct MasterCore::Impl {
     std::optional<TimePoint> wake;
     if (const auto d = barrier.deadline()) wake = *d;
     if (const auto t = record_wait_ends(now); t && (!wake || *t < *wake)) wake = *t;
+    if (stop_deadline && (!wake || *stop_deadline < *wake)) wake = *stop_deadline;
     if (!started && first_join) {
       const TimePoint t = *first_join + options.start_timeout;
       if (!wake || t < *wake) wake = t;
@@ -483,6 +529,7 @@ MasterOutput MasterCore::on_joined(config::NodeId node, TimePoint now) {
   MasterOutput out;
   if (s.finished) return out;
   s.slots[node.value].state = MasterNodeState::kJoining;
+  s.slots[node.value].ever_joined = true;
   if (!s.first_join) s.first_join = now;
   msg::Welcome w;
   w.node_id = node;
@@ -533,11 +580,15 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
           out.events.push_back(s.event(config::NodeId{i}, "not_ready",
                                        "clock sync or genlock had not converged at the start timeout; "
                                        "it joins once it has"));
+        if (s.slots[i].state == MasterNodeState::kAbsent)
+          out.events.push_back(s.event(config::NodeId{i}, "absent",
+                                       "not connected at the start timeout; it joins once it connects"));
       }
       s.start(now, out);
     }
   }
-  if (s.config.sync.swaplock && s.barrier.is_open()) s.on_step(s.barrier.poll(now), now, out);
+  if (s.stop_deadline && now >= *s.stop_deadline) s.end_run(now, s.end_reason, out);
+  if (!s.finished && s.config.sync.swaplock && s.barrier.is_open()) s.on_step(s.barrier.poll(now), now, out);
   if (!s.finished) s.emit_complete(out, false, now);
   s.set_wake(out, now);
   return out;
@@ -546,6 +597,26 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
 MasterOutput MasterCore::finish(TimePoint now, const std::string& reason) {
   MasterOutput out;
   impl_->end_run(now, reason, out);
+  return out;
+}
+
+MasterOutput MasterCore::stop(TimePoint now, const std::string& reason) {
+  Impl& s = *impl_;
+  MasterOutput out;
+  if (s.finished) return out;
+  if (!s.started || s.stop_deadline) return finish(now, reason);
+  s.end_reason = reason;
+  s.stop_deadline = now + kStopDrainWait;
+  if (!s.config.sync.swaplock) {
+    s.time_up = true;  // each node's next Ready gets its draining FrameStart
+    if (s.free_run_over()) s.end_run(now, reason, out);
+  } else if (s.barrier.is_open()) {
+    // The open frame's Ready brings the last records and gets Quit, not Swap.
+    s.drain_frame = std::min(s.drain_frame.value_or(s.next_frame), s.next_frame);
+  } else {
+    s.end_run(now, reason, out);  // nobody in the wall: nothing in flight
+  }
+  s.set_wake(out, now);
   return out;
 }
 

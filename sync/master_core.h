@@ -35,7 +35,11 @@
 // the next frame boundary.
 // End: after frame_limit frames, or run_duration after the first frame, one
 // more FrameStart drains the last records (its Ready is answered with Quit,
-// not Swap); finish() ends at once. The last MasterOutput has finished = true.
+// not Swap); stop() drains the same way from the open frame, at most
+// kStopDrainWait; finish() ends at once. The last MasterOutput has finished = true.
+// Records: only one per frame released to the node counts (event
+// "bad_record" for the first other). Status: "ok" once in the wall; at the
+// end "absent" (never connected) or "joining" (never in the wall).
 // Records of a frame are complete when every node it was released to has sent
 // them (or left); cluster records come out in frame order.
 // Thread safety: none; one owner. Deterministic: no clocks, no randomness, no
@@ -105,6 +109,9 @@ class MasterCore {
   // that frame late: without its record a split would not show). At most the
   // reports' flush interval, so a stopped node delays cluster.csv by 1 s.
   static constexpr Duration kDroppedRecordWait = std::chrono::seconds(1);
+  // How long stop() waits for the open frame's Ready (a stalled node under the
+  // wait policy must not hold a Ctrl-C).
+  static constexpr Duration kStopDrainWait = std::chrono::milliseconds(500);
 
   MasterCore(const config::Config& config, MasterOptions options);
   ~MasterCore();
@@ -126,6 +133,10 @@ class MasterCore {
   MasterOutput on_tick(TimePoint now);
   // Ends the run now: Quit to every connected node, pending records out.
   MasterOutput finish(TimePoint now, const std::string& reason);
+  // An orderly stop (a signal): ends the run at the open frame's Ready, so the
+  // records of every presented frame arrive, or at kStopDrainWait; Quit
+  // carries `reason`. finish() when frames have not started or when called again.
+  MasterOutput stop(TimePoint now, const std::string& reason);
 
   const HouseSync& house() const;
   MasterNodeState node_state(config::NodeId node) const;

@@ -233,7 +233,10 @@ TEST(Client, GivesUpAfterTheConnectDeadlineNamingTheMaster) {
   std::vector<std::string> lines;
   o.log = [&](const std::string& l) { lines.push_back(l); };
   Client client(io, o);
+  const auto t0 = std::chrono::steady_clock::now();
   const Outcome out = run_client(client, io);
+  // It kept trying for as long as it was told (a lower bound: noise only adds).
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, milliseconds(150));
   ASSERT_TRUE(out.join && !out.join->ok());
   EXPECT_EQ(out.join->error().code, ErrorCode::kUnavailable);
   EXPECT_NE(out.join->error().message.find("127.0.0.1:" + std::to_string(port) + " not reachable"),

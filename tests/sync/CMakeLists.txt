@@ -11,6 +11,7 @@ set(SYNC_WIRE_TESTS
   protocol_test.cpp
 )
 set(SYNC_CORE_TESTS
+  master_core_records_test.cpp
   master_core_test.cpp
   node_core_test.cpp
   sim_faults_test.cpp

@@ -1,0 +1,174 @@
+// MasterCore: which records count, an orderly stop that keeps the last ones,
+// and what the statuses and cluster rows say about nodes that were not there.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "master_core_test_util.h"
+#include "sim_test_util.h"
+
+namespace wallsync::sync {
+namespace {
+
+using config::NodeId;
+using sim::testing::make_config;
+using namespace master_core_testing;
+
+NodeFrameRecord record(std::int64_t frame, std::int64_t t_present_ns) {
+  NodeFrameRecord r;
+  r.frame = FrameNumber{frame};
+  r.retrace = frame + 1;
+  r.t_present_true_ns = t_present_ns;
+  r.t_swap_received_true_ns = t_present_ns - 10'000'000;
+  return r;
+}
+
+bool has_event(const MasterOutput& out, const char* kind, std::optional<NodeId> node) {
+  return std::any_of(out.events.begin(), out.events.end(),
+                     [&](const Event& e) { return e.kind == kind && e.node == node; });
+}
+
+std::optional<std::string> status_of(const MasterOutput& out, NodeId node) {
+  std::optional<std::string> s;
+  for (const auto& [n, status] : out.status)
+    if (n == node) s = status;
+  return s;
+}
+
+// Frame 0 released to both; frame 1 is open.
+MasterCore pair_in_frame1(const config::Config& c) {
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100));
+  return m;
+}
+
+TEST(MasterCoreRecordsTest, StopEndsAtTheOpenFramesReadyWithTheLastPresentedFramesRecords) {
+  auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
+  const auto asked = m.stop(at_us(5000), "master stopped by SIGINT");
+  EXPECT_FALSE(asked.finished);
+  EXPECT_TRUE(asked.send.empty());
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'676'666)}}, at_us(18'100));
+  EXPECT_TRUE(out.finished);
+  EXPECT_TRUE(sent<msg::Swap>(out).empty());  // frame 1 is not presented
+  const auto quits = sent<msg::Quit>(out);
+  ASSERT_EQ(quits.size(), 2u);
+  EXPECT_EQ(quits[0].second.reason, "master stopped by SIGINT");
+  ASSERT_EQ(out.frames.size(), 1u);
+  ASSERT_EQ(out.cluster.size(), 1u);  // frame 0, both records; no row for frame 1
+  EXPECT_EQ(out.cluster[0].frame, FrameNumber{0});
+  EXPECT_EQ(out.cluster[0].nodes_presented, 2u);
+  EXPECT_NEAR(out.cluster[0].swap_skew_us, 10.0, 1e-9);
+  EXPECT_EQ(m.frames_released(), 1);
+}
+
+TEST(MasterCoreRecordsTest, StopGivesUpOnAStalledNodeAfterTheDrainWaitWithoutInventingARow) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kWait;
+  c.sync.barrier_timeout_ms = 10'000;
+  auto m = pair_in_frame1(c);
+  const TimePoint t = at_us(5000);
+  const auto asked = m.stop(t, "master stopped by SIGTERM");
+  ASSERT_TRUE(asked.wake_at.has_value());
+  EXPECT_LE(*asked.wake_at, t + MasterCore::kStopDrainWait);
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  EXPECT_FALSE(m.on_tick(t + MasterCore::kStopDrainWait - std::chrono::microseconds(1)).finished);
+  const auto out = m.on_tick(t + MasterCore::kStopDrainWait);
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.cluster.size(), 1u);  // frame 0 from kA's record alone
+  EXPECT_EQ(out.cluster[0].nodes_presented, 1u);
+}
+
+TEST(MasterCoreRecordsTest, StopAgainOrBeforeTheFirstFrameEndsAtOnce) {
+  auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
+  EXPECT_FALSE(m.stop(at_us(5000), "first").finished);
+  const auto again = m.stop(at_us(5001), "second");
+  EXPECT_TRUE(again.finished);
+  EXPECT_TRUE(again.cluster.empty());  // frame 0's records never came: no row
+  MasterCore idle(make_config(2, 60.0, 1.0), {});
+  EXPECT_TRUE(idle.stop(at_us(0), "early").finished);
+}
+
+TEST(MasterCoreRecordsTest, WithSwaplockOffStopDrainsEachNodesLastRecord) {
+  auto c = make_config(1, 60.0, 1.0);
+  c.sync.swaplock = false;
+  MasterCore m(c, {});
+  m.on_joined(kA, at_us(0));
+  m.on_message(kA, locked_report(), at_us(100));  // FrameStart 0
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));  // FrameStart 1
+  EXPECT_FALSE(m.stop(at_us(12'000), "master stopped by SIGINT").finished);
+  const auto drain = m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(27'000));
+  ASSERT_EQ(sent<msg::FrameStart>(drain).size(), 1u);  // the draining FrameStart 2
+  const auto out = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(44'000));
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.frames.size(), 1u);
+  EXPECT_EQ(out.frames[0].frame, FrameNumber{1});
+  ASSERT_EQ(sent<msg::Quit>(out).size(), 1u);
+  EXPECT_EQ(sent<msg::Quit>(out)[0].second.reason, "master stopped by SIGINT");
+}
+
+TEST(MasterCoreRecordsTest, OnlyARecordOfAFrameReleasedToTheNodeCountsAndOnlyOnce) {
+  auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
+  const NodeFrameRecord mine = record(0, 16'666'666);
+  const auto out = m.on_message(
+      kA, msg::Ready{FrameNumber{1}, {mine, mine, record(1'000'000'000'000'000, 1), record(-3, 1)}},
+      at_us(18'000));
+  ASSERT_EQ(out.frames.size(), 1u);
+  EXPECT_EQ(out.frames[0].frame, FrameNumber{0});
+  EXPECT_EQ(std::count_if(out.events.begin(), out.events.end(),
+                          [](const Event& e) { return e.kind == "bad_record"; }),
+            1);  // said once, not once per record
+  EXPECT_TRUE(has_event(out, "bad_record", kA));
+  const auto later = m.on_message(kA, msg::Ready{FrameNumber{1}, {mine}}, at_us(18'100));
+  EXPECT_TRUE(later.frames.empty());
+  EXPECT_TRUE(later.events.empty());
+}
+
+TEST(MasterCoreRecordsTest, ANodeThatNeverConnectedIsAbsentAndOneNeverInTheWallIsJoining) {
+  auto c = make_config(3, 60.0, 1.0);
+  MasterOptions o;
+  o.start_timeout = std::chrono::seconds(10);
+  MasterCore m(c, o);
+  m.on_joined(NodeId{0}, at_us(0));
+  m.on_joined(NodeId{1}, at_us(0));  // connected, never locks
+  const auto locked = m.on_message(NodeId{0}, locked_report(), at_us(100));
+  EXPECT_EQ(status_of(locked, NodeId{0}), std::nullopt);  // not in the wall before the start
+  const auto start = m.on_tick(at_us(10'000'000));
+  ASSERT_TRUE(m.started());
+  EXPECT_EQ(status_of(start, NodeId{0}), "ok");
+  EXPECT_TRUE(has_event(start, "not_ready", NodeId{1}));
+  EXPECT_TRUE(has_event(start, "absent", NodeId{2}));
+  const auto end = m.finish(at_us(10'100'000), "done");
+  EXPECT_EQ(status_of(end, NodeId{0}), std::nullopt);  // stays "ok"
+  EXPECT_EQ(status_of(end, NodeId{1}), "joining");
+  EXPECT_EQ(status_of(end, NodeId{2}), "absent");
+}
+
+TEST(MasterCoreRecordsTest, ANodeWaitedForUnderTheWaitPolicyIsInItsFramesLateNodes) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kWait;
+  c.sync.barrier_timeout_ms = 100;
+  auto m = started_pair(c);  // frame 0 opened at 200 us
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  EXPECT_TRUE(has_event(m.on_tick(at_us(100'200)), "late", kB));
+  ASSERT_EQ(sent<msg::Swap>(m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(300'000))).size(), 2u);
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 316'666'666)}}, at_us(310'000));
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 316'666'666)}}, at_us(310'100));
+  ASSERT_EQ(out.cluster.size(), 1u);
+  EXPECT_EQ(out.cluster[0].late_nodes, std::vector<NodeId>{kB});
+}
+
+TEST(MasterCoreRecordsTest, TheStopPolicysStoppedEventNamesTheOneLateNode) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kStop;
+  c.sync.barrier_timeout_ms = 100;
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  const auto out = m.on_tick(at_us(100'200));
+  EXPECT_TRUE(out.finished);
+  EXPECT_TRUE(has_event(out, "stopped", kB));
+}
+
+}  // namespace
+}  // namespace wallsync::sync
