@@ -310,8 +310,12 @@ Status Launcher::start_node(config::NodeId node) {
   note_shell_template(node);
   const std::string& name = config_->node(node).name;
   const std::string log_path = options_.log_dir + "/" + name + ".log";
-  const int log_fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  // A reused --out folder starts this run's log afresh; a restart in the run appends.
+  if (log_opened_.size() <= node.value) log_opened_.resize(config_->nodes.size(), false);
+  const int fresh = log_opened_[node.value] ? 0 : O_TRUNC;
+  const int log_fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | fresh | O_CLOEXEC, 0644);
   if (log_fd < 0) return io_error("cannot open " + log_path);
+  log_opened_[node.value] = true;
   const int null_fd = open("/dev/null", O_RDONLY | O_CLOEXEC);
 
   // Everything the child needs is prepared before fork: no allocation after it.

@@ -111,6 +111,7 @@ class Launcher {
   LaunchOptions options_;
   pid_t pgid_ = 0;                          // the anchor's pid; 0 until the first start
   std::vector<std::optional<pid_t>> pids_;  // per NodeId
+  std::vector<bool> log_opened_;            // per NodeId: a restart appends to this run's log
   bool shell_template_noted_ = false;
 };
 

@@ -286,11 +286,17 @@ std::string summary_json(const RunSummary& summary) {
 
 std::string format_summary_table(const RunSummary& summary) {
   std::string out;
-  out += format_line("%-16s %-8s %8s %7s %17s %17s %17s\n", "node", "status", "frames", "missed",
-                     "interval p50/p99", "barrier p50/p99", "vsync p50/p99");
+  // Columns as wide as the longest name and status ("disconnected"), so rows stay aligned.
+  int name_w = 16, status_w = 8;
   for (const auto& n : summary.nodes) {
-    out += format_line("%-16s %-8s %8llu %7lld %8.2f/%-8.2f %8.2f/%-8.2f %8.2f/%-8.2f\n",
-                       n.name.c_str(), n.status.c_str(),
+    name_w = std::max(name_w, static_cast<int>(std::min<std::size_t>(n.name.size(), 64)));
+    status_w = std::max(status_w, static_cast<int>(std::min<std::size_t>(n.status.size(), 32)));
+  }
+  out += format_line("%-*s %-*s %8s %7s %17s %17s %17s\n", name_w, "node", status_w, "status", "frames",
+                     "missed", "interval p50/p99", "barrier p50/p99", "vsync p50/p99");
+  for (const auto& n : summary.nodes) {
+    out += format_line("%-*s %-*s %8llu %7lld %8.2f/%-8.2f %8.2f/%-8.2f %8.2f/%-8.2f\n", name_w,
+                       n.name.c_str(), status_w, n.status.c_str(),
                        static_cast<unsigned long long>(n.frames_presented),
                        static_cast<long long>(n.missed_retraces), n.ms_between_presents.p50,
                        n.ms_between_presents.p99, n.ms_barrier_wait.p50, n.ms_barrier_wait.p99,

@@ -229,6 +229,8 @@ pid_t parent_of(pid_t pid) {
 }
 
 TEST_F(LauncherTest, StartsEveryNodeInOneGroupWithItsOwnLog) {
+  std::filesystem::create_directories(dir_.str("logs"));
+  std::ofstream(dir_.str("logs/n0.log")) << "a line of an earlier run in this folder\n";
   master::Launcher launcher(*config_, options());
   ASSERT_TRUE(launcher.start_all());
   EXPECT_EQ(launcher.running_count(), 3u);
@@ -251,6 +253,7 @@ TEST_F(LauncherTest, ReapReportsAKilledNodeAndItCanBeRestarted) {
   master::Launcher launcher(*config_, options());
   ASSERT_TRUE(launcher.start_all());
   const pid_t victim = *launcher.pid_of(config::NodeId{1});
+  ASSERT_TRUE(wait_until([&] { return !read_file(dir_.str("logs/n1.log")).empty(); }, 3000ms));
   kill(victim, SIGKILL);
   std::vector<master::ChildExit> exits;
   ASSERT_TRUE(wait_until([&] {
@@ -265,6 +268,11 @@ TEST_F(LauncherTest, ReapReportsAKilledNodeAndItCanBeRestarted) {
   ASSERT_TRUE(launcher.start_node(config::NodeId{1}));
   EXPECT_EQ(getpgid(*launcher.pid_of(config::NodeId{1})), launcher.process_group());
   EXPECT_FALSE(launcher.start_node(config::NodeId{1}));  // already running
+  // The restart's log follows the first start's in the same file.
+  const std::string both = "node n1 host=local\nnode n1 host=local\n";
+  EXPECT_TRUE(wait_until([&] { return read_file(dir_.str("logs/n1.log")) == both; }, 3000ms))
+      << read_file(dir_.str("logs/n1.log"));
+  launcher.stop_all(1s);
 }
 
 TEST_F(LauncherTest, StopAllLeavesNoProcessEvenIfANodeIgnoresSigterm) {

@@ -274,6 +274,25 @@ TEST(ReportWriterTest, SummaryTableNamesEveryNodeAndTheClusterFigures) {
   EXPECT_NE(table.find("frame 2 right dropped: barrier timeout"), std::string::npos) << table;
 }
 
+TEST(ReportWriterTest, SummaryTableColumnsStayAlignedWithALongStatus) {
+  RunStats stats(kNames);
+  stats.add(frame_record(0, 1, 11.3));
+  stats.add(frame_record(1, 1, 11.3));
+  stats.set_status(NodeId{1}, "disconnected");
+  const auto table = format_summary_table(stats.summary());
+  // Every row's frame count ends where the header's "frames" does.
+  std::vector<std::string> lines;
+  for (std::size_t at = 0, nl; (nl = table.find('\n', at)) != std::string::npos; at = nl + 1)
+    lines.push_back(table.substr(at, nl - at));
+  ASSERT_GE(lines.size(), 3u) << table;
+  const std::size_t end = lines[0].find("frames") + std::string("frames").size();
+  for (int i = 1; i <= 2; ++i) {
+    ASSERT_GE(lines[i].size(), end) << table;
+    EXPECT_EQ(lines[i][end - 1], '1') << table;
+    EXPECT_EQ(lines[i][end], ' ') << table;
+  }
+}
+
 config::Config config_with_hosts(std::initializer_list<const char*> hosts) {
   config::Config c;
   for (const char* host : hosts) {
