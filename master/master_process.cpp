@@ -295,7 +295,10 @@ struct MasterProcess::Impl final : ServerListener {
     }
     s.nodes_total = static_cast<std::uint32_t>(config.nodes.size());
     for (std::uint32_t i = 0; i < config.nodes.size(); ++i) {
-      const bool active = core->node_state(config::NodeId{i}) == sync::MasterNodeState::kActive;
+      const auto state = core->node_state(config::NodeId{i});
+      const bool active = state == sync::MasterNodeState::kActive;
+      if (state == sync::MasterNodeState::kJoining || state == sync::MasterNodeState::kAdmitted)
+        ++s.nodes_joining;
       if (active) {
         ever_active[i] = true;
         ++s.nodes_up;

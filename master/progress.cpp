@@ -30,6 +30,10 @@ std::string format_progress(const ProgressSnapshot& s) {
   std::snprintf(buf, sizeof buf, "  nodes %u/%u up, %u dropped", s.nodes_up, s.nodes_total,
                 s.nodes_dropped);
   out += buf;
+  if (s.nodes_joining > 0) {
+    std::snprintf(buf, sizeof buf, ", %u joining", s.nodes_joining);
+    out += buf;
+  }
   return out;
 }
 

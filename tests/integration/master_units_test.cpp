@@ -438,6 +438,11 @@ TEST(ProgressTest, LineShowsFrameRateSkewAndNodes) {
   s.nodes_total = 4;
   s.nodes_dropped = 1;
   EXPECT_EQ(master::format_progress(s), "frame 120/600  59.9 Hz  skew max 35 us  nodes 3/4 up, 1 dropped");
+  s.nodes_up = 0;
+  s.nodes_joining = 3;  // locking genlock before the first frame
+  EXPECT_EQ(master::format_progress(s), "frame 120/600  59.9 Hz  skew max 35 us  nodes 0/4 up, 1 dropped, 3 joining");
+  s.nodes_up = 3;
+  s.nodes_joining = 0;
   s.total.reset();
   s.total_s = 10.0;
   s.elapsed_s = 2.5;
