@@ -150,9 +150,16 @@ struct MirrorConfig {
   double height_m = 1.0;
 };
 
+// The built-in scenes render/ can build (render tests hold it to that).
+inline const std::vector<std::string>& builtin_scene_names() {
+  static const std::vector<std::string> names = {"courtyard", "empty"};
+  return names;
+}
+
 struct SceneConfig {
-  std::string builtin = "courtyard";  // used when model_path is empty
+  std::string builtin = "courtyard";  // one of builtin_scene_names(); used when model_path is empty
   std::string model_path;             // Wavefront OBJ, relative to the config file
+  SourceLocation model_where;         // of scene.model, for errors about the file
   std::vector<LightConfig> lights;
   std::vector<MirrorConfig> mirrors;
   int mirror_depth = 1;               // recursion levels for mirrors

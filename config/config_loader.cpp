@@ -2,12 +2,18 @@
 // rules that span sections (tiles on nodes, eye placement, authentication).
 #include "config/config_loader.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
+#include <cctype>
+#include <cmath>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <exception>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include <glm/geometric.hpp>
 
@@ -85,8 +91,18 @@ std::optional<Error> check_text(std::string_view text, const std::string& source
   return std::nullopt;
 }
 
+// An address in 127.0.0.0/8 or ::1 (or v4-mapped 127/8), or the name localhost:
+// parsed, not matched by prefix, so "127.evil.com" is a name like any other.
 bool is_loopback(const std::string& host) {
-  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+  std::string lower = host;
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (lower == "localhost") return true;
+  in_addr v4{};
+  if (inet_pton(AF_INET, host.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
+  in6_addr v6{};
+  if (inet_pton(AF_INET6, host.c_str(), &v6) != 1) return false;
+  if (IN6_IS_ADDR_LOOPBACK(&v6)) return true;
+  return IN6_IS_ADDR_V4MAPPED(&v6) && v6.s6_addr[12] == 127;
 }
 
 void assign_tiles(TableReader& root, Config& cfg, const NameRefs& refs) {
@@ -197,6 +213,17 @@ Result<Config> build_config(const toml::table& table, const std::string& source)
   if (!diag.empty()) return diag.first();
 
   if (cfg.wall.is_grid) {
+    const auto [width_px, height_px] = grid_canvas_size_px(cfg.wall, cfg.display);
+    if (!(width_px <= kMaxCanvasPx && height_px <= kMaxCanvasPx)) {
+      const toml::node* bezel = table.at_path("wall.bezel_m").node();
+      const toml::node* at = bezel ? bezel : table.at_path("wall").node();
+      diag.add(root.diag().at(at->source()),
+               "the wall canvas would be " + format_number(std::round(width_px)) + " x " +
+                   format_number(std::round(height_px)) +
+                   " px (tiles and bezels at the tiles' pixel density), expected at most " +
+                   std::to_string(kMaxCanvasPx) + " px per side");
+      return diag.first();
+    }
     layout_grid(cfg.wall, cfg.display);
     for (TileConfig& tile : cfg.wall.tiles) tile.where = root.where("wall");
   } else {
@@ -258,6 +285,30 @@ Result<Config> parse_config(std::string_view text, const std::string& source_nam
   }
 }
 
+namespace {
+
+// The model is read by the nodes. Something that is not a regular file (a
+// folder, a FIFO, a device) is wrong anywhere; a missing one only where
+// every node runs on this machine (others read their own copy). Here, not in
+// parse_config: text parsed as if from a file touches no file system.
+std::optional<Error> check_model_file(const Config& cfg) {
+  if (cfg.scene.model_path.empty()) return std::nullopt;
+  std::error_code ec;
+  const auto status = std::filesystem::status(cfg.scene.model_path, ec);
+  const bool exists = std::filesystem::exists(status);
+  if (exists && std::filesystem::is_regular_file(status)) return std::nullopt;
+  bool all_local = true;
+  for (const NodeConfig& n : cfg.nodes) all_local = all_local && (n.host.empty() || is_loopback(n.host));
+  if (!exists && !all_local) return std::nullopt;
+  return make_error(ErrorCode::kInvalidInput,
+                    "scene.model = \"" + cfg.scene.model_path + "\" " +
+                        (exists ? "is not a regular file" : "does not exist") +
+                        ", expected a Wavefront OBJ file",
+                    cfg.scene.model_where);
+}
+
+}  // namespace
+
 Result<Config> load_config(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) {
@@ -293,7 +344,11 @@ Result<Config> load_config(const std::string& path) {
     return make_error(ErrorCode::kInvalidInput, "cannot read config, expected a readable TOML file",
                       {path, 0, 0});
   }
-  return parse_config(text, path);
+  Result<Config> cfg = parse_config(text, path);
+  if (cfg.ok()) {
+    if (auto bad = check_model_file(*cfg)) return *bad;
+  }
+  return cfg;
 }
 
 }  // namespace wallsync::config

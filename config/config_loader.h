@@ -15,7 +15,8 @@
 
 namespace wallsync::config {
 
-// Reads `path` and validates it.
+// Reads `path` and validates it, and that scene.model is a regular file (or,
+// where some node runs on another machine, absent here).
 Result<Config> load_config(const std::string& path);
 
 // Validates TOML text as if it had been read from `source_name`.

@@ -37,11 +37,25 @@ struct Error {
   std::string message;
   SourceLocation where;
 
-  // "FILE:LINE:COL: error: message" (parts that are unknown are left out).
+  // "FILE:LINE:COL: error: message" (parts that are unknown are left out),
+  // always one line: control bytes (a newline in a file name) become \xNN.
   std::string to_string() const {
     std::string out;
+    const auto add = [&out](const std::string& text) {
+      for (const char ch : text) {
+        const auto c = static_cast<unsigned char>(ch);
+        if (c >= 0x20 && c != 0x7f) {
+          out += ch;
+          continue;
+        }
+        constexpr char kHex[] = "0123456789abcdef";
+        out += "\\x";
+        out += kHex[c >> 4];
+        out += kHex[c & 0xf];
+      }
+    };
     if (!where.file.empty()) {
-      out += where.file;
+      add(where.file);
       if (where.line > 0) {
         out += ':' + std::to_string(where.line);
         if (where.column > 0) out += ':' + std::to_string(where.column);
@@ -49,7 +63,7 @@ struct Error {
       out += ": ";
     }
     out += "error: ";
-    out += message;
+    add(message);
     return out;
   }
 };

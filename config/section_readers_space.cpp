@@ -1,4 +1,5 @@
 // Readers for the spatial sections: wall (grid or explicit tiles), viewer, scene.
+#include <algorithm>
 #include <filesystem>
 
 #include <glm/geometric.hpp>
@@ -147,11 +148,14 @@ void read_scene(TableReader& root, const std::string& source_path, SceneConfig& 
   if (!table) return;
   TableReader t(*table, "scene", root.diag(),
                 {"builtin", "model", "scale", "mirror_depth", "light", "mirror"});
-  if (t.read_string("builtin", scene.builtin) && !is_valid_name(scene.builtin)) {
-    t.fail("builtin", "scene.builtin = \"" + scene.builtin +
-                          "\" is not a scene name, expected 1-64 of letters, digits, _ . -");
+  if (t.read_string("builtin", scene.builtin)) {
+    const auto& known = builtin_scene_names();
+    if (std::find(known.begin(), known.end(), scene.builtin) == known.end()) {
+      t.bad_choice("builtin", scene.builtin, std::vector<std::string_view>(known.begin(), known.end()));
+    }
   }
   if (t.read_string("model", scene.model_path)) {
+    scene.model_where = t.where("model");
     if (t.has("builtin")) {
       t.fail("model", "scene.model and scene.builtin are both given, expected one of them");
     }

@@ -259,6 +259,11 @@ bool TableReader::read_string(std::string_view key, std::string& out, Need need,
     fail(key, key_path(key) + " is empty, expected " + expected);
     return false;
   }
+  // A NUL would cut the value short where it becomes a path, a command or a C string.
+  if (s->get().find('\0') != std::string::npos) {
+    fail(key, key_path(key) + " contains a NUL character (\\u0000), expected text without one");
+    return false;
+  }
   out = s->get();
   return true;
 }

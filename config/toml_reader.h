@@ -130,12 +130,13 @@ class TableReader {
   std::vector<const toml::table*> table_array(std::string_view key, Need need = Need::kOptional);
 
   void fail(std::string_view key, std::string message);  // error at the key's value
+  // "KEY = \"text\" is not a known value (did you mean …), expected one of …".
+  void bad_choice(std::string_view key, const std::string& text,
+                  const std::vector<std::string_view>& names);
 
  private:
   const toml::node* get(std::string_view key, Need need, const char* expected);
   void wrong_type(std::string_view key, const toml::node& node, const char* expected);
-  void bad_choice(std::string_view key, const std::string& text,
-                  const std::vector<std::string_view>& names);
   bool number_in(const std::string& name, const toml::node& node, double& out, const Range& range);
 
   const toml::table& table_;

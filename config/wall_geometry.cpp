@@ -153,6 +153,12 @@ void layout_grid(WallConfig& wall, const DisplayConfig& display) {
       cell_origin_px(wall.rows - 1, display.height_px, gap_y_px) + display.height_px;
 }
 
+std::pair<double, double> grid_canvas_size_px(const WallConfig& wall, const DisplayConfig& display) {
+  const Lattice g = make_lattice(wall, display);
+  return {wall.columns * static_cast<double>(display.width_px) + (wall.columns - 1) * wall.bezel_x_m * g.px_per_m_x,
+          wall.rows * static_cast<double>(display.height_px) + (wall.rows - 1) * wall.bezel_y_m * g.px_per_m_y};
+}
+
 void layout_canvas(WallConfig& wall, const DisplayConfig& display) {
   std::int64_t width = 0;
   std::int64_t height = 0;

@@ -35,6 +35,7 @@
 #pragma once
 
 #include <cstdint>
+#include <utility>
 
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
@@ -81,6 +82,13 @@ inline constexpr double kInfiniteEpsilon = 2.4e-7;  // 2^-22: still > 0 after fl
 // tiles' pixel density, rounded to whole pixels. Requires: wall.is_grid and
 // validated (positive) sizes. Called by the loader.
 void layout_grid(WallConfig& wall, const DisplayConfig& display);
+
+// The largest canvas side either wall form may have (explicit canvas_px are
+// capped the same): pixel coordinates then fit an int everywhere downstream.
+inline constexpr std::int64_t kMaxCanvasPx = 16384LL * 256;
+// The canvas width and height layout_grid would give, unrounded, so the loader
+// can refuse an oversized grid before laying it out. Same requirements.
+std::pair<double, double> grid_canvas_size_px(const WallConfig& wall, const DisplayConfig& display);
 
 // Explicit-corner walls: sets the canvas size to enclose every tile's pixel
 // rectangle (tiles keep the canvas positions the config gave; the canvas starts

@@ -1,8 +1,10 @@
 // `wallsync simulate CONFIG [--frames N | --seconds S] [--seed K] [--nodes N] [--out DIR]`:
 // the whole cluster in one process on virtual time (sync/sim), written
 // through the same report writer as a real run.
+#include <charconv>
 #include <chrono>
 #include <cstdint>
+#include <limits>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -11,6 +13,7 @@
 #include "config/config_loader.h"
 #include "master/commands.h"
 #include "master/report_writer.h"
+#include "master/run_command.h"
 #include "sync/sim/simulator.h"
 
 namespace wallsync::master {
@@ -20,11 +23,11 @@ struct SimulateArgs {
   std::string config_path;
   std::optional<std::int64_t> frames;
   std::optional<double> seconds;
-  std::optional<std::uint64_t> seed;
+  std::optional<std::string> seed;  // parsed here: CLI11 wraps "-1" and saturates overflow
   std::optional<std::size_t> nodes;
   std::optional<std::string> out_dir;
   std::string topology = "central";
-  std::size_t fanout = 8;
+  std::int64_t fanout = 8;
 };
 
 // Records go straight to the report files; flushed once a simulated second.
@@ -60,9 +63,19 @@ int run_simulate(const SimulateArgs& args) {
   options.frames = args.frames;
   options.seconds = args.seconds;
   if (!options.frames && !options.seconds) options.frames = 600;
-  options.seed = args.seed;
+  if (args.seed) {
+    std::uint64_t seed = 0;
+    const std::string& text = *args.seed;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), seed);
+    if (ec != std::errc{} || end != text.data() + text.size()) {
+      std::cerr << "wallsync simulate: error: --seed '" << text << "' is not a whole number in 0.."
+                << std::numeric_limits<std::uint64_t>::max() << "\n";
+      return 2;
+    }
+    options.seed = seed;
+  }
   options.nodes = args.nodes;
-  options.tree_fanout = args.fanout;
+  options.tree_fanout = static_cast<std::size_t>(args.fanout);
   if (args.topology == "tree") {
     options.topology = sync::sim::Topology::kTree;
   } else if (args.topology != "central") {
@@ -109,14 +122,21 @@ void add_simulate_command(CLI::App& app, int& exit_code) {
   auto args = std::make_shared<SimulateArgs>();
   CLI::App* cmd = app.add_subcommand("simulate", "Simulate the whole cluster on virtual time and write its reports");
   cmd->add_option("config", args->config_path, "Cluster config file (TOML)")->required();
-  auto* frames = cmd->add_option("--frames", args->frames, "Frames to present (default 600)");
-  auto* seconds = cmd->add_option("--seconds", args->seconds, "Or: simulated seconds of frames");
+  // The same bounds as launch: the simulated time limit must fit int64 nanoseconds.
+  auto* frames = cmd->add_option("--frames", args->frames, "Frames to present (default 600)")
+                     ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
+  auto* seconds = cmd->add_option("--seconds", args->seconds, "Or: simulated seconds of frames")
+                      ->check(CLI::Range(1e-3, 1e7))
+                      ->check(finite_number());
   frames->excludes(seconds);
   cmd->add_option("--seed", args->seed, "Random seed (default: the config's simulation.seed)");
-  cmd->add_option("--nodes", args->nodes, "Scale the wall to N generated nodes");
-  cmd->add_option("--out", args->out_dir, "Output folder (default: the config's report.out_dir)");
+  cmd->add_option("--nodes", args->nodes, "Scale the wall to N generated nodes")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{65536}));
+  cmd->add_option("--out", args->out_dir, "Output folder (default: the config's report.out_dir)")
+      ->check(non_empty_path());
   cmd->add_option("--topology", args->topology, "Barrier messaging: central (default) or tree");
-  cmd->add_option("--fanout", args->fanout, "Fan-out of the tree topology (default 8)");
+  cmd->add_option("--fanout", args->fanout, "Fan-out of the tree topology (default 8)")
+      ->check(CLI::Range(std::int64_t{2}, std::int64_t{1024}));
   cmd->callback([args, &exit_code] { exit_code = run_simulate(*args); });
 }
 

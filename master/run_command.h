@@ -24,6 +24,11 @@ struct RunArgs {
   bool no_progress = false;
 };
 
+// Option checks every command shares: a finite number (CLI::Range passes NaN),
+// a non-empty path.
+CLI::Validator finite_number();
+CLI::Validator non_empty_path();
+
 // CONFIG, --frames N | --seconds S, --out DIR, --no-progress, and --port P
 // when `with_port` (the master alone: launched nodes read the config's port).
 void add_run_options(CLI::App* cmd, RunArgs& args, bool with_port);

@@ -27,6 +27,7 @@ struct RenderArgs {
 };
 
 int fail(const Error& e) {
+  if (e.where.file.empty()) std::cerr << "wallsync-node render: ";  // say who, where no file does
   std::cerr << e.to_string() << '\n';
   return exit_status_for(e);
 }
@@ -92,9 +93,11 @@ void add_render_command(CLI::App& app, int& exit_code) {
   cmd->add_option("config", args->config_path, "cluster config file (TOML)")->required();
   cmd->add_option("--tile", args->tile, "tile name, e.g. r0c1");
   cmd->add_flag("--full", args->full, "render the whole wall canvas from the full-wall frustum");
-  cmd->add_option("--frame", args->frame, "frame number (scene time = frame / refresh rate)");
+  cmd->add_option("--frame", args->frame, "frame number (scene time = frame / refresh rate)")
+      ->check(CLI::Range(std::int64_t{0}, std::int64_t{1} << 40));
   cmd->add_option("--eye", args->eye, "left, right or center")->check(CLI::IsMember({"left", "right", "center"}));
-  cmd->add_option("--out", args->out, "output PNG file")->required();
+  cmd->add_option("--out", args->out, "output PNG file")->required()->check(CLI::Validator(
+      [](std::string& s) { return s.empty() ? std::string("the file name is empty") : std::string(); }, "FILE"));
   cmd->callback([args, &exit_code] { exit_code = run_render(*args); });
 }
 

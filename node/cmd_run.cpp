@@ -1,7 +1,9 @@
 // `wallsync-node CONFIG --node NAME`: one render node of a cluster (what
 // `wallsync launch` starts). Connects to the master, joins, and runs frames
 // until the master ends the run or goes away.
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <string>
 
@@ -84,7 +86,14 @@ void add_run_command(CLI::App& app, int& exit_code) {
       ->check(CLI::Range(1, 65535));
   app.add_option("--connect-timeout", args->connect_timeout_s,
                  "seconds to keep retrying while the master is not up (default 30)")
-      ->check(CLI::Range(0.0, 1e6));
+      ->check(CLI::Range(0.0, 1e6))
+      ->check(CLI::Validator(
+          [](std::string& t) {
+            // CLI::Range lets NaN through: every comparison with it is false.
+            return std::isfinite(std::strtod(t.c_str(), nullptr)) ? std::string()
+                                                                  : "Value " + t + " is not a finite number";
+          },
+          "FINITE"));
   app.add_option("--out", args->out_dir,
                  "the run's report folder; saved GL tiles go to OUT/tiles (default: the config's "
                  "report.out_dir)");

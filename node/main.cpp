@@ -21,9 +21,11 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    // --help is a "successful" parse error; everything else is bad usage (exit 2).
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
+    // --help is a "successful" parse error: print and exit 0.
+    if (e.get_exit_code() == 0) return app.exit(e);
+    // Bad usage is one line on stderr and exit status 2 (DESIGN.md, command-line contract).
+    std::cerr << "wallsync-node: error: " << e.what() << " (see wallsync-node --help)\n";
+    return 2;
   } catch (const std::exception& e) {
     // Out of memory or a library failure inside a command: one line, runtime failure.
     std::cerr << "wallsync-node: error: " << e.what() << "\n";

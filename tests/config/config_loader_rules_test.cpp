@@ -1,5 +1,7 @@
 // Config rules beyond one value: unknown keys at every level, nodes and
 // tiles, geometry and security; each error with its exact location.
+#include <cstdio>
+#include <fstream>
 #include <string>
 #include <utility>
 
@@ -203,6 +205,66 @@ TEST(ConfigLoaderTest, ControlCharactersInKeysStayOnOneLine) {
   EXPECT_EQ(message,
             "t.toml:3:1: error: unknown key 'cluster.a\\x0ab', expected one of name, "
             "master_host, master_port, token, launch_command, handshake_timeout_ms");
+}
+
+TEST(ConfigLoaderTest, LoopbackIsAnAddressNotANamePrefix) {
+  const auto with_master = [](const std::string& host) {
+    return replace_line(kBase, 2, "name = \"t\"\nmaster_host = \"" + host + "\"");
+  };
+  for (const char* name : {"127.evil", "127.0.0.1.example.com"}) {
+    EXPECT_NE(error_of(with_master(name)).find("is reachable from the network"), std::string::npos)
+        << name;
+  }
+  for (const char* loop : {"127.0.0.1", "127.3.2.1", "LOCALHOST", "::1", "0:0:0:0:0:0:0:1",
+                           "::ffff:127.0.0.1"}) {
+    EXPECT_EQ(error_of(with_master(loop)), "(no error)") << loop;
+  }
+}
+
+TEST(ConfigLoaderTest, NulInsideAStringIsAnError) {
+  EXPECT_EQ(error_of(std::string(kBase) + "[report]\nout_dir = \"a\\u0000b\"\n"),
+            "t.toml:20:11: error: report.out_dir contains a NUL character (\\u0000), expected "
+            "text without one");
+}
+
+TEST(ConfigLoaderTest, UnknownBuiltinSceneIsAnErrorWithASuggestion) {
+  EXPECT_EQ(error_of(std::string(kBase) + "[scene]\nbuiltin = \"Courtyard\"\n"),
+            "t.toml:20:11: error: scene.builtin = \"Courtyard\" is not a known value (did you "
+            "mean 'courtyard'?), expected one of \"courtyard\", \"empty\"");
+  EXPECT_EQ(error_of(std::string(kBase) + "[scene]\nbuiltin = \"empty\"\n"), "(no error)");
+}
+
+TEST(ConfigLoaderTest, ModelMustBeARegularFileWhereTheNodesRun) {
+  const std::string path = ::testing::TempDir() + "/wallsync_model_rule.toml";
+  const auto load_with_model = [&](const std::string& model, const char* host_b = "127.0.0.1") {
+    std::ofstream(path) << replace_line(kBase, 17, std::string("name = \"b\"\nhost = \"") + host_b + "\"")
+                        << "[scene]\nmodel = \"" << model << "\"\n";
+    const Result<Config> cfg = load_config(path);
+    return cfg.ok() ? std::string("(no error)") : cfg.error().to_string();
+  };
+  EXPECT_EQ(load_with_model("/nonexistent/wall.obj"),
+            path + ":21:9: error: scene.model = \"/nonexistent/wall.obj\" does not exist, expected "
+                   "a Wavefront OBJ file");
+  EXPECT_EQ(load_with_model("/tmp"), path + ":21:9: error: scene.model = \"/tmp\" is not a regular "
+                                            "file, expected a Wavefront OBJ file");
+  EXPECT_NE(load_with_model("/dev/zero").find("is not a regular file"), std::string::npos);
+  // A node on another machine reads its own copy: a file missing here is no error there.
+  std::ofstream(path) << replace_line(replace_line(kBase, 17, "name = \"b\"\nhost = \"render7\""), 2,
+                                      "name = \"t\"\nmaster_host = \"10.0.0.5\"\ntoken = \"s\"")
+                      << "[scene]\nmodel = \"/nonexistent/wall.obj\"\n";
+  EXPECT_TRUE(load_config(path).ok());
+  // Text parsed as if from a file reads no other file.
+  EXPECT_TRUE(parse_config(std::string(kBase) + "[scene]\nmodel = \"/nonexistent/wall.obj\"\n", "t.toml").ok());
+  std::remove(path.c_str());
+}
+
+TEST(ConfigLoaderTest, GridCanvasPastTheLimitIsAnError) {
+  // 1 um tiles of 480 px with 13.4 m bezels: a 2^32 px wide canvas.
+  const std::string text =
+      replace_line(kBase, 10, "columns = 2\ntile_size_m = [0.000001, 0.000001]\nbezel_m = [13.4217728, 0.0]");
+  EXPECT_EQ(error_of(text),
+            "t.toml:12:11: error: the wall canvas would be 6442451904 x 270 px (tiles and bezels "
+            "at the tiles' pixel density), expected at most 4194304 px per side");
 }
 
 }  // namespace

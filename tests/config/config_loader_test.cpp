@@ -222,6 +222,14 @@ TEST(ConfigLoaderTest, NonexistentFileNamesThePath) {
             "expected a readable TOML file");
 }
 
+TEST(ConfigLoaderTest, AFileNameWithANewlineStaysOnOneLine) {
+  const Result<Config> cfg = load_config("/nonexistent/a\nb.toml");
+  ASSERT_FALSE(cfg.ok());
+  EXPECT_EQ(cfg.error().to_string(),
+            "/nonexistent/a\\x0ab.toml: error: cannot open config: No such file or directory, "
+            "expected a readable TOML file");
+}
+
 TEST(ConfigLoaderTest, DirectoryIsNotAConfigFile) {
   const Result<Config> cfg = load_config("/");
   ASSERT_FALSE(cfg.ok());

@@ -1,5 +1,5 @@
-// `wallsync check` as a user runs it: the built executable, its exit status,
-// stdout and stderr.
+// `wallsync check` as a user runs it, and bad usage of every command: the
+// built executable, its exit status, stdout and stderr.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -150,6 +151,25 @@ TEST(CheckCommandTest, BadUsageIsOneLineAndExitTwo) {
     EXPECT_EQ(run.status, 2) << args;
     EXPECT_EQ(count_lines(run.err), 1u) << args << ": " << run.err;
     EXPECT_EQ(run.err.rfind("wallsync: error: ", 0), 0u) << args << ": " << run.err;
+  }
+}
+
+TEST(CheckCommandTest, OutOfRangeOptionValuesOfEveryCommandAreOneLineAndExitTwo) {
+  const std::string wall = example("local-2x2.toml");
+  // Each was once taken: NaN passes a range check, a size_t wraps -1 (a fan-out
+  // of SIZE_MAX looped forever), huge counts overflowed the time limit, "" meant the default.
+  for (const std::string& args : std::vector<std::string>
+       {"launch " + wall + " --seconds nan", "master " + wall + " --seconds nan",
+        "launch " + wall + " --out ''", "simulate " + wall + " --fanout -1",
+        "simulate " + wall + " --topology tree --fanout 18446744073709551615",
+        "simulate " + wall + " --frames 9223372036854775807", "simulate " + wall + " --seconds 1e12",
+        "simulate " + wall + " --seconds nan", "simulate " + wall + " --seed -1",
+        "simulate " + wall + " --seed 18446744073709551616", "simulate " + wall + " --nodes 0",
+        "simulate " + wall + " --out ''"}) {
+    const Outcome run = wallsync(args);
+    EXPECT_EQ(run.status, 2) << args << ": " << run.err;
+    EXPECT_EQ(count_lines(run.err), 1u) << args << ": " << run.err;
+    EXPECT_EQ(run.err.rfind("wallsync", 0), 0u) << args << ": " << run.err;
   }
 }
 

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -91,6 +92,20 @@ TEST(NodeCli, AMissingConfigIsExitStatusTwo) {
   EXPECT_EQ(run_cli("render /nonexistent.toml --tile r0c0 --out " + dir + "/x.png", dir).status, 2);
   EXPECT_EQ(run_cli("stitch /nonexistent.toml --out " + dir + "/x.png", dir).status, 2);
   EXPECT_EQ(run_cli("render", dir).status, 2);
+}
+
+TEST(NodeCli, BadRenderOptionValuesAreOneLineAndExitStatusTwo) {
+  const std::string dir = temp_dir();
+  const std::string wall = "render " + kExamples + "local-2x2.toml --tile r0c0";
+  // A frame past int64 used to saturate into a valid-looking frame.
+  for (const std::string& opts : std::vector<std::string>{" --frame 99999999999999999999 --out " + dir + "/x.png",
+                                 " --frame -5 --out " + dir + "/x.png", " --out ''",
+                                 " --eye middle --out " + dir + "/x.png"}) {
+    const CliRun r = run_cli(wall + opts, dir);
+    EXPECT_EQ(r.status, 2) << opts;
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << opts << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("wallsync-node", 0), 0u) << opts << ": " << r.err;
+  }
 }
 
 TEST(NodeCli, StitchingMissingTileFilesIsExitStatusTwoNamingTheFile) {

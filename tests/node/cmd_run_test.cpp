@@ -3,11 +3,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -63,6 +65,18 @@ TEST(NodeRunCommand, WithoutNodeNameIsBadUsage) {
   const NodeRun r = run_node(write_config(dir, "null"), dir);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("CONFIG and --node NAME are required"), std::string::npos) << r.err;
+}
+
+TEST(NodeRunCommand, BadOptionValuesAreOneLineAndStatusTwo) {
+  const std::string dir = temp_dir();
+  const std::string config = write_config(dir, "null");
+  for (const std::string& opts : std::vector<std::string>{"--node solo --port 0", "--node solo --connect-timeout nan",
+                                 "--node solo --bogus", "--node"}) {
+    const NodeRun r = run_node(config + " " + opts, dir);
+    EXPECT_EQ(r.status, 2) << opts;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << opts << ": " << r.err;
+    EXPECT_EQ(r.err.rfind("wallsync-node: error: ", 0), 0u) << opts << ": " << r.err;
+  }
 }
 
 TEST(NodeRunCommand, InvalidConfigIsOneLocatedLineAndStatusTwo) {
