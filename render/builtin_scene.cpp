@@ -61,13 +61,12 @@ Scene make_empty() {
 
 }  // namespace
 
-std::vector<std::string> builtin_scene_names() { return {"courtyard", "empty"}; }
-
 Result<Scene> make_builtin_scene(const std::string& name) {
   if (name == "courtyard") return make_courtyard();
   if (name == "empty") return make_empty();
   std::string known;
-  for (const std::string& n : builtin_scene_names()) known += (known.empty() ? "" : ", ") + n;
+  for (const std::string& n : config::builtin_scene_names())
+    known += (known.empty() ? "" : ", ") + n;
   return make_error(ErrorCode::kInvalidInput,
                     "unknown built-in scene '" + name + "', expected one of: " + known);
 }

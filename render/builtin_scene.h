@@ -10,15 +10,16 @@
 #pragma once
 
 #include <string>
-#include <vector>
 
+#include "config/config.h"
 #include "config/result.h"
 #include "render/scene.h"
 
 namespace wallsync::render {
 
-std::vector<std::string> builtin_scene_names();
-// An unknown name is an error listing the known ones.
+// Builds each of config::builtin_scene_names() (the names config validation
+// accepts; a test holds the two together). An unknown name is an error
+// listing the known ones.
 Result<Scene> make_builtin_scene(const std::string& name);
 
 }  // namespace wallsync::render

@@ -1,7 +1,14 @@
 #include "render/image.h"
 
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #include <stb/stb_image_write.h>
@@ -37,11 +44,70 @@ int channel_difference(Rgba8 a, Rgba8 b) {
   return std::max({std::abs(a.r - b.r), std::abs(a.g - b.g), std::abs(a.b - b.b)});
 }
 
+namespace {
+
+void append_bytes(void* context, void* data, int size) {
+  auto* out = static_cast<std::vector<unsigned char>*>(context);
+  const auto* bytes = static_cast<const unsigned char*>(data);
+  out->insert(out->end(), bytes, bytes + size);
+}
+
+Error write_error(const std::string& path, int err) {
+  return make_error(ErrorCode::kIo, std::string("cannot write PNG file: ") + std::strerror(err),
+                    {path, 0, 0});
+}
+
+// Writes every byte to `fd` and closes it; returns 0 or the first errno.
+int write_and_close(int fd, const std::vector<unsigned char>& bytes) {
+  int err = 0;
+  for (std::size_t done = 0; done < bytes.size() && err == 0;) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n > 0) {
+      done += static_cast<std::size_t>(n);
+    } else if (n == 0) {
+      err = EIO;
+    } else if (errno != EINTR) {
+      err = errno;
+    }
+  }
+  // close can be the first to report a failed write (e.g. on NFS).
+  if (::close(fd) != 0 && err == 0 && errno != EINTR) err = errno;
+  return err;
+}
+
+// A distinct temporary name next to `path`, unique across threads and processes.
+std::string temp_name(const std::string& path) {
+  static std::atomic<unsigned> counter{0};
+  return path + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+}
+
+}  // namespace
+
 Status write_png(const Image& image, const std::string& path) {
   if (image.empty()) return make_error(ErrorCode::kInvalidInput, "empty image", {path, 0, 0});
-  if (stbi_write_png(path.c_str(), image.width, image.height, 4, image.rgba.data(),
-                     image.width * 4) == 0) {
-    return make_error(ErrorCode::kIo, "cannot write PNG file", {path, 0, 0});
+  // stbi_write_png ignores fwrite and fclose errors, so encode in memory and write ourselves.
+  std::vector<unsigned char> png;
+  if (stbi_write_png_to_func(append_bytes, &png, image.width, image.height, 4, image.rgba.data(),
+                             image.width * 4) == 0) {
+    return make_error(ErrorCode::kIo, "cannot encode PNG file", {path, 0, 0});
+  }
+  // Devices, FIFOs and symlinks are written in place: renaming over them would replace them.
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+    const int fd = ::open(path.c_str(), O_WRONLY | O_TRUNC | O_CLOEXEC);
+    if (fd < 0) return write_error(path, errno);
+    if (const int err = write_and_close(fd, png); err != 0) return write_error(path, err);
+    return {};
+  }
+  // A regular file is replaced only once it is complete: a failure never leaves a truncated PNG.
+  const std::string temp = temp_name(path);
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  if (fd < 0) return write_error(path, errno);
+  int err = write_and_close(fd, png);
+  if (err == 0 && ::rename(temp.c_str(), path.c_str()) != 0) err = errno;
+  if (err != 0) {
+    ::unlink(temp.c_str());
+    return write_error(path, err);
   }
   return {};
 }

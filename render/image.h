@@ -33,6 +33,9 @@ struct Image {
 // Largest per-channel absolute difference (RGB; alpha ignored) at one pixel.
 int channel_difference(Rgba8 a, Rgba8 b);
 
+// Writes through a temporary file renamed over `path`, so a failed write (a
+// full disk) is a kIo Error and never leaves a truncated PNG there. A path
+// that is not a regular file (a device, FIFO or symlink) is written in place.
 Status write_png(const Image& image, const std::string& path);
 Result<Image> read_png(const std::string& path);
 

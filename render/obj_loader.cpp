@@ -1,10 +1,19 @@
 #include "render/obj_loader.h"
 
+#include <cerrno>
 #include <charconv>
-#include <fstream>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <tuple>
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <glm/geometric.hpp>
 #include <tiny_obj_loader.h>
@@ -19,6 +28,7 @@ Error obj_error(const std::string& path, int line, const std::string& message) {
 // Checks one "v/vt/vn" reference against the element counts so far.
 Status check_reference(const std::string& token, const int counts[3], const std::string& path, int line) {
   static const char* const kWhat[3] = {"vertex", "texture coordinate", "normal"};
+  static const char* const kWhatPlural[3] = {"vertices", "texture coordinates", "normals"};
   std::size_t start = 0;
   for (int part = 0; part < 3 && start <= token.size(); ++part) {
     const std::size_t slash = token.find('/', start);
@@ -37,26 +47,46 @@ Status check_reference(const std::string& token, const int counts[3], const std:
     if (value == 0 || resolved < 1 || resolved > count) {
       return obj_error(path, line,
                        std::string(kWhat[part]) + " index " + field + " is out of range (" +
-                           std::to_string(count) + " " + kWhat[part] + (count == 1 ? "" : "s") +
-                           " defined so far)");
+                           std::to_string(count) + " " +
+                           (count == 1 ? kWhat[part] : kWhatPlural[part]) + " defined so far)");
     }
   }
   return {};
 }
 
-Status validate_faces(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return make_error(ErrorCode::kInvalidInput, "cannot open OBJ file", {path, 0, 0});
+// A coordinate must be a number that stays finite as a float (nan, inf and
+// 1e400 would poison every bound, normal and shadow volume downstream).
+Status check_coordinate(const std::string& token, const std::string& path, int line) {
+  char* end = nullptr;
+  const double value = std::strtod(token.c_str(), &end);
+  if (end != token.c_str() + token.size())
+    return obj_error(path, line, "vertex coordinate '" + token + "' is not a number");
+  if (!(std::fabs(value) <= std::numeric_limits<float>::max()))
+    return obj_error(path, line, "vertex coordinate '" + token + "' is not a finite number");
+  return {};
+}
+
+Status validate(const std::string& text, const std::string& path) {
   int counts[3] = {0, 0, 0};  // v, vt, vn
-  std::string text;
-  for (int line = 1; std::getline(in, text); ++line) {
-    std::istringstream ls(text);
+  std::size_t start = 0;
+  for (int line = 1; start < text.size(); ++line) {
+    std::size_t stop = text.find('\n', start);
+    if (stop == std::string::npos) stop = text.size();
+    std::istringstream ls(text.substr(start, stop - start));
+    start = stop + 1;
     std::string tag;
     if (!(ls >> tag)) continue;
-    if (tag == "v") ++counts[0];
-    else if (tag == "vt") ++counts[1];
-    else if (tag == "vn") ++counts[2];
-    else if (tag == "f") {
+    if (tag == "v") {
+      ++counts[0];
+      std::string token;
+      for (int axis = 0; axis < 3 && ls >> token; ++axis) {
+        if (Status s = check_coordinate(token, path, line); !s) return s;
+      }
+    } else if (tag == "vt") {
+      ++counts[1];
+    } else if (tag == "vn") {
+      ++counts[2];
+    } else if (tag == "f") {
       int n = 0;
       for (std::string token; ls >> token; ++n) {
         if (Status s = check_reference(token, counts, path, line); !s) return s;
@@ -65,6 +95,63 @@ Status validate_faces(const std::string& path) {
     }
   }
   return {};
+}
+
+const char* file_kind(mode_t mode) {
+  if (S_ISDIR(mode)) return " (a directory)";
+  if (S_ISFIFO(mode)) return " (a FIFO)";
+  if (S_ISCHR(mode) || S_ISBLK(mode)) return " (a device)";
+  if (S_ISSOCK(mode)) return " (a socket)";
+  return "";
+}
+
+// Reads the whole file. O_NONBLOCK keeps open() from waiting on a FIFO's
+// writer; fstat then refuses anything but a regular file, so /dev/zero or a
+// FIFO can't hang the node, and the cap bounds memory even if the file grows.
+Result<std::string> read_obj_text(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) {
+    return make_error(ErrorCode::kInvalidInput,
+                      std::string("cannot open OBJ file: ") + std::strerror(errno), {path, 0, 0});
+  }
+  struct stat st {};
+  std::string text;
+  std::optional<Error> failed;
+  if (::fstat(fd, &st) != 0) {
+    failed = make_error(ErrorCode::kIo,
+                        std::string("cannot stat OBJ file: ") + std::strerror(errno), {path, 0, 0});
+  } else if (!S_ISREG(st.st_mode)) {
+    failed = make_error(ErrorCode::kInvalidInput,
+                        std::string("OBJ model path is not a regular file") + file_kind(st.st_mode),
+                        {path, 0, 0});
+  }
+  const auto too_big = [&](std::uint64_t bytes) {
+    return make_error(ErrorCode::kInvalidInput,
+                      "OBJ file is " + std::to_string(bytes) + " bytes, expected at most " +
+                          std::to_string(kMaxObjFileBytes),
+                      {path, 0, 0});
+  };
+  if (!failed && static_cast<std::uint64_t>(st.st_size) > kMaxObjFileBytes)
+    failed = too_big(static_cast<std::uint64_t>(st.st_size));
+  if (!failed) text.reserve(static_cast<std::size_t>(st.st_size));
+  char buffer[1 << 16];
+  while (!failed) {
+    const ssize_t n = ::read(fd, buffer, sizeof buffer);
+    if (n == 0) break;
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      failed =
+          make_error(ErrorCode::kIo, std::string("cannot read OBJ file: ") + std::strerror(errno),
+                     {path, 0, 0});
+    } else if (text.size() + static_cast<std::size_t>(n) > kMaxObjFileBytes) {
+      failed = too_big(text.size() + static_cast<std::size_t>(n));
+    } else {
+      text.append(buffer, static_cast<std::size_t>(n));
+    }
+  }
+  ::close(fd);  // read-only: close can't lose data
+  if (failed) return *failed;
+  return text;
 }
 
 void compute_normals(Mesh& mesh) {
@@ -85,12 +172,16 @@ void compute_normals(Mesh& mesh) {
 }  // namespace
 
 Result<std::vector<Mesh>> load_obj_meshes(const std::string& path) {
-  if (Status s = validate_faces(path); !s) return s.error();
+  Result<std::string> text = read_obj_text(path);
+  if (!text) return text.error();
+  if (Status s = validate(*text, path); !s) return s.error();
   tinyobj::ObjReaderConfig cfg;
   cfg.triangulate = true;
   cfg.vertex_color = false;
   tinyobj::ObjReader reader;
-  if (!reader.ParseFromFile(path, cfg)) {
+  // From memory: the file is read once, checked; materials are not used, so
+  // no mtllib file is opened either.
+  if (!reader.ParseFromString(*text, "", cfg)) {
     std::string why = reader.Error();
     while (!why.empty() && why.back() == '\n') why.pop_back();
     for (char& c : why) if (c == '\n') c = ' ';

@@ -1,13 +1,16 @@
 // Wavefront OBJ models (through tinyobjloader) as meshes and scenes.
 //
-// Before tinyobjloader parses the file, every face line is checked: each
-// vertex, texture and normal index must be a non-zero integer that refers to
+// The path must name a regular file of at most kMaxObjFileBytes (a directory,
+// FIFO or /dev/zero is refused before it is read). Before tinyobjloader parses
+// the text, each vertex's x, y, z must be a number finite as a float, and each
+// face's vertex, texture and normal index a non-zero integer that refers to
 // an element defined above it (negative = relative). A violation is an Error
 // at FILE:LINE; a missing or unreadable file is an Error naming the file.
 // Normals missing from the file are computed (area-weighted, smooth).
 // Thread safety: reentrant.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -16,6 +19,9 @@
 #include "render/scene.h"
 
 namespace wallsync::render {
+
+// Generous for a wall's model, yet it bounds the memory one config can ask for.
+inline constexpr std::uint64_t kMaxObjFileBytes = std::uint64_t{512} << 20;
 
 // One Mesh per OBJ object/group that has faces.
 Result<std::vector<Mesh>> load_obj_meshes(const std::string& path);

@@ -1,5 +1,12 @@
 #include "render/image.h"
 
+#include <cerrno>
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+
+#include <sys/resource.h>
+
 #include <gtest/gtest.h>
 
 #include "tests/render/test_configs.h"
@@ -18,6 +25,69 @@ TEST(ImageTest, PngRoundTripKeepsEveryPixel) {
   EXPECT_EQ(back->width, 5);
   EXPECT_EQ(back->height, 3);
   EXPECT_EQ(back->rgba, img.rgba);
+}
+
+TEST(ImageTest, WritePngReportsAFullDisk) {
+  if (!std::filesystem::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
+  Status s = write_png(Image(8, 8, {1, 2, 3, 255}), "/dev/full");
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().code, ErrorCode::kIo);
+  EXPECT_EQ(s.error().where.file, "/dev/full");
+  EXPECT_NE(s.error().message.find(std::strerror(ENOSPC)), std::string::npos)
+      << s.error().to_string();
+}
+
+// Noise does not compress, so its PNG is about 4 bytes per pixel.
+Image noise(int w, int h) {
+  Image img(w, h);
+  std::uint32_t x = 12345;
+  for (std::uint8_t& c : img.rgba) {
+    x = x * 1664525u + 1013904223u;
+    c = static_cast<std::uint8_t>(x >> 24);
+  }
+  return img;
+}
+
+TEST(ImageTest, AWriteThatFailsHalfwayKeepsThePreviousPngAndNoTemporaryFile) {
+  const std::string dir = testing::temp_dir();
+  const std::string path = dir + "/tile.png";
+  const Image before(4, 4, {9, 8, 7, 255});
+  ASSERT_TRUE(write_png(before, path).ok());
+  // A file size limit makes write() fail with EFBIG part way, like a disk
+  // filling up, and works even as root (unlike a read-only folder).
+  rlimit old{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  rlimit small = old;
+  small.rlim_cur = 4096;
+  void (*old_handler)(int) = std::signal(SIGXFSZ, SIG_IGN);
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  Status s = write_png(noise(64, 64), path);
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().code, ErrorCode::kIo);
+  EXPECT_EQ(s.error().where.file, path);
+  EXPECT_NE(s.error().message.find(std::strerror(EFBIG)), std::string::npos)
+      << s.error().to_string();
+  Result<Image> back = read_png(path);
+  ASSERT_TRUE(back.ok()) << back.error().to_string();
+  EXPECT_EQ(back->rgba, before.rgba);
+  int entries = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    ++entries;
+    EXPECT_EQ(e.path().filename(), "tile.png");
+  }
+  EXPECT_EQ(entries, 1);
+}
+
+TEST(ImageTest, WritePngIntoAMissingFolderNamesTheOsError) {
+  Status s = write_png(Image(2, 2), "/nonexistent/x.png");
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.error().code, ErrorCode::kIo);
+  EXPECT_EQ(
+      s.error().to_string(),
+      std::string("/nonexistent/x.png: error: cannot write PNG file: ") + std::strerror(ENOENT));
 }
 
 TEST(ImageTest, ReadingAMissingPngNamesTheFile) {

@@ -1,6 +1,9 @@
 #include "render/obj_loader.h"
 
+#include <filesystem>
 #include <fstream>
+
+#include <sys/stat.h>
 
 #include <gtest/gtest.h>
 
@@ -68,6 +71,72 @@ TEST(ObjLoaderTest, AMissingFileIsAnErrorNamingIt) {
   ASSERT_FALSE(meshes.ok());
   EXPECT_EQ(meshes.error().where.file, "/nonexistent/model.obj");
   EXPECT_EQ(meshes.error().code, ErrorCode::kInvalidInput);
+}
+
+TEST(ObjLoaderTest, ADirectoryIsRefusedAsNotARegularFile) {
+  const std::string dir = testing::temp_dir();
+  Result<std::vector<Mesh>> meshes = load_obj_meshes(dir);
+  ASSERT_FALSE(meshes.ok());
+  EXPECT_EQ(meshes.error().where.file, dir);
+  EXPECT_NE(meshes.error().message.find("is not a regular file (a directory)"), std::string::npos)
+      << meshes.error().to_string();
+}
+
+// Before the fix these hung (FIFO) or grew memory without bound (/dev/zero).
+TEST(ObjLoaderTest, DevZeroAndAFifoAreRefusedWithoutReadingThem) {
+  Result<std::vector<Mesh>> zero = load_obj_meshes("/dev/zero");
+  ASSERT_FALSE(zero.ok());
+  EXPECT_EQ(zero.error().to_string(),
+            "/dev/zero: error: OBJ model path is not a regular file (a device)");
+  const std::string fifo = testing::temp_dir() + "/model.obj";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  Result<std::vector<Mesh>> piped = load_obj_meshes(fifo);
+  ASSERT_FALSE(piped.ok());
+  EXPECT_EQ(piped.error().to_string(),
+            fifo + ": error: OBJ model path is not a regular file (a FIFO)");
+}
+
+TEST(ObjLoaderTest, AFileOverTheSizeCapIsRefusedNamingBothSizes) {
+  const std::string path = testing::temp_dir() + "/huge.obj";
+  std::ofstream(path) << "v 0 0 0\n";
+  std::filesystem::resize_file(path, kMaxObjFileBytes + 1);  // sparse: no disk used
+  Result<std::vector<Mesh>> meshes = load_obj_meshes(path);
+  std::filesystem::remove(path);
+  ASSERT_FALSE(meshes.ok());
+  EXPECT_EQ(meshes.error().message, "OBJ file is " + std::to_string(kMaxObjFileBytes + 1) +
+                                        " bytes, expected at most " +
+                                        std::to_string(kMaxObjFileBytes));
+}
+
+TEST(ObjLoaderTest, RefusesNonFiniteVertexCoordinatesWithFileAndLine) {
+  // 1e39 is a finite double but infinite as the float a Mesh stores.
+  for (const std::string bad : {"nan", "inf", "-infinity", "1e400", "1e39"}) {
+    const std::string path = write_file("nf.obj", "v 0 0 0\nv 1 0 0\nv 0 " + bad + " 0\nf 1 2 3\n");
+    Result<std::vector<Mesh>> meshes = load_obj_meshes(path);
+    ASSERT_FALSE(meshes.ok()) << bad;
+    EXPECT_EQ(meshes.error().to_string(),
+              path + ":3: error: vertex coordinate '" + bad + "' is not a finite number");
+  }
+  // Underflow is harmless (it rounds to zero), so it loads.
+  EXPECT_TRUE(
+      load_obj_meshes(write_file("tiny.obj", "v 1e-400 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")).ok());
+}
+
+TEST(ObjLoaderTest, RefusesAVertexCoordinateThatIsNotANumber) {
+  Result<std::vector<Mesh>> meshes = load_obj_meshes(write_file("nn.obj", "v 0 0 0\nv 1 x 0\n"));
+  ASSERT_FALSE(meshes.ok());
+  EXPECT_EQ(meshes.error().where.line, 2);
+  EXPECT_EQ(meshes.error().message, "vertex coordinate 'x' is not a number");
+}
+
+TEST(ObjLoaderTest, AnOutOfRangeIndexCountsWhatIsDefinedInPlainEnglish) {
+  Result<std::vector<Mesh>> three =
+      load_obj_meshes(write_file("p.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n"));
+  ASSERT_FALSE(three.ok());
+  EXPECT_EQ(three.error().message, "vertex index 4 is out of range (3 vertices defined so far)");
+  Result<std::vector<Mesh>> one = load_obj_meshes(write_file("s.obj", "v 0 0 0\nf 1 2 3\n"));
+  ASSERT_FALSE(one.ok());
+  EXPECT_EQ(one.error().message, "vertex index 2 is out of range (1 vertex defined so far)");
 }
 
 TEST(ObjLoaderTest, AFileWithoutFacesIsRefused) {
