@@ -183,8 +183,10 @@ void check_eye(TableReader& root, const Config& cfg) {
     for (const glm::dvec3& eye : eyes) {
       const double distance = glm::dot(eye - tile.pa, normal);
       if (!(distance > 1e-9)) {
+        char metres[32];  // a computed distance: six digits, not a float's every digit
+        std::snprintf(metres, sizeof metres, "%.6g", distance);
         root.diag().add(where, "viewer.eye_m is behind or in the plane of tile '" + tile.name +
-                                   "' (" + format_number(distance) +
+                                   "' (" + metres +
                                    " m from it), expected every eye in front of every tile");
         return;
       }
