@@ -56,9 +56,31 @@ int fail(const std::string& message, int status) {
   return status;
 }
 
+const char* file_kind(fs::file_type type) {
+  switch (type) {
+    case fs::file_type::regular:
+      return "a regular file";
+    case fs::file_type::fifo:
+      return "a FIFO";
+    case fs::file_type::character:
+      return "a character device";
+    case fs::file_type::block:
+      return "a block device";
+    case fs::file_type::socket:
+      return "a socket";
+    default:
+      return "an unknown kind of file";
+  }
+}
+
 int run_report(const std::string& dir) {
   std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return fail(dir + ": no such folder", 2);
+  const fs::file_type type = fs::status(dir, ec).type();
+  if (type == fs::file_type::not_found) return fail(dir + ": no such folder", 2);
+  if (type == fs::file_type::none) return fail(dir + ": cannot read: " + ec.message(), 2);
+  if (type != fs::file_type::directory) {
+    return fail(dir + ": is not a folder (" + file_kind(type) + "), expected a run folder", 2);
+  }
 
   std::string script;
   std::string looked;

@@ -6,7 +6,8 @@ present) through report_records, draws the plots with matplotlib's Agg
 backend into DIR/plots/*.png, and writes DIR/report.html, which embeds the
 same PNGs as base64 data URIs so it stands alone, with the summary tables.
 Exit status: 0 done; 2 bad input (one line naming the file and line);
-1 other failures (matplotlib missing, a file that cannot be written).
+1 other failures (matplotlib missing, a file that cannot be written; no
+half-written file or .tmp is left behind).
 `wallsync report DIR` runs this script with /usr/bin/python3.
 """
 
@@ -32,6 +33,12 @@ METRIC_TITLES = {
 }
 
 
+class ReportFailure(Exception):
+    """Not the input's fault (a file that cannot be written, matplotlib
+    missing): the message says what failed. (Not RuntimeError, whose
+    subclasses include RecursionError.)"""
+
+
 class Plots:
     """Draws each plot; a plot with nothing to show is skipped with a reason."""
 
@@ -42,11 +49,14 @@ class Plots:
         self.timing_by_node = self._group(run.timing["node"])
 
     def _group(self, names):
-        groups = {}
-        for i, n in enumerate(names):
-            groups.setdefault(n, []).append(i)
-        # In the run's node order, so colours match across plots.
-        return {n: self.np.array(groups[n], dtype=int) for n in self.run.nodes if n in groups}
+        """{node: its row indices, ascending}, in the run's node order so colours
+        match across plots; one sort, not a pass per node (a run may be long)."""
+        np, nodes = self.np, self.run.nodes
+        code = {n: k for k, n in enumerate(nodes)}  # run.nodes holds every name
+        codes = np.fromiter((code[n] for n in names), dtype=np.int64, count=len(names))
+        counts = np.bincount(codes, minlength=len(nodes))
+        rows = np.split(np.argsort(codes, kind="stable"), np.cumsum(counts)[:-1])
+        return {n: rows[k] for k, n in enumerate(nodes) if counts[k]}
 
     def _figure(self, title, xlabel, ylabel, height=3.6):
         fig, ax = self.plt.subplots(figsize=(10, height))
@@ -346,13 +356,29 @@ def render_html(run, plots):
 
 
 def write_file(path, data):
+    """Writes path whole or not at all: a reader never sees half a file, and a
+    failed write (disk full) leaves neither half a file nor path.tmp behind."""
     tmp = path + ".tmp"
+    created = False
     try:
-        with open(tmp, "wb") as f:
+        try:
+            os.remove(tmp)  # left by a killed report; opening it could block (a FIFO)
+        except FileNotFoundError:
+            pass
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o666)
+        created = True
+        with os.fdopen(fd, "wb") as f:
             f.write(data)
-        os.replace(tmp, path)  # a reader never sees half a file
-    except OSError as e:
-        raise RuntimeError(f"cannot write {path}: {e.strerror}") from None
+        os.replace(tmp, path)
+    except BaseException as e:
+        if created:
+            try:
+                os.remove(tmp)
+            except OSError:
+                pass  # the error that matters is the one being raised
+        if isinstance(e, OSError):
+            raise ReportFailure(f"cannot write {path}: {e.strerror}") from None
+        raise
 
 
 def make_report(folder):
@@ -363,13 +389,13 @@ def make_report(folder):
         import matplotlib.pyplot as plt
         import numpy as np
     except ImportError as e:
-        raise RuntimeError(f"/usr/bin/python3 cannot import matplotlib ({e}); "
+        raise ReportFailure(f"/usr/bin/python3 cannot import matplotlib ({e}); "
                            "install the Debian package python3-matplotlib") from None
     plot_dir = os.path.join(folder, "plots")
     try:
         os.makedirs(plot_dir, exist_ok=True)
     except OSError as e:
-        raise RuntimeError(f"cannot create {plot_dir}: {e.strerror}") from None
+        raise ReportFailure(f"cannot create {plot_dir}: {e.strerror}") from None
     plots = []
     for pid, title, fig, why in Plots(run, np, plt).all():
         png = None
@@ -379,7 +405,7 @@ def make_report(folder):
             except FileNotFoundError:
                 pass
             except OSError as e:
-                raise RuntimeError(f"cannot remove {plot_dir}/{pid}.png: {e.strerror}") from None
+                raise ReportFailure(f"cannot remove {plot_dir}/{pid}.png: {e.strerror}") from None
         else:
             fig.tight_layout()
             buffer = io.BytesIO()
@@ -394,6 +420,12 @@ def make_report(folder):
     print(f"report: {path} ({drawn} plots, {len(run.nodes)} nodes, {run.cluster_rows} frames)")
 
 
+def one_line(message):
+    """The message as one line: a newline or terminal escape in a folder or
+    node name is shown escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in str(message))
+
+
 def main(argv):
     if len(argv) != 2 or argv[1].startswith("-"):
         print(f"{PROG}: error: usage: plot_report.py DIR", file=sys.stderr)
@@ -402,13 +434,17 @@ def main(argv):
         make_report(argv[1].rstrip("/") or "/")
         return 0
     except InputError as e:
-        print(e, file=sys.stderr)
+        print(one_line(e), file=sys.stderr)
         return 2
-    except RuntimeError as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
+    except ReportFailure as e:
+        print(one_line(f"{PROG}: error: {e}"), file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"{PROG}: error: interrupted", file=sys.stderr)
         return 1
     except Exception as e:  # a bug: still one line, never a traceback
-        print(f"{PROG}: error: internal error: {type(e).__name__}: {e}", file=sys.stderr)
+        print(one_line(f"{PROG}: error: internal error: {type(e).__name__}: {e}"),
+              file=sys.stderr)
         return 1
 
 

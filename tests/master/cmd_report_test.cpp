@@ -1,15 +1,19 @@
 // `wallsync report DIR` as a user runs it: a simulated run turned into a
 // standalone report.html, and every kind of bad input answered with one line
 // and the right exit status.
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <regex>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -313,6 +317,184 @@ TEST_F(ReportCommandTest, MissingMatplotlibExitsOneWithOneLine) {
   EXPECT_EQ(count_lines(run.err), 1u) << run.err;
   EXPECT_NE(run.err.find("python3-matplotlib"), std::string::npos) << run.err;
   EXPECT_FALSE(fs::exists(dir / "report.html"));
+}
+
+// Each bad input below must end at once with exit 2 and one line naming the
+// file; `timeout` turns a hang into a failure instead of a stuck test.
+constexpr const char* kNoHang = "timeout 60";
+
+TEST_F(ReportCommandTest, FifoAsInputIsRefusedWithoutBlocking) {
+  for (const char* name : {"summary.json", "frames.csv"}) {
+    const fs::path dir = copy_of_records(std::string("fifo-") + name);
+    fs::remove(dir / name);
+    ASSERT_EQ(::mkfifo((dir / name).c_str(), 0600), 0);
+    const Outcome run = wallsync("report " + quoted(dir), kNoHang);
+    EXPECT_EQ(run.status, 2) << name;
+    EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+    EXPECT_NE(run.err.find((dir / name).string() + ": error: is not a regular file (a FIFO)"),
+              std::string::npos)
+        << run.err;
+  }
+}
+
+TEST_F(ReportCommandTest, DeviceAsInputIsRefusedNotRead) {
+  // /dev/zero never ends: reading it whole would exhaust memory.
+  for (const char* name : {"summary.json", "frames.csv"}) {
+    const fs::path dir = copy_of_records(std::string("dev-zero-") + name);
+    fs::remove(dir / name);
+    fs::create_symlink("/dev/zero", dir / name);
+    const Outcome run = wallsync("report " + quoted(dir), kNoHang);
+    EXPECT_EQ(run.status, 2) << name;
+    EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+    EXPECT_NE(
+        run.err.find((dir / name).string() + ": error: is not a regular file (a character device)"),
+        std::string::npos)
+        << run.err;
+  }
+}
+
+TEST_F(ReportCommandTest, OversizedInputIsRefusedNamingTheCap) {
+  // Sparse files: the size is refused before a byte is read.
+  const struct {
+    const char* name;
+    std::uintmax_t size;
+    const char* cap;
+  } cases[] = {{"summary.json", (64u << 20) + 1, "64 MiB"},
+               {"frames.csv", (std::uintmax_t{2} << 30) + 1, "2 GiB"}};
+  for (const auto& c : cases) {
+    const fs::path dir = copy_of_records(std::string("huge-") + c.name);
+    fs::resize_file(dir / c.name, c.size);
+    const Outcome run = wallsync("report " + quoted(dir), kNoHang);
+    EXPECT_EQ(run.status, 2) << c.name;
+    EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+    EXPECT_NE(run.err.find((dir / c.name).string() + ": error: is " + std::to_string(c.size) +
+                           " bytes, over the report's cap of " + c.cap),
+              std::string::npos)
+        << run.err;
+    fs::remove_all(dir);
+  }
+}
+
+TEST_F(ReportCommandTest, OverlongCsvRecordIsRefusedWithItsLine) {
+  const fs::path dir = copy_of_records("overlong-record");
+  std::string frames = slurp(dir / "frames.csv");
+  frames.insert(frames.find('\n') + 1, std::string(2u << 20, ',') + "\n");
+  write(dir / "frames.csv", frames);
+  const Outcome run = wallsync("report " + quoted(dir), kNoHang);
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find((dir / "frames.csv").string() + ":2: error: record longer than 1 MiB"),
+            std::string::npos)
+      << run.err;
+}
+
+TEST_F(ReportCommandTest, CsvOverTheRowCapIsRefusedNamingTheCap) {
+  // The real cap is millions of rows; report_records takes a smaller one.
+  const fs::path out = scratch() / "row-cap.txt";
+  const std::string command =
+      "/usr/bin/python3 -c 'import sys; sys.path.insert(0, sys.argv[1]); import report_records "
+      "as r\ntry: r.read_run(sys.argv[2], r.Limits(csv_rows=100))\nexcept r.InputError as e: "
+      "print(e)' '" WALLSYNC_SOURCE_DIR "/scripts' " +
+      quoted(records_dir()) + " >" + quoted(out) + " 2>&1";
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  EXPECT_EQ(slurp(out), (records_dir() / "frames.csv").string() +
+                            ":102: error: more than 100 rows, the most the report reads (its "
+                            "plots need every value in memory)\n");
+}
+
+TEST_F(ReportCommandTest, DeeplyNestedSummaryExitsTwoNamingTheFile) {
+  const fs::path dir = copy_of_records("nested-json");
+  write(dir / "summary.json", std::string(100000, '['));
+  const Outcome run = wallsync("report " + quoted(dir), kNoHang);
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find((dir / "summary.json").string() +
+                         ": error: arrays or objects nested too deeply"),
+            std::string::npos)
+      << run.err;
+}
+
+std::vector<std::string> split_cells(const std::string& row) {
+  std::vector<std::string> cells;
+  std::istringstream in(row);
+  for (std::string cell; std::getline(in, cell, ',');) cells.push_back(cell);
+  if (!row.empty() && row.back() == ',') cells.emplace_back();
+  return cells;
+}
+
+// Replaces the cell of `column` on line `line` (1 = the header) of a CSV file
+// whose cells hold no commas.
+void set_cell(const fs::path& path, int line, const std::string& column, const std::string& to) {
+  std::istringstream in(slurp(path));
+  std::string header;
+  std::getline(in, header);
+  const std::vector<std::string> names = split_cells(header);
+  const auto index = std::find(names.begin(), names.end(), column) - names.begin();
+  ASSERT_LT(index, static_cast<std::ptrdiff_t>(names.size())) << column;
+  std::string text = header + "\n";
+  int at_line = 1;
+  for (std::string row; std::getline(in, row);) {
+    if (++at_line == line) {
+      std::vector<std::string> cells = split_cells(row);
+      ASSERT_EQ(cells.size(), names.size()) << row;
+      cells[static_cast<std::size_t>(index)] = to;
+      row = cells[0];
+      for (std::size_t i = 1; i < cells.size(); ++i) row += "," + cells[i];
+    }
+    text += row + "\n";
+  }
+  ASSERT_GE(at_line, line);
+  write(path, text);
+}
+
+TEST_F(ReportCommandTest, NumberTooLargeForADoubleIsRejectedWithFileAndLine) {
+  const struct {
+    const char* file;
+    const char* column;
+    const char* value;
+  } cases[] = {{"frames.csv", "ms_render", "1e999"},
+               {"frames.csv", "wake_error_us", "-1e999"},
+               {"cluster.csv", "swap_skew_us", "1e400"},
+               {"timing.csv", "t_s", "1e999"},
+               {"timing.csv", "genlock_phase_error_us", "2e308"}};
+  for (const auto& c : cases) {
+    const fs::path dir = copy_of_records(std::string("huge-number-") + c.file + c.column);
+    set_cell(dir / c.file, 3, c.column, c.value);
+    const Outcome run = wallsync("report " + quoted(dir));
+    EXPECT_EQ(run.status, 2) << c.column;
+    EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+    EXPECT_NE(run.err.find((dir / c.file).string() + ":3: error: column " + c.column + ": '" +
+                           c.value + "' is out of range (not a finite number)"),
+              std::string::npos)
+        << run.err;
+  }
+}
+
+TEST_F(ReportCommandTest, FailedWriteExitsOneAndLeavesNoTemporaryBehind) {
+  const fs::path dir = copy_of_records("write-fails");
+  ASSERT_EQ(wallsync("report " + quoted(dir)).status, 0);
+  const std::string old_png = slurp(dir / "plots" / "frame_interval.png");
+  // A file size limit of a few blocks: the first PNG cannot be written (EFBIG,
+  // as good as a full disk; python3 ignores SIGXFSZ).
+  const Outcome run = wallsync("report " + quoted(dir), "ulimit -f 2;");
+  EXPECT_EQ(run.status, 1);
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find("cannot write " + (dir / "plots" / "frame_interval.png").string()),
+            std::string::npos)
+      << run.err;
+  for (const auto& entry : fs::recursive_directory_iterator(dir))
+    EXPECT_NE(entry.path().extension(), ".tmp") << entry.path();
+  EXPECT_EQ(slurp(dir / "plots" / "frame_interval.png"), old_png);
+}
+
+TEST_F(ReportCommandTest, FileGivenAsFolderIsSaidToBeNoFolder) {
+  const fs::path file = records_dir() / "summary.json";
+  const Outcome run = wallsync("report " + quoted(file));
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+  EXPECT_NE(run.err.find(file.string() + ": is not a folder (a regular file)"), std::string::npos)
+      << run.err;
+  EXPECT_EQ(run.err.find("no such folder"), std::string::npos) << run.err;
 }
 
 }  // namespace
