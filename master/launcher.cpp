@@ -386,6 +386,8 @@ std::size_t Launcher::running_count() const {
 void Launcher::stop_all(sync::Duration grace) {
   if (pgid_ == 0) return;
   kill(-pgid_, SIGTERM);
+  // A stopped node (SIGSTOP) would hold its SIGTERM pending through the whole grace.
+  kill(-pgid_, SIGCONT);
   const auto deadline = std::chrono::steady_clock::now() + grace;
   while (running_count() > 0 && std::chrono::steady_clock::now() < deadline) {
     reap();

@@ -146,6 +146,7 @@ struct MasterCore::Impl {
         return;
       case BarrierStep::Kind::kLate:
         waited_for = step.late;
+        for (const auto n : step.late) out.status.emplace_back(n, "late");
         for (const auto n : step.late)
           out.events.push_back(event(n, "late", "missed the barrier timeout; waiting (late policy wait)"));
         return;
@@ -187,11 +188,18 @@ struct MasterCore::Impl {
       PendingFrame p;
       p.departures_then = departures;
       p.expected = step.arrived;
+      // A node dropped from this frame often presents it late (its late Ready
+      // gets a Swap): the row waits for it as for any dropped node, so the split shows.
+      p.expected.insert(p.expected.end(), step.late.begin(), step.late.end());
+      std::sort(p.expected.begin(), p.expected.end());
       if (step.last_arrival) p.facts.last_ready_true_ns = to_ns(*step.last_arrival);
       p.facts.nodes_in_barrier = step.nodes_in_barrier;
       p.facts.late_nodes = step.late;
-      for (const auto n : waited_for)  // kWait: late, yet in time for the release
-        if (!std::binary_search(step.late.begin(), step.late.end(), n)) p.facts.late_nodes.push_back(n);
+      for (const auto n : waited_for) {  // kWait: late, yet in time for the release
+        if (std::binary_search(step.late.begin(), step.late.end(), n)) continue;
+        p.facts.late_nodes.push_back(n);
+        if (std::binary_search(step.arrived.begin(), step.arrived.end(), n)) out.status.emplace_back(n, "ok");
+      }
       std::sort(p.facts.late_nodes.begin(), p.facts.late_nodes.end());
       pending.emplace(frame, std::move(p));
       ++frames_released;
@@ -314,7 +322,8 @@ struct MasterCore::Impl {
       const bool have = n.value < p.got.size() && p.got[n.value];
       if (have) continue;
       const NodeSlot& s = slots[n.value];
-      if (s.state == MasterNodeState::kActive) return false;
+      // In the wall, or back in at the next boundary: its record is on the way.
+      if (s.state == MasterNodeState::kActive || s.state == MasterNodeState::kAdmitted) return false;
       // Dropped but connected: its record may still come, for a while. A node
       // that left will not send it.
       if (s.state == MasterNodeState::kDropped && s.dropped_at &&
@@ -383,6 +392,7 @@ struct MasterCore::Impl {
         // Late but alive: let it present that frame now, then take it back at the next boundary.
         const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
         out.send.push_back({n, msg::Swap{ready.frame, house.index_at_or_after(now + s.latency + margin), to_ns(now)}});
+        owe(n, ready.frame.value);
         admit(n, now, out);
       }
     } else if (s.state == MasterNodeState::kActive) {
@@ -445,7 +455,7 @@ struct MasterCore::Impl {
     auto& s = slots[n.value];
     if (s.state == MasterNodeState::kAbsent) return;
     const bool was_in = s.state == MasterNodeState::kActive;
-    if (was_in) ++departures;
+    ++departures;  // even from outside the barrier: a pending frame may wait for its record
     NodeSlot fresh;
     fresh.ever_active = s.ever_active;
     fresh.ever_joined = s.ever_joined;

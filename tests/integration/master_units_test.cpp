@@ -285,6 +285,17 @@ TEST_F(LauncherTest, StopAllLeavesNoProcessEvenIfANodeIgnoresSigterm) {
   EXPECT_FALSE(group_alive(group));
 }
 
+TEST_F(LauncherTest, StopAllEndsAStoppedNodeWithSigtermNotAfterTheGrace) {
+  master::Launcher launcher(*config_, options());
+  ASSERT_TRUE(launcher.start_all());
+  kill(*launcher.pid_of(config::NodeId{1}), SIGSTOP);
+  const auto t0 = std::chrono::steady_clock::now();
+  launcher.stop_all(20s);
+  // Held to the grace, SIGTERM would wait pending in the stopped node for all 20 s.
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, 10s);
+  EXPECT_EQ(launcher.running_count(), 0u);
+}
+
 TEST_F(LauncherTest, MissingExecutableIsReportedInTheNodeLog) {
   auto o = options();
   o.node_exe = dir_.str("no-such-node");

@@ -145,14 +145,41 @@ TEST(MasterCoreRecordsTest, ANodeThatNeverConnectedIsAbsentAndOneNeverInTheWallI
   EXPECT_EQ(status_of(end, NodeId{2}), "absent");
 }
 
+TEST(MasterCoreRecordsTest, ANodeDroppedFromAFrameThatPresentsItLateShowsInItsRowAsASplit) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.barrier_timeout_ms = 100;
+  auto m = started_pair(c);  // frame 0 opened at 200 us
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  ASSERT_EQ(sent<msg::Swap>(m.on_tick(at_us(100'200))).size(), 1u);  // kB dropped, kA swaps
+  const auto a = m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 116'666'666)}}, at_us(118'000));
+  EXPECT_TRUE(a.cluster.empty());  // frame 0's row waits for the dropped node
+  // kB wakes: its late Ready gets frame 0's Swap, and it is back at frame 2.
+  ASSERT_EQ(sent<msg::Swap>(m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(150'000))).size(), 1u);
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {}}, at_us(151'000));
+  NodeFrameRecord late = record(0, 133'333'333);
+  late.retrace = 2;  // one retrace after kA's
+  const auto b = m.on_message(kB, msg::Ready{FrameNumber{2}, {late}}, at_us(168'000));
+  ASSERT_EQ(b.frames.size(), 1u);  // owed: its late Swap released frame 0 to it
+  EXPECT_FALSE(has_event(b, "bad_record", kB));
+  ASSERT_FALSE(b.cluster.empty());
+  EXPECT_EQ(b.cluster[0].frame, FrameNumber{0});
+  EXPECT_EQ(b.cluster[0].nodes_presented, 2u);
+  EXPECT_TRUE(b.cluster[0].split);
+  EXPECT_EQ(b.cluster[0].late_nodes, std::vector<NodeId>{kB});
+}
+
 TEST(MasterCoreRecordsTest, ANodeWaitedForUnderTheWaitPolicyIsInItsFramesLateNodes) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.late_policy = config::LatePolicy::kWait;
   c.sync.barrier_timeout_ms = 100;
   auto m = started_pair(c);  // frame 0 opened at 200 us
   m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
-  EXPECT_TRUE(has_event(m.on_tick(at_us(100'200)), "late", kB));
-  ASSERT_EQ(sent<msg::Swap>(m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(300'000))).size(), 2u);
+  const auto late = m.on_tick(at_us(100'200));
+  EXPECT_TRUE(has_event(late, "late", kB));
+  EXPECT_EQ(status_of(late, kB), "late");  // its latest word while the wall waits
+  const auto arrived = m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(300'000));
+  ASSERT_EQ(sent<msg::Swap>(arrived).size(), 2u);
+  EXPECT_EQ(status_of(arrived, kB), "ok");
   m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 316'666'666)}}, at_us(310'000));
   const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 316'666'666)}}, at_us(310'100));
   ASSERT_EQ(out.cluster.size(), 1u);
