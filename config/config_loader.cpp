@@ -97,8 +97,8 @@ bool is_loopback(const std::string& host) {
   std::string lower = host;
   for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   if (lower == "localhost") return true;
-  in_addr v4{};
-  if (inet_pton(AF_INET, host.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
+  in_addr v4{};  // inet_aton, as the resolver reads numbers: "127.1" is 127.0.0.1
+  if (inet_aton(host.c_str(), &v4) != 0) return (ntohl(v4.s_addr) >> 24) == 127;
   in6_addr v6{};
   if (inet_pton(AF_INET6, host.c_str(), &v6) != 1) return false;
   if (IN6_IS_ADDR_LOOPBACK(&v6)) return true;
@@ -302,9 +302,12 @@ std::optional<Error> check_model_file(const Config& cfg) {
   bool all_local = true;
   for (const NodeConfig& n : cfg.nodes) all_local = all_local && (n.host.empty() || is_loopback(n.host));
   if (!exists && !all_local) return std::nullopt;
+  const bool absent = !ec || ec == std::errc::no_such_file_or_directory || ec == std::errc::not_a_directory;
+  const std::string what = exists ? "is not a regular file"
+                           : absent ? "does not exist"
+                                    : "cannot be looked at (" + ec.message() + ")";
   return make_error(ErrorCode::kInvalidInput,
-                    "scene.model = \"" + cfg.scene.model_path + "\" " +
-                        (exists ? "is not a regular file" : "does not exist") +
+                    "scene.model = \"" + cfg.scene.model_path + "\" " + what +
                         ", expected a Wavefront OBJ file",
                     cfg.scene.model_where);
 }

@@ -296,12 +296,12 @@ struct MasterProcess::Impl final : ServerListener {
     s.nodes_total = static_cast<std::uint32_t>(config.nodes.size());
     for (std::uint32_t i = 0; i < config.nodes.size(); ++i) {
       const auto state = core->node_state(config::NodeId{i});
-      const bool active = state == sync::MasterNodeState::kActive;
-      if (state == sync::MasterNodeState::kJoining || state == sync::MasterNodeState::kAdmitted)
-        ++s.nodes_joining;
-      if (active) {
+      // Each node counts once: up, else joining (a rejoin too), else dropped if it was ever up.
+      if (state == sync::MasterNodeState::kActive) {
         ever_active[i] = true;
         ++s.nodes_up;
+      } else if (state == sync::MasterNodeState::kJoining || state == sync::MasterNodeState::kAdmitted) {
+        ++s.nodes_joining;
       } else if (ever_active[i]) {
         ++s.nodes_dropped;
       }

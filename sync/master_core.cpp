@@ -48,7 +48,6 @@ struct PendingFrame {
   std::vector<config::NodeId> expected;  // ascending
   std::vector<NodeFrameRecord> records;
   std::vector<bool> got;                 // by NodeId: its record is in `records`
-  std::int64_t departures_then = 0;      // Impl::departures when it was made
   BarrierFacts facts;
 };
 
@@ -80,7 +79,6 @@ struct MasterCore::Impl {
   std::vector<config::NodeId> waited_for;   // kWait: late in the open frame
   std::map<std::int64_t, PendingFrame> pending;
   bool diverged_reported = false;
-  std::int64_t departures = 0;  // nodes that stopped being active, ever
 
   const std::string& name(config::NodeId n) const { return config.nodes[n.value].name; }
   bool connected(config::NodeId n) const { return slots[n.value].state != MasterNodeState::kAbsent; }
@@ -168,11 +166,12 @@ struct MasterCore::Impl {
     for (const auto n : step.late) {
       slots[n.value].state = MasterNodeState::kDropped;
       slots[n.value].dropped_at = now;
-      ++departures;
       out.events.push_back(event(n, "late", "missed the barrier timeout"));
       out.events.push_back(event(n, "dropped", "late policy drop"));
       out.status.emplace_back(n, "dropped");
     }
+    for (const auto n : waited_for)  // kWait: late, yet here for the release (the drain's too)
+      if (std::binary_search(step.arrived.begin(), step.arrived.end(), n)) out.status.emplace_back(n, "ok");
     const std::int64_t frame = step.frame.value;
     if (drain_frame && frame >= *drain_frame) {
       end_run(now, end_reason, out);
@@ -187,7 +186,6 @@ struct MasterCore::Impl {
         owe(n, frame);
       }
       PendingFrame p;
-      p.departures_then = departures;
       p.expected = step.arrived;
       // A node dropped from this frame often presents it late (its late Ready
       // gets a Swap): the row waits for it as for any dropped node, so the split shows.
@@ -196,11 +194,8 @@ struct MasterCore::Impl {
       if (step.last_arrival) p.facts.last_ready_true_ns = to_ns(*step.last_arrival);
       p.facts.nodes_in_barrier = step.nodes_in_barrier;
       p.facts.late_nodes = step.late;
-      for (const auto n : waited_for) {  // kWait: late, yet in time for the release
-        if (std::binary_search(step.late.begin(), step.late.end(), n)) continue;
-        p.facts.late_nodes.push_back(n);
-        if (std::binary_search(step.arrived.begin(), step.arrived.end(), n)) out.status.emplace_back(n, "ok");
-      }
+      for (const auto n : waited_for)
+        if (!std::binary_search(step.late.begin(), step.late.end(), n)) p.facts.late_nodes.push_back(n);
       std::sort(p.facts.late_nodes.begin(), p.facts.late_nodes.end());
       pending.emplace(frame, std::move(p));
       ++frames_released;
@@ -220,9 +215,7 @@ struct MasterCore::Impl {
       // One more FrameStart whose Ready brings this node's last records.
       s.drain_frame = f;
     } else {
-      auto [it, fresh] = pending.try_emplace(f);
-      auto& p = it->second;
-      if (fresh) p.departures_then = departures;
+      auto& p = pending[f];
       p.expected.insert(std::lower_bound(p.expected.begin(), p.expected.end(), n), n);
       owe(n, f);
       frames_released = std::max(frames_released, f + 1);
@@ -316,20 +309,19 @@ struct MasterCore::Impl {
     }
   }
 
-  bool complete(const PendingFrame& p, TimePoint now) const {
+  // Waits for a node that owes the frame's record on its current connection
+  // (a reconnected process owes nothing), and for a dropped one, owing or
+  // not (its late Ready still gets the frame's Swap), up to kDroppedRecordWait.
+  bool complete(std::int64_t frame, const PendingFrame& p, TimePoint now) const {
     if (p.records.size() == p.expected.size()) return true;
-    if (p.departures_then == departures) return false;  // nobody left: some are still on the way
     for (const auto n : p.expected) {
-      const bool have = n.value < p.got.size() && p.got[n.value];
-      if (have) continue;
+      if (n.value < p.got.size() && p.got[n.value]) continue;
       const NodeSlot& s = slots[n.value];
-      // In the wall, or back in at the next boundary: its record is on the way.
-      if (s.state == MasterNodeState::kActive || s.state == MasterNodeState::kAdmitted) return false;
-      // Dropped but connected: its record may still come, for a while. A node
-      // that left will not send it.
-      if (s.state == MasterNodeState::kDropped && s.dropped_at &&
-          now < *s.dropped_at + MasterCore::kDroppedRecordWait)
+      if (s.state == MasterNodeState::kDropped) {
+        if (s.dropped_at && now < *s.dropped_at + MasterCore::kDroppedRecordWait) return false;
+      } else if (std::find(s.owed.begin(), s.owed.end(), frame) != s.owed.end()) {
         return false;
+      }
     }
     return true;
   }
@@ -361,7 +353,7 @@ struct MasterCore::Impl {
   void emit_complete(MasterOutput& out, bool all, TimePoint now) {
     while (!pending.empty()) {
       auto it = pending.begin();
-      if (!all && !complete(it->second, now)) break;
+      if (!all && !complete(it->first, it->second, now)) break;
       // A frame no node reported on (all left, or the run ended first) has no row.
       if (!it->second.records.empty()) emit(it->first, it->second, out);
       pending.erase(it);
@@ -389,15 +381,17 @@ struct MasterCore::Impl {
     if (config.sync.swaplock) {
       if (s.state == MasterNodeState::kActive) {
         on_step(barrier.arrive(n, ready.frame, now), now, out);
-      } else if (s.state == MasterNodeState::kDropped) {
+      } else if (s.state == MasterNodeState::kDropped && ready.frame.value < next_frame) {
         // Late but alive: let it present that frame now, then take it back at the next boundary.
         const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
         out.send.push_back({n, msg::Swap{ready.frame, house.index_at_or_after(now + s.latency + margin), to_ns(now)}});
         owe(n, ready.frame.value);
         admit(n, now, out);
       }
-    } else if (s.state == MasterNodeState::kActive) {
-      if (s.drain_frame && ready.frame.value >= *s.drain_frame) {
+    } else if (s.state == MasterNodeState::kActive && !s.done &&
+               // Only the frame it was given: a repeated Ready must not start a frame twice.
+               ready.frame.value == s.drain_frame.value_or(s.next_frame)) {
+      if (s.drain_frame) {
         s.done = true;
       } else {
         s.next_frame = ready.frame.value + 1;
@@ -456,7 +450,6 @@ struct MasterCore::Impl {
     auto& s = slots[n.value];
     if (s.state == MasterNodeState::kAbsent) return;
     const bool was_in = s.state == MasterNodeState::kActive;
-    ++departures;  // even from outside the barrier: a pending frame may wait for its record
     NodeSlot fresh;
     fresh.ever_active = s.ever_active;
     fresh.ever_joined = s.ever_joined;

@@ -215,8 +215,8 @@ TEST(ConfigLoaderTest, LoopbackIsAnAddressNotANamePrefix) {
     EXPECT_NE(error_of(with_master(name)).find("is reachable from the network"), std::string::npos)
         << name;
   }
-  for (const char* loop : {"127.0.0.1", "127.3.2.1", "LOCALHOST", "::1", "0:0:0:0:0:0:0:1",
-                           "::ffff:127.0.0.1"}) {
+  for (const char* loop : {"127.0.0.1", "127.3.2.1", "127.1", "LOCALHOST", "::1",
+                           "0:0:0:0:0:0:0:1", "::ffff:127.0.0.1"}) {
     EXPECT_EQ(error_of(with_master(loop)), "(no error)") << loop;
   }
 }

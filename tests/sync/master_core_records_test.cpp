@@ -168,6 +168,55 @@ TEST(MasterCoreRecordsTest, ANodeDroppedFromAFrameThatPresentsItLateShowsInItsRo
   EXPECT_EQ(b.cluster[0].late_nodes, std::vector<NodeId>{kB});
 }
 
+TEST(MasterCoreRecordsTest, AHungDroppedNodeHoldsItsFramesRowOnlyForTheDroppedRecordWait) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.barrier_timeout_ms = 100;
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  const TimePoint dropped = at_us(100'200);
+  m.on_tick(dropped);  // kB dropped from frame 0 and never heard from again
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 116'666'666)}}, at_us(118'000));
+  EXPECT_TRUE(m.on_tick(dropped + MasterCore::kDroppedRecordWait - std::chrono::microseconds(1)).cluster.empty());
+  const auto out = m.on_tick(dropped + MasterCore::kDroppedRecordWait);
+  ASSERT_EQ(out.cluster.size(), 1u);  // not held until the run ends
+  EXPECT_EQ(out.cluster[0].frame, FrameNumber{0});
+}
+
+TEST(MasterCoreRecordsTest, ANodeThatReconnectedOwesNothingFromItsOldConnection) {
+  auto m = pair_in_frame1(make_config(2, 60.0, 1.0));  // frame 0 released to both
+  m.on_disconnected(kB, at_us(2000));
+  m.on_joined(kB, at_us(3000));
+  m.on_message(kB, locked_report(), at_us(4000));  // admitted: back at the next boundary
+  ASSERT_EQ(m.node_state(kB), MasterNodeState::kAdmitted);
+  const auto out = m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  ASSERT_EQ(out.cluster.size(), 1u);  // the new process will not send the old one's record
+  EXPECT_EQ(out.cluster[0].nodes_presented, 1u);
+}
+
+TEST(MasterCoreRecordsTest, WithSwaplockOffARepeatedReadyStartsNoFrameTwice) {
+  auto c = make_config(1, 60.0, 1.0);
+  c.sync.swaplock = false;
+  MasterCore m(c, {});
+  m.on_joined(kA, at_us(0));
+  m.on_message(kA, locked_report(), at_us(100));  // FrameStart 0
+  EXPECT_EQ(sent<msg::FrameStart>(m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000))).size(), 1u);
+  EXPECT_TRUE(sent<msg::FrameStart>(m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'100))).empty());
+  EXPECT_TRUE(sent<msg::FrameStart>(m.on_message(kA, msg::Ready{FrameNumber{7}, {}}, at_us(10'200))).empty());
+}
+
+TEST(MasterCoreRecordsTest, ANodeWaitedForThatArrivesForTheDrainFrameIsOkAgain) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kWait;
+  c.sync.barrier_timeout_ms = 100;
+  auto m = pair_in_frame1(c);  // frame 1 opened at 1.1 ms
+  m.stop(at_us(2000), "master stopped by SIGINT");
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {}}, at_us(18'000));
+  EXPECT_EQ(status_of(m.on_tick(at_us(101'100)), kB), "late");
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {}}, at_us(200'000));
+  EXPECT_TRUE(out.finished);
+  EXPECT_EQ(status_of(out, kB), "ok");
+}
+
 TEST(MasterCoreRecordsTest, ANodeWaitedForUnderTheWaitPolicyIsInItsFramesLateNodes) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.late_policy = config::LatePolicy::kWait;
