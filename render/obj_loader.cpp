@@ -56,13 +56,22 @@ Status check_reference(const std::string& token, const int counts[3], const std:
 
 // A coordinate must be a number that stays finite as a float (nan, inf and
 // 1e400 would poison every bound, normal and shadow volume downstream).
-Status check_coordinate(const std::string& token, const std::string& path, int line) {
+Status check_coordinate(const std::string& token, const char* what, const std::string& path, int line) {
   char* end = nullptr;
   const double value = std::strtod(token.c_str(), &end);
   if (end != token.c_str() + token.size())
-    return obj_error(path, line, "vertex coordinate '" + token + "' is not a number");
+    return obj_error(path, line, std::string(what) + " coordinate '" + token + "' is not a number");
   if (!(std::fabs(value) <= std::numeric_limits<float>::max()))
-    return obj_error(path, line, "vertex coordinate '" + token + "' is not a finite number");
+    return obj_error(path, line, std::string(what) + " coordinate '" + token + "' is not a finite number");
+  return {};
+}
+
+// Up to `n` coordinates of a v, vt or vn line, each checked.
+Status check_coordinates(std::istringstream& ls, int n, const char* what, const std::string& path, int line) {
+  std::string token;
+  for (int axis = 0; axis < n && ls >> token; ++axis) {
+    if (Status s = check_coordinate(token, what, path, line); !s) return s;
+  }
   return {};
 }
 
@@ -78,14 +87,13 @@ Status validate(const std::string& text, const std::string& path) {
     if (!(ls >> tag)) continue;
     if (tag == "v") {
       ++counts[0];
-      std::string token;
-      for (int axis = 0; axis < 3 && ls >> token; ++axis) {
-        if (Status s = check_coordinate(token, path, line); !s) return s;
-      }
+      if (Status s = check_coordinates(ls, 3, "vertex", path, line); !s) return s;
     } else if (tag == "vt") {
       ++counts[1];
+      if (Status s = check_coordinates(ls, 3, "texture", path, line); !s) return s;
     } else if (tag == "vn") {
       ++counts[2];
+      if (Status s = check_coordinates(ls, 3, "normal", path, line); !s) return s;
     } else if (tag == "f") {
       int n = 0;
       for (std::string token; ls >> token; ++n) {

@@ -122,6 +122,19 @@ TEST(ObjLoaderTest, RefusesNonFiniteVertexCoordinatesWithFileAndLine) {
       load_obj_meshes(write_file("tiny.obj", "v 1e-400 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")).ok());
 }
 
+TEST(ObjLoaderTest, RefusesNonFiniteNormalsAndTextureCoordinatesWithFileAndLine) {
+  const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+  const std::string normal = write_file("vn.obj", tri + "vn 0 nan 1\nf 1//1 2//1 3//1\n");
+  Result<std::vector<Mesh>> a = load_obj_meshes(normal);
+  ASSERT_FALSE(a.ok());
+  EXPECT_EQ(a.error().to_string(), normal + ":4: error: normal coordinate 'nan' is not a finite number");
+  const std::string texture = write_file("vt.obj", tri + "vt 0.5 1e400\nf 1/1 2/1 3/1\n");
+  Result<std::vector<Mesh>> b = load_obj_meshes(texture);
+  ASSERT_FALSE(b.ok());
+  EXPECT_EQ(b.error().to_string(), texture + ":4: error: texture coordinate '1e400' is not a finite number");
+  EXPECT_TRUE(load_obj_meshes(write_file("ok.obj", tri + "vt 0 1\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1\n")).ok());
+}
+
 TEST(ObjLoaderTest, RefusesAVertexCoordinateThatIsNotANumber) {
   Result<std::vector<Mesh>> meshes = load_obj_meshes(write_file("nn.obj", "v 0 0 0\nv 1 x 0\n"));
   ASSERT_FALSE(meshes.ok());
