@@ -35,6 +35,16 @@ std::optional<std::string> status_of(const MasterOutput& out, NodeId node) {
   return s;
 }
 
+// One node, swaplock off, locked: FrameStart 0 has gone out.
+MasterCore free_running_node() {
+  auto c = make_config(1, 60.0, 1.0);
+  c.sync.swaplock = false;
+  MasterCore m(c, {});
+  m.on_joined(kA, at_us(0));
+  m.on_message(kA, locked_report(), at_us(100));
+  return m;
+}
+
 // Frame 0 released to both; frame 1 is open.
 MasterCore pair_in_frame1(const config::Config& c) {
   auto m = started_pair(c);
@@ -91,11 +101,7 @@ TEST(MasterCoreRecordsTest, StopAgainOrBeforeTheFirstFrameEndsAtOnce) {
 }
 
 TEST(MasterCoreRecordsTest, WithSwaplockOffStopDrainsEachNodesLastRecord) {
-  auto c = make_config(1, 60.0, 1.0);
-  c.sync.swaplock = false;
-  MasterCore m(c, {});
-  m.on_joined(kA, at_us(0));
-  m.on_message(kA, locked_report(), at_us(100));  // FrameStart 0
+  MasterCore m = free_running_node();
   m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));  // FrameStart 1
   EXPECT_FALSE(m.stop(at_us(12'000), "master stopped by SIGINT").finished);
   const auto drain = m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(27'000));
@@ -194,11 +200,7 @@ TEST(MasterCoreRecordsTest, ANodeThatReconnectedOwesNothingFromItsOldConnection)
 }
 
 TEST(MasterCoreRecordsTest, WithSwaplockOffARepeatedReadyStartsNoFrameTwice) {
-  auto c = make_config(1, 60.0, 1.0);
-  c.sync.swaplock = false;
-  MasterCore m(c, {});
-  m.on_joined(kA, at_us(0));
-  m.on_message(kA, locked_report(), at_us(100));  // FrameStart 0
+  MasterCore m = free_running_node();
   EXPECT_EQ(sent<msg::FrameStart>(m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000))).size(), 1u);
   EXPECT_TRUE(sent<msg::FrameStart>(m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'100))).empty());
   EXPECT_TRUE(sent<msg::FrameStart>(m.on_message(kA, msg::Ready{FrameNumber{7}, {}}, at_us(10'200))).empty());
