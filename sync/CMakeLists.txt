@@ -15,6 +15,7 @@ set(SYNC_WIRE_SOURCES
 )
 # Master/node frame state machines and the deterministic simulator (sim/).
 set(SYNC_CORE_SOURCES
+  frame_rows.cpp
   house_sync.cpp
   master_core.cpp
   node_core.cpp

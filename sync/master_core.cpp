@@ -6,8 +6,8 @@
 #include <cstdlib>
 #include <deque>
 #include <limits>
-#include <map>
 
+#include "sync/frame_rows.h"
 #include "sync/genlock_state.h"
 #include "sync/hello_rules.h"
 #include "sync/swap_barrier.h"
@@ -23,9 +23,6 @@ void require(bool cond, const char* what) {
 }
 
 constexpr std::size_t kLatencySamples = 8;
-// Frames a node may owe its record of at once: its record rides in the next
-// Ready, so one or two in practice; a node that never reports cannot grow it.
-constexpr std::size_t kMaxOwed = 64;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 struct NodeSlot {
@@ -38,17 +35,6 @@ struct NodeSlot {
   std::int64_t next_frame = 0;  // swaplock off: the frame it renders next
   std::optional<std::int64_t> drain_frame;  // swaplock off: its last FrameStart
   bool done = false;            // swaplock off: drained
-  std::optional<TimePoint> dropped_at;  // the late policy dropped it (state kDropped)
-  std::deque<std::int64_t> owed;  // frames released to it whose record has not come, ascending
-  bool bad_record_reported = false;
-};
-
-// A frame whose nodes' records are still on their way (they ride in Ready f+1).
-struct PendingFrame {
-  std::vector<config::NodeId> expected;  // ascending
-  std::vector<NodeFrameRecord> records;
-  std::vector<bool> got;                 // by NodeId: its record is in `records`
-  BarrierFacts facts;
 };
 
 }  // namespace
@@ -59,13 +45,15 @@ struct MasterCore::Impl {
         options(std::move(opts)),
         house(HouseSync::from_refresh(cfg.display.refresh_hz, options.run_start)),
         barrier(cfg.sync.late_policy, std::chrono::milliseconds(std::max<std::int64_t>(1, cfg.sync.barrier_timeout_ms))),
-        slots(cfg.nodes.size()) {}
+        slots(cfg.nodes.size()),
+        rows(FrameRowsOptions{cfg.nodes.size(), cfg.sync.swaplock, kDroppedRecordWait, kSilentRecordWait}) {}
 
   const config::Config config;  // a copy: the core outlives no one's config
   MasterOptions options;
   HouseSync house;
   SwapBarrier barrier;
   std::vector<NodeSlot> slots;
+  FrameRows rows;
   bool started = false;
   bool finished = false;
   bool time_up = false;
@@ -77,8 +65,6 @@ struct MasterCore::Impl {
   std::string end_reason = "run complete";  // the Quit of a drained end
   std::optional<TimePoint> stop_deadline;   // stop(): finish() if the drain is not done by then
   std::vector<config::NodeId> waited_for;   // kWait: late in the open frame
-  std::map<std::int64_t, PendingFrame> pending;
-  bool diverged_reported = false;
 
   const std::string& name(config::NodeId n) const { return config.nodes[n.value].name; }
   bool connected(config::NodeId n) const { return slots[n.value].state != MasterNodeState::kAbsent; }
@@ -165,7 +151,7 @@ struct MasterCore::Impl {
     }
     for (const auto n : step.late) {
       slots[n.value].state = MasterNodeState::kDropped;
-      slots[n.value].dropped_at = now;
+      rows.dropped(n, now);
       out.events.push_back(event(n, "late", "missed the barrier timeout"));
       out.events.push_back(event(n, "dropped", "late policy drop"));
       out.status.emplace_back(n, "dropped");
@@ -181,23 +167,17 @@ struct MasterCore::Impl {
       const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
       const msg::Swap swap{step.frame, house.index_at_or_after(now + max_latency(step.arrived) + margin),
                            to_ns(now)};
-      for (const auto n : step.arrived) {
-        out.send.push_back({n, swap});
-        owe(n, frame);
-      }
-      PendingFrame p;
-      p.expected = step.arrived;
+      for (const auto n : step.arrived) out.send.push_back({n, swap});
+      BarrierFacts facts;
+      if (step.last_arrival) facts.last_ready_true_ns = to_ns(*step.last_arrival);
+      facts.nodes_in_barrier = step.nodes_in_barrier;
+      facts.late_nodes = step.late;
+      for (const auto n : waited_for)
+        if (!std::binary_search(step.late.begin(), step.late.end(), n)) facts.late_nodes.push_back(n);
+      std::sort(facts.late_nodes.begin(), facts.late_nodes.end());
       // A node dropped from this frame often presents it late (its late Ready
       // gets a Swap): the row waits for it as for any dropped node, so the split shows.
-      p.expected.insert(p.expected.end(), step.late.begin(), step.late.end());
-      std::sort(p.expected.begin(), p.expected.end());
-      if (step.last_arrival) p.facts.last_ready_true_ns = to_ns(*step.last_arrival);
-      p.facts.nodes_in_barrier = step.nodes_in_barrier;
-      p.facts.late_nodes = step.late;
-      for (const auto n : waited_for)
-        if (!std::binary_search(step.late.begin(), step.late.end(), n)) p.facts.late_nodes.push_back(n);
-      std::sort(p.facts.late_nodes.begin(), p.facts.late_nodes.end());
-      pending.emplace(frame, std::move(p));
+      rows.release(frame, step.arrived, step.late, std::move(facts));
       ++frames_released;
     }
     ++next_frame;
@@ -215,9 +195,7 @@ struct MasterCore::Impl {
       // One more FrameStart whose Ready brings this node's last records.
       s.drain_frame = f;
     } else {
-      auto& p = pending[f];
-      p.expected.insert(std::lower_bound(p.expected.begin(), p.expected.end(), n), n);
-      owe(n, f);
+      rows.release_one(f, n);
       frames_released = std::max(frames_released, f + 1);
     }
     out.send.push_back({n, frame_start(f)});
@@ -225,6 +203,7 @@ struct MasterCore::Impl {
   }
 
   void activate_free(TimePoint now, MasterOutput& out) {
+    const std::int64_t first = next_frame;  // nodes admitted together start on one frame
     for (std::uint32_t i = 0; i < slots.size(); ++i) {
       auto& s = slots[i];
       if (s.state != MasterNodeState::kAdmitted) continue;
@@ -232,7 +211,7 @@ struct MasterCore::Impl {
       if (s.ever_active) out.events.push_back(event(config::NodeId{i}, "rejoined", "presenting again"));
       out.status.emplace_back(config::NodeId{i}, "ok");
       s.ever_active = true;
-      s.next_frame = std::max(s.next_frame, next_frame);
+      s.next_frame = std::max(s.next_frame, first);
       start_free(config::NodeId{i}, now, out);
     }
   }
@@ -259,6 +238,7 @@ struct MasterCore::Impl {
 
   void admit(config::NodeId n, TimePoint now, MasterOutput& out) {
     slots[n.value].state = MasterNodeState::kAdmitted;
+    rows.readmitted(n);
     barrier.admit(n);
     if (!started) {
       if (all_admitted()) start(now, out);
@@ -271,94 +251,7 @@ struct MasterCore::Impl {
     }
   }
 
-  // The node will send its record of `frame` in a later Ready.
-  void owe(config::NodeId n, std::int64_t frame) {
-    auto& owed = slots[n.value].owed;
-    owed.push_back(frame);
-    if (owed.size() > kMaxOwed) owed.pop_front();
-  }
-
-  // Only records the node owes count: one per frame released to it, so a
-  // buggy or hostile peer can neither count a frame twice nor invent one.
-  void take_records(const std::vector<NodeFrameRecord>& records, config::NodeId from, MasterOutput& out) {
-    NodeSlot& slot = slots[from.value];
-    for (auto r : records) {
-      const auto o = std::find(slot.owed.begin(), slot.owed.end(), r.frame.value);
-      if (o == slot.owed.end()) {
-        if (!slot.bad_record_reported) {
-          slot.bad_record_reported = true;
-          out.events.push_back(Event{r.frame, from, "bad_record",
-                                     "a record of frame " + std::to_string(r.frame.value) +
-                                         ", which was not released to it or came twice, was ignored "
-                                         "(and any more like it)"});
-        }
-        continue;
-      }
-      slot.owed.erase(o);
-      r.node = from;  // a node speaks only for itself
-      out.frames.push_back(r);
-      auto it = pending.find(r.frame.value);
-      if (it == pending.end()) continue;
-      auto& p = it->second;
-      if (!std::binary_search(p.expected.begin(), p.expected.end(), from)) continue;
-      if (p.got.size() <= from.value) p.got.resize(slots.size(), false);
-      if (!p.got[from.value]) {
-        p.got[from.value] = true;
-        p.records.push_back(r);
-      }
-    }
-  }
-
-  // Waits for a node that owes the frame's record on its current connection
-  // (a reconnected process owes nothing), and for a dropped one, owing or
-  // not (its late Ready still gets the frame's Swap), up to kDroppedRecordWait.
-  bool complete(std::int64_t frame, const PendingFrame& p, TimePoint now) const {
-    if (p.records.size() == p.expected.size()) return true;
-    for (const auto n : p.expected) {
-      if (n.value < p.got.size() && p.got[n.value]) continue;
-      const NodeSlot& s = slots[n.value];
-      if (s.state == MasterNodeState::kDropped) {
-        if (s.dropped_at && now < *s.dropped_at + MasterCore::kDroppedRecordWait) return false;
-      } else if (std::find(s.owed.begin(), s.owed.end(), frame) != s.owed.end()) {
-        return false;
-      }
-    }
-    return true;
-  }
-
-  // The next time a pending frame stops waiting for a dropped node's record.
-  std::optional<TimePoint> record_wait_ends(TimePoint now) const {
-    if (pending.empty()) return std::nullopt;
-    std::optional<TimePoint> at;
-    for (const auto& s : slots) {
-      if (s.state != MasterNodeState::kDropped || !s.dropped_at) continue;
-      const TimePoint t = *s.dropped_at + MasterCore::kDroppedRecordWait;
-      if (t > now && (!at || t < *at)) at = t;
-    }
-    return at;
-  }
-
-  void emit(std::int64_t frame, PendingFrame& p, MasterOutput& out) {
-    std::sort(p.records.begin(), p.records.end(),
-              [](const NodeFrameRecord& a, const NodeFrameRecord& b) { return a.node < b.node; });
-    out.cluster.push_back(compute_cluster_record(FrameNumber{frame}, p.records, p.facts));
-    if (!config.sync.swaplock && out.cluster.back().split && !diverged_reported) {
-      diverged_reported = true;
-      out.events.push_back(Event{FrameNumber{frame}, std::nullopt, "frames_diverged",
-                                 "frame " + std::to_string(frame) +
-                                     " was presented on different retraces by different nodes"});
-    }
-  }
-
-  void emit_complete(MasterOutput& out, bool all, TimePoint now) {
-    while (!pending.empty()) {
-      auto it = pending.begin();
-      if (!all && !complete(it->first, it->second, now)) break;
-      // A frame no node reported on (all left, or the run ended first) has no row.
-      if (!it->second.records.empty()) emit(it->first, it->second, out);
-      pending.erase(it);
-    }
-  }
+  void emit_complete(MasterOutput& out, bool all, TimePoint now) { rows.emit(now, all, out.cluster, out.events); }
 
   void end_run(TimePoint now, const std::string& reason, MasterOutput& out) {
     if (finished) return;
@@ -376,7 +269,7 @@ struct MasterCore::Impl {
   }
 
   void on_ready(config::NodeId n, const msg::Ready& ready, TimePoint now, MasterOutput& out) {
-    take_records(ready.records, n, out);
+    rows.take(ready.records, n, out.frames, out.events);
     auto& s = slots[n.value];
     if (config.sync.swaplock) {
       if (s.state == MasterNodeState::kActive) {
@@ -385,7 +278,7 @@ struct MasterCore::Impl {
         // Late but alive: let it present that frame now, then take it back at the next boundary.
         const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
         out.send.push_back({n, msg::Swap{ready.frame, house.index_at_or_after(now + s.latency + margin), to_ns(now)}});
-        owe(n, ready.frame.value);
+        rows.owe(n, ready.frame.value);
         admit(n, now, out);
       }
     } else if (s.state == MasterNodeState::kActive && !s.done &&
@@ -455,6 +348,7 @@ struct MasterCore::Impl {
     fresh.ever_joined = s.ever_joined;
     fresh.next_frame = s.next_frame;
     s = fresh;
+    rows.left(n);
     out.events.push_back(event(n, "dropped", why));
     out.status.emplace_back(n, "disconnected");
     if (config.sync.swaplock) {
@@ -472,7 +366,7 @@ struct MasterCore::Impl {
     if (finished) return;
     std::optional<TimePoint> wake;
     if (const auto d = barrier.deadline()) wake = *d;
-    if (const auto t = record_wait_ends(now); t && (!wake || *t < *wake)) wake = *t;
+    if (const auto t = rows.wait_ends(now); t && (!wake || *t < *wake)) wake = *t;
     if (stop_deadline && (!wake || *stop_deadline < *wake)) wake = *stop_deadline;
     if (!started && first_join) {
       const TimePoint t = *first_join + options.start_timeout;
@@ -506,6 +400,7 @@ MasterOutput MasterCore::on_joined(config::NodeId node, TimePoint now) {
   s.slots[node.value].state = MasterNodeState::kJoining;
   s.slots[node.value].ever_joined = true;
   if (!s.first_join) s.first_join = now;
+  s.rows.heard(node, now);
   msg::Welcome w;
   w.node_id = node;
   w.house_epoch_ns = s.house.epoch_ns;
@@ -520,6 +415,7 @@ MasterOutput MasterCore::on_message(config::NodeId from, const Message& message,
   Impl& s = *impl_;
   MasterOutput out;
   if (s.finished || from.value >= s.slots.size() || !s.connected(from)) return out;
+  s.rows.heard(from, now);
   if (const auto* r = std::get_if<msg::Ready>(&message)) {
     s.on_ready(from, *r, now, out);
   } else if (const auto* t = std::get_if<msg::TimeRequest>(&message)) {

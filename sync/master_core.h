@@ -37,11 +37,13 @@
 // more FrameStart drains the last records (its Ready is answered with Quit,
 // not Swap); stop() drains the same way from the open frame, at most
 // kStopDrainWait; finish() ends at once. The last MasterOutput has finished = true.
-// Records: only one per frame released to the node counts (event
-// "bad_record" for the first other). Status: "ok" once in the wall; at the
-// end "absent" (never connected) or "joining" (never in the wall).
-// Records of a frame are complete when every node it was released to has sent
-// them (or left); cluster records come out in frame order.
+// Records (sync/frame_rows.h): only one per frame released to the node
+// counts (event "bad_record" for the first other); a frame's cluster record
+// waits for every node it was released to, a dropped one up to
+// kDroppedRecordWait and, with swaplock off, a silent one up to
+// kSilentRecordWait; cluster records come out in frame order.
+// Status: "ok" once in the wall; at the end "absent" (never connected) or
+// "joining" (never in the wall).
 // Thread safety: none; one owner. Deterministic: no clocks, no randomness, no
 // unordered iteration.
 #pragma once
@@ -109,6 +111,11 @@ class MasterCore {
   // that frame late: without its record a split would not show). At most the
   // reports' flush interval, so a stopped node delays cluster.csv by 1 s.
   static constexpr Duration kDroppedRecordWait = std::chrono::seconds(1);
+  // Swaplock off (no barrier, no late policy): how long a cluster record
+  // waits for a node that owes its record but has sent nothing at all (nodes
+  // send a clock-sync request at least every 250 ms), so a hung node does not
+  // hold cluster.csv.
+  static constexpr Duration kSilentRecordWait = std::chrono::seconds(1);
   // How long stop() waits for the open frame's Ready (a stalled node under the
   // wait policy must not hold a Ctrl-C).
   static constexpr Duration kStopDrainWait = std::chrono::milliseconds(500);

@@ -206,6 +206,33 @@ TEST(MasterCoreRecordsTest, WithSwaplockOffARepeatedReadyStartsNoFrameTwice) {
   EXPECT_TRUE(sent<msg::FrameStart>(m.on_message(kA, msg::Ready{FrameNumber{7}, {}}, at_us(10'200))).empty());
 }
 
+TEST(MasterCoreRecordsTest, WithSwaplockOffRowsWaitForASlowNodeButNotForASilentOne) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swaplock = false;
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));
+  // Both started on frame 0 (B used to be given frame 1, after A's start).
+  const auto b1 = sent<msg::FrameStart>(m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(10'100)));
+  ASSERT_EQ(b1.size(), 1u);  // B renders frame 1 from here
+  EXPECT_EQ(b1[0].second.frame, FrameNumber{1});
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(27'000));
+  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(44'000));
+  msg::TimeRequest alive;
+  alive.t1_ns = 500'000'000;
+  m.on_message(kB, alive, at_us(500'000));  // slow, not hung: its rows wait
+  const TimePoint gives_up = at_us(500'000) + MasterCore::kSilentRecordWait;
+  const auto waiting = m.on_tick(gives_up - std::chrono::microseconds(1));
+  EXPECT_TRUE(waiting.cluster.empty());
+  ASSERT_TRUE(waiting.wake_at.has_value());
+  EXPECT_LE(*waiting.wake_at, gives_up);
+  const auto out = m.on_tick(gives_up);
+  ASSERT_EQ(out.cluster.size(), 2u);  // frames 0 and 1 from A alone; A's frame 2 record is still to come
+  EXPECT_EQ(out.cluster[0].nodes_presented, 1u);
+  const auto late = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'676'666)}}, gives_up + std::chrono::seconds(1));
+  ASSERT_EQ(late.frames.size(), 1u);  // still in frames.csv
+  EXPECT_TRUE(late.cluster.empty());
+}
+
 TEST(MasterCoreRecordsTest, ANodeWaitedForThatArrivesForTheDrainFrameIsOkAgain) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.late_policy = config::LatePolicy::kWait;
