@@ -91,18 +91,27 @@ Status write_png(const Image& image, const std::string& path) {
                              image.width * 4) == 0) {
     return make_error(ErrorCode::kIo, "cannot encode PNG file", {path, 0, 0});
   }
-  // Devices, FIFOs and symlinks are written in place: renaming over them would replace them.
-  struct stat st {};
-  if (::lstat(path.c_str(), &st) == 0 && !S_ISREG(st.st_mode)) {
+  auto in_place = [&]() -> Status {
     const int fd = ::open(path.c_str(), O_WRONLY | O_TRUNC | O_CLOEXEC);
     if (fd < 0) return write_error(path, errno);
     if (const int err = write_and_close(fd, png); err != 0) return write_error(path, err);
     return {};
-  }
+  };
+  // Devices, FIFOs and symlinks are written in place: renaming over them would replace them.
+  struct stat st {};
+  const bool exists = ::lstat(path.c_str(), &st) == 0;
+  if (exists && !S_ISREG(st.st_mode)) return in_place();
   // A regular file is replaced only once it is complete: a failure never leaves a truncated PNG.
   const std::string temp = temp_name(path);
   const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-  if (fd < 0) return write_error(path, errno);
+  // A writable file in a folder we may not create in is still the user's to overwrite.
+  if (fd < 0) {
+    const int open_err = errno;
+    if (open_err == EACCES && exists && ::access(path.c_str(), W_OK) == 0) return in_place();
+    return write_error(path, open_err);
+  }
+  // The replacement keeps the permissions the file had.
+  if (exists) (void)::fchmod(fd, st.st_mode & 07777);
   int err = write_and_close(fd, png);
   if (err == 0 && ::rename(temp.c_str(), path.c_str()) != 0) err = errno;
   if (err != 0) {

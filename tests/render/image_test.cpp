@@ -2,10 +2,13 @@
 
 #include <cerrno>
 #include <csignal>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 
 #include <sys/resource.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 
@@ -79,6 +82,44 @@ TEST(ImageTest, AWriteThatFailsHalfwayKeepsThePreviousPngAndNoTemporaryFile) {
     EXPECT_EQ(e.path().filename(), "tile.png");
   }
   EXPECT_EQ(entries, 1);
+}
+
+TEST(ImageTest, ReplacingAPngKeepsItsPermissions) {
+  const std::string path = testing::temp_dir() + "/tile.png";
+  ASSERT_TRUE(write_png(Image(4, 4), path).ok());
+  ASSERT_EQ(::chmod(path.c_str(), 0640), 0);
+  ASSERT_TRUE(write_png(Image(2, 2), path).ok());
+  struct stat st {};
+  ASSERT_EQ(::stat(path.c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 07777, 0640u);
+}
+
+TEST(ImageTest, AWritablePngInAFolderThatIsNotIsOverwrittenInPlace) {
+  const std::string top = testing::temp_dir();
+  const std::string dir = top + "/locked";
+  const std::string path = dir + "/tile.png";
+  ASSERT_EQ(::mkdir(dir.c_str(), 0755), 0);
+  ASSERT_TRUE(write_png(Image(4, 4), path).ok());
+  // Root may create files anywhere: the write runs as "nobody", owner of both.
+  const bool root = ::geteuid() == 0;
+  if (root) {
+    ASSERT_EQ(::chmod(top.c_str(), 0711), 0);  // "nobody" must reach the folder
+    ASSERT_EQ(::chown(dir.c_str(), 65534, 65534), 0);
+    ASSERT_EQ(::chown(path.c_str(), 65534, 65534), 0);
+  }
+  ASSERT_EQ(::chmod(dir.c_str(), 0555), 0);
+  EXPECT_EXIT(
+      {
+        if (root && (::setgid(65534) != 0 || ::setuid(65534) != 0)) std::_Exit(3);
+        const Status written = write_png(Image(2, 3, {1, 2, 3, 255}), path);
+        if (!written.ok()) std::fprintf(stderr, "%s\n", written.error().to_string().c_str());
+        std::_Exit(written.ok() ? 0 : 1);
+      },
+      ::testing::ExitedWithCode(0), "");
+  ::chmod(dir.c_str(), 0755);
+  const Result<Image> back = read_png(path);
+  ASSERT_TRUE(back.ok());
+  EXPECT_EQ(back->height, 3);
 }
 
 TEST(ImageTest, WritePngIntoAMissingFolderNamesTheOsError) {
