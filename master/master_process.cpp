@@ -296,7 +296,7 @@ struct MasterProcess::Impl final : ServerListener {
     s.nodes_total = static_cast<std::uint32_t>(config.nodes.size());
     for (std::uint32_t i = 0; i < config.nodes.size(); ++i) {
       const auto state = core->node_state(config::NodeId{i});
-      // Each node counts once: up, else joining (a rejoin too), else dropped if it was ever up.
+      // Each node counts once: up, else joining (a rejoin too), else dropped if it was ever up, else absent.
       if (state == sync::MasterNodeState::kActive) {
         ever_active[i] = true;
         ++s.nodes_up;
@@ -304,6 +304,8 @@ struct MasterProcess::Impl final : ServerListener {
         ++s.nodes_joining;
       } else if (ever_active[i]) {
         ++s.nodes_dropped;
+      } else if (state == sync::MasterNodeState::kAbsent) {
+        ++s.nodes_absent;
       }
     }
     progress.update(s, now);

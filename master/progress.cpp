@@ -34,6 +34,10 @@ std::string format_progress(const ProgressSnapshot& s) {
     std::snprintf(buf, sizeof buf, ", %u joining", s.nodes_joining);
     out += buf;
   }
+  if (s.nodes_absent > 0) {
+    std::snprintf(buf, sizeof buf, ", %u absent", s.nodes_absent);
+    out += buf;
+  }
   return out;
 }
 

@@ -27,9 +27,10 @@ struct ProgressSnapshot {
   std::uint32_t nodes_total = 0;
   std::uint32_t nodes_dropped = 0;       // dropped from the barrier, not yet back
   std::uint32_t nodes_joining = 0;       // connected, not yet in the wall (clock sync, genlock)
+  std::uint32_t nodes_absent = 0;        // never in the wall and not connected
 };
 
-// "frame 120/600  59.9 Hz  skew max 35 us  nodes 4/4 up, 0 dropped" (", 2 joining" when any)
+// "frame 120/600  59.9 Hz  skew max 35 us  nodes 4/4 up, 0 dropped" (", 2 joining", ", 1 absent" when any)
 std::string format_progress(const ProgressSnapshot& s);
 
 class ProgressLine {

@@ -452,6 +452,11 @@ TEST(ProgressTest, LineShowsFrameRateSkewAndNodes) {
   s.nodes_up = 0;
   s.nodes_joining = 3;  // locking genlock before the first frame
   EXPECT_EQ(master::format_progress(s), "frame 120/600  59.9 Hz  skew max 35 us  nodes 0/4 up, 1 dropped, 3 joining");
+  s.nodes_joining = 2;
+  s.nodes_absent = 1;  // never connected
+  EXPECT_EQ(master::format_progress(s),
+            "frame 120/600  59.9 Hz  skew max 35 us  nodes 0/4 up, 1 dropped, 2 joining, 1 absent");
+  s.nodes_absent = 0;
   s.nodes_up = 3;
   s.nodes_joining = 0;
   s.total.reset();
