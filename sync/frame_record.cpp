@@ -3,6 +3,18 @@
 #include <algorithm>
 
 namespace wallsync::sync {
+namespace {
+
+// b - a in µs; exact for any int64 pair, so a record with wild times cannot overflow it.
+double difference_us(std::int64_t a, std::int64_t b) {
+  const bool negative = b < a;
+  const std::uint64_t magnitude = negative ? static_cast<std::uint64_t>(a) - static_cast<std::uint64_t>(b)
+                                           : static_cast<std::uint64_t>(b) - static_cast<std::uint64_t>(a);
+  const double us = static_cast<double>(magnitude) * 1e-3;
+  return negative ? -us : us;
+}
+
+}  // namespace
 
 ClusterFrameRecord compute_cluster_record(FrameNumber frame,
                                           std::span<const NodeFrameRecord> records,
@@ -18,7 +30,7 @@ ClusterFrameRecord compute_cluster_record(FrameNumber frame,
   auto [lo, hi] = std::minmax_element(records.begin(), records.end(), [](const auto& a, const auto& b) {
     return a.t_present_true_ns < b.t_present_true_ns;
   });
-  out.swap_skew_us = static_cast<double>(hi->t_present_true_ns - lo->t_present_true_ns) * 1e-3;
+  out.swap_skew_us = difference_us(lo->t_present_true_ns, hi->t_present_true_ns);
   auto [rlo, rhi] = std::minmax_element(records.begin(), records.end(), [](const auto& a, const auto& b) {
     return a.retrace < b.retrace;
   });
@@ -28,8 +40,7 @@ ClusterFrameRecord compute_cluster_record(FrameNumber frame,
     auto last_swap = std::max_element(records.begin(), records.end(), [](const auto& a, const auto& b) {
       return a.t_swap_received_true_ns < b.t_swap_received_true_ns;
     });
-    out.barrier_latency_us =
-        static_cast<double>(last_swap->t_swap_received_true_ns - *barrier.last_ready_true_ns) * 1e-3;
+    out.barrier_latency_us = difference_us(*barrier.last_ready_true_ns, last_swap->t_swap_received_true_ns);
   }
   return out;
 }

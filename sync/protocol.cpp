@@ -143,6 +143,29 @@ void write_record(Writer& w, const NodeFrameRecord& r) {
   w.i64(r.t_swap_received_true_ns);
 }
 
+// Summed per node in the summary: a wild count must not overflow it.
+bool missed_retraces_in_range(Reader& r, const NodeFrameRecord& x) {
+  if (x.missed_retraces >= 0 && x.missed_retraces <= kMaxMissedRetraces) return true;
+  return r.fail("record.missed_retraces", "is out of range");
+}
+
+// Record metrics are summed into means: a finite but huge value would make
+// the sum infinite, which JSON cannot hold.
+bool metrics_in_range(Reader& r, const NodeFrameRecord& x) {
+  const std::pair<double, const char*> metrics[] = {
+      {x.ms_render, "record.ms_render"},
+      {x.ms_gpu, "record.ms_gpu"},
+      {x.ms_barrier_wait, "record.ms_barrier_wait"},
+      {x.ms_vsync_wait, "record.ms_vsync_wait"},
+      {x.ms_between_presents, "record.ms_between_presents"},
+      {x.ms_until_displayed, "record.ms_until_displayed"},
+      {x.wake_error_us, "record.wake_error_us"},
+  };
+  for (const auto& [v, field] : metrics)
+    if (std::abs(v) > kMaxRecordMetric) return r.fail(field, "is out of range");
+  return true;
+}
+
 bool read_record(Reader& r, NodeFrameRecord& x) {
   constexpr bool kNan = true;  // record metrics may say "does not apply"
   return r.uint(x.node.value, "record.node") && r.frame(x.frame, "record.frame") &&
@@ -153,9 +176,9 @@ bool read_record(Reader& r, NodeFrameRecord& x) {
          r.f64(x.ms_vsync_wait, "record.ms_vsync_wait", kNan) &&
          r.f64(x.ms_between_presents, "record.ms_between_presents", kNan) &&
          r.f64(x.ms_until_displayed, "record.ms_until_displayed", kNan) &&
-         r.i64(x.missed_retraces, "record.missed_retraces") &&
+         r.i64(x.missed_retraces, "record.missed_retraces") && missed_retraces_in_range(r, x) &&
          r.f64(x.wake_error_us, "record.wake_error_us", kNan) &&
-         r.i64(x.t_swap_received_true_ns, "record.t_swap_received_true_ns");
+         r.i64(x.t_swap_received_true_ns, "record.t_swap_received_true_ns") && metrics_in_range(r, x);
 }
 
 void write_body(Writer& w, const msg::Hello& m) {

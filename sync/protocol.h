@@ -40,6 +40,10 @@ inline constexpr std::size_t kNonceBytes = 32;
 inline constexpr std::size_t kMacBytes = 32;
 // Encoded size of one NodeFrameRecord inside Ready, and how many fit in one message.
 inline constexpr std::size_t kNodeFrameRecordWireBytes = 108;
+// A record's missed_retraces is 0..2^31 (a year at 60 Hz is 2^31 / 1.13).
+inline constexpr std::int64_t kMaxMissedRetraces = std::int64_t{1} << 31;
+// Its ms and µs metrics are NaN or at most 1e15 in magnitude (31 years in µs).
+inline constexpr double kMaxRecordMetric = 1e15;
 inline constexpr std::size_t kMaxRecordsPerReady = (kMaxBodyBytes - 8 - 2) / kNodeFrameRecordWireBytes;
 
 namespace msg {

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+
 namespace wallsync::sync {
 namespace {
 
@@ -78,6 +80,21 @@ TEST(ComputeClusterRecordTest, HugeTimestampsDoNotOverflowTheSkew) {
   const std::int64_t t = 30LL * 86'400 * 1'000'000'000;
   const std::vector<NodeFrameRecord> records = {presented(0, 1, t), presented(1, 1, t + 1)};
   EXPECT_DOUBLE_EQ(compute_cluster_record(FrameNumber{1}, records, BarrierFacts{}).swap_skew_us, 0.001);
+}
+
+TEST(ComputeClusterRecordTest, TimesAtTheEndsOfInt64DoNotOverflow) {
+  // A node's records are only checked for form, so the times may be anything.
+  constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
+  constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+  std::vector<NodeFrameRecord> records = {presented(0, 1, kMin), presented(1, 1, kMax)};
+  records[0].t_swap_received_true_ns = kMin;
+  records[1].t_swap_received_true_ns = kMin;
+  BarrierFacts facts;
+  facts.last_ready_true_ns = kMax;
+  const auto c = compute_cluster_record(FrameNumber{1}, records, facts);
+  EXPECT_DOUBLE_EQ(c.swap_skew_us, 18446744073709551.615);
+  ASSERT_TRUE(c.barrier_latency_us.has_value());
+  EXPECT_DOUBLE_EQ(*c.barrier_latency_us, -18446744073709551.615);
 }
 
 }  // namespace

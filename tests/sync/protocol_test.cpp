@@ -294,6 +294,32 @@ TEST(ProtocolTest, InfiniteRecordMetricIsRejected) {
   EXPECT_FALSE(decode(encode(msg::Ready{FrameNumber{2}, {rec}})).ok());
 }
 
+TEST(ProtocolTest, MissedRetracesOutOfRangeAreRejected) {
+  for (const std::int64_t bad : {std::int64_t{-1}, kMaxMissedRetraces + 1, kMax}) {
+    auto rec = sample_record(0, 1);
+    rec.missed_retraces = bad;
+    const auto d = decode(encode(msg::Ready{FrameNumber{2}, {rec}}));
+    ASSERT_FALSE(d.ok()) << bad;
+    EXPECT_NE(d.error().message.find("record.missed_retraces"), std::string::npos);
+  }
+  auto rec = sample_record(0, 1);
+  rec.missed_retraces = kMaxMissedRetraces;
+  EXPECT_TRUE(decode(encode(msg::Ready{FrameNumber{2}, {rec}})).ok());
+}
+
+TEST(ProtocolTest, HugeRecordMetricsAreRejected) {
+  auto rec = sample_record(0, 1);
+  rec.ms_render = 1e308;  // finite, but a sum of two is not
+  const auto d = decode(encode(msg::Ready{FrameNumber{2}, {rec}}));
+  ASSERT_FALSE(d.ok());
+  EXPECT_NE(d.error().message.find("record.ms_render"), std::string::npos);
+  rec.ms_render = kMaxRecordMetric;
+  rec.wake_error_us = -kMaxRecordMetric * 1.5;
+  EXPECT_FALSE(decode(encode(msg::Ready{FrameNumber{2}, {rec}})).ok());
+  rec.wake_error_us = -kMaxRecordMetric;
+  EXPECT_TRUE(decode(encode(msg::Ready{FrameNumber{2}, {rec}})).ok());
+}
+
 TEST(ProtocolTest, UnknownGenlockStateIsRejected) {
   msg::GenlockReport report;
   report.state = 3;
