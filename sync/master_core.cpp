@@ -349,7 +349,9 @@ struct MasterCore::Impl {
     fresh.next_frame = s.next_frame;
     s = fresh;
     rows.left(n);
-    out.events.push_back(event(n, "dropped", why));
+    // "dropped" only from the wall: a node joining again, or dropped already
+    // by the late policy, that goes is "left".
+    out.events.push_back(event(n, was_in ? "dropped" : "left", why));
     out.status.emplace_back(n, "disconnected");
     if (config.sync.swaplock) {
       const BarrierStep step = barrier.remove(n, now);

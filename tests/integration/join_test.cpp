@@ -164,11 +164,12 @@ TEST(MasterOverflowTest, NodeThatNeverReadsIsDroppedAndTheReportsStayWhole) {
   const auto summary = nlohmann::json::parse(read_file(out + "/summary.json"), nullptr, false);
   ASSERT_FALSE(summary.is_discarded()) << read_file(out + "/summary.json");
   EXPECT_EQ(summary["nodes"]["n0"]["status"], "disconnected") << summary.dump(2);
-  int drops = 0;
+  int left = 0;  // it was joining, not in the wall: "left", said once
   for (const auto& e : summary["cluster"]["events"]) {
-    drops += e.value("kind", "") == "dropped" && e.value("node", "") == "n0";
+    left += e.value("kind", "") == "left" && e.value("node", "") == "n0";
+    EXPECT_NE(e.value("kind", ""), "dropped") << summary.dump(2);
   }
-  EXPECT_EQ(drops, 1) << summary.dump(2);
+  EXPECT_EQ(left, 1) << summary.dump(2);
   const std::string text = master.log();
   const auto first = text.find("node 'n0' disconnected");
   EXPECT_EQ(text.find("node 'n0' disconnected", first + 1), std::string::npos) << text;

@@ -264,6 +264,17 @@ TEST(MasterCoreRecordsTest, ANodeWaitedForUnderTheWaitPolicyIsInItsFramesLateNod
   EXPECT_EQ(out.cluster[0].late_nodes, std::vector<NodeId>{kB});
 }
 
+TEST(MasterCoreRecordsTest, ANodeThatGoesFromTheWallIsDroppedAndOneThatGoesWhileJoiningLeft) {
+  auto m = started_pair(make_config(2, 60.0, 1.0));
+  const auto gone = m.on_disconnected(kB, at_us(1000));
+  EXPECT_TRUE(has_event(gone, "dropped", kB));
+  m.on_joined(kB, at_us(2000));  // the restarted process, not yet locked
+  const auto again = m.on_disconnected(kB, at_us(3000));
+  EXPECT_TRUE(has_event(again, "left", kB));
+  EXPECT_FALSE(has_event(again, "dropped", kB));
+  EXPECT_EQ(status_of(again, kB), "disconnected");
+}
+
 TEST(MasterCoreRecordsTest, TheStopPolicysStoppedEventNamesTheOneLateNode) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.late_policy = config::LatePolicy::kStop;
