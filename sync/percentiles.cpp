@@ -30,18 +30,40 @@ std::uint64_t nearest_rank(double p, std::uint64_t n) {
 
 }  // namespace
 
-void StreamingStats::Store::add(std::int32_t index, std::uint64_t n) {
+void StreamingStats::Store::add(std::int32_t index, std::uint64_t n, double lo_magnitude,
+                                double hi_magnitude) {
   if (counts.empty()) {
     first = index;
     counts.assign(1, 0);
+    lo.assign(1, 0.0);
+    hi.assign(1, 0.0);
   } else if (index < first) {
-    counts.insert(counts.begin(), static_cast<std::size_t>(first - index), 0);
+    const auto grow = static_cast<std::size_t>(first - index);
+    counts.insert(counts.begin(), grow, 0);
+    lo.insert(lo.begin(), grow, 0.0);
+    hi.insert(hi.begin(), grow, 0.0);
     first = index;
   } else if (static_cast<std::size_t>(index - first) >= counts.size()) {
-    counts.resize(static_cast<std::size_t>(index - first) + 1, 0);
+    const auto size = static_cast<std::size_t>(index - first) + 1;
+    counts.resize(size, 0);
+    lo.resize(size, 0.0);
+    hi.resize(size, 0.0);
   }
-  counts[static_cast<std::size_t>(index - first)] += n;
+  const auto k = static_cast<std::size_t>(index - first);
+  if (counts[k] == 0) {
+    lo[k] = lo_magnitude;
+    hi[k] = hi_magnitude;
+  } else {
+    lo[k] = std::min(lo[k], lo_magnitude);
+    hi[k] = std::max(hi[k], hi_magnitude);
+  }
+  counts[k] += n;
   total += n;
+}
+
+double StreamingStats::Store::value(std::size_t k) const {
+  // The value at any rank in the bucket lies in [lo, hi]: clamping keeps the bound.
+  return std::clamp(bucket_value(first + static_cast<std::int32_t>(k)), lo[k], hi[k]);
 }
 
 void StreamingStats::add(double x) {
@@ -70,9 +92,9 @@ void StreamingStats::add_to_histogram(double x, std::uint64_t n) {
   if (magnitude < kZeroThreshold) {
     zeros_ += n;
   } else if (x > 0) {
-    positive_.add(bucket_index(magnitude), n);
+    positive_.add(bucket_index(magnitude), n, magnitude, magnitude);
   } else {
-    negative_.add(bucket_index(magnitude), n);
+    negative_.add(bucket_index(magnitude), n, magnitude, magnitude);
   }
 }
 
@@ -113,12 +135,12 @@ void StreamingStats::merge(const StreamingStats& other) {
     return;
   }
   zeros_ += other.zeros_;
-  for (std::size_t i = 0; i < other.positive_.counts.size(); ++i)
-    if (other.positive_.counts[i] != 0)
-      positive_.add(other.positive_.first + static_cast<std::int32_t>(i), other.positive_.counts[i]);
-  for (std::size_t i = 0; i < other.negative_.counts.size(); ++i)
-    if (other.negative_.counts[i] != 0)
-      negative_.add(other.negative_.first + static_cast<std::int32_t>(i), other.negative_.counts[i]);
+  for (const Store* from : {&other.positive_, &other.negative_}) {
+    Store& to = from == &other.positive_ ? positive_ : negative_;
+    for (std::size_t i = 0; i < from->counts.size(); ++i)
+      if (from->counts[i] != 0)
+        to.add(from->first + static_cast<std::int32_t>(i), from->counts[i], from->lo[i], from->hi[i]);
+  }
 }
 
 double StreamingStats::histogram_value_at_rank(std::uint64_t rank) const {
@@ -126,13 +148,13 @@ double StreamingStats::histogram_value_at_rank(std::uint64_t rank) const {
   std::uint64_t seen = 0;
   for (std::size_t k = negative_.counts.size(); k-- > 0;) {
     seen += negative_.counts[k];
-    if (seen >= rank) return -bucket_value(negative_.first + static_cast<std::int32_t>(k));
+    if (seen >= rank) return -negative_.value(k);
   }
   seen += zeros_;
   if (seen >= rank) return 0.0;
   for (std::size_t k = 0; k < positive_.counts.size(); ++k) {
     seen += positive_.counts[k];
-    if (seen >= rank) return bucket_value(positive_.first + static_cast<std::int32_t>(k));
+    if (seen >= rank) return positive_.value(k);
   }
   return max_;  // unreachable while the counts add up to count_
 }

@@ -8,10 +8,13 @@
 // |x| in (γ^(i-1), γ^i] with γ = (1+α)/(1−α), α = kRelativeError, one set of
 // buckets per sign, and |x| < kZeroThreshold counts as zero. A reported
 // percentile q̂ of the exact nearest-rank value q then satisfies
-// |q̂ − q| <= α·|q| (or |q| < kZeroThreshold). min, max, mean and count are
+// |q̂ − q| <= α·|q| (or |q| < kZeroThreshold). Each bucket also keeps the
+// least and greatest |x| it holds and answers with its value clamped to them:
+// q lies between those, so the bound stands, and a steady metric (a 16.667 ms
+// frame interval) reads as itself, not as its bucket's centre. min, max, mean and count are
 // always exact (mean up to double rounding). The bound holds up to the
 // rounding of one log() at bucket edges (relative 1e-12). Memory: the exact
-// buffer, then one counter per bucket index between the smallest and the
+// buffer, then a counter and two bounds per bucket index between the smallest and the
 // largest |x| seen per sign: a few hundred for metrics spanning 1e-3..1e3,
 // never more than ~2·log_γ(DBL_MAX/kZeroThreshold) ≈ 150 000. Non-finite values are not counted (skipped() says how many).
 // merge() is exact-equivalent: merging A and B answers within the same bound
@@ -53,18 +56,21 @@ class StreamingStats {
   std::uint64_t count() const { return count_; }
   std::uint64_t skipped() const { return skipped_; }
   bool exact() const { return !histogram_; }
-  // Values and counters held (the memory bound above, in 8-byte units).
+  // Values, counters and bounds held (the memory bound above, in 8-byte units).
   std::size_t footprint() const {
-    return exact_.size() + positive_.counts.size() + negative_.counts.size();
+    return exact_.size() + 3 * (positive_.counts.size() + negative_.counts.size());
   }
 
  private:
-  // Dense counts for bucket indices [first_, first_ + counts_.size()).
+  // Dense counts for bucket indices [first_, first_ + counts_.size()), and
+  // the least and greatest magnitude each holds (meaningless where count is 0).
   struct Store {
     std::int32_t first = 0;
     std::vector<std::uint64_t> counts;
+    std::vector<double> lo, hi;
     std::uint64_t total = 0;
-    void add(std::int32_t index, std::uint64_t n);
+    void add(std::int32_t index, std::uint64_t n, double lo_magnitude, double hi_magnitude);
+    double value(std::size_t k) const;  // the bucket's answer, k from first
   };
   void to_histogram();
   void add_to_histogram(double x, std::uint64_t n);

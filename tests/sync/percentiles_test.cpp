@@ -118,9 +118,24 @@ TEST(StreamingStatsTest, MemoryStaysBoundedForLongRuns) {
   std::uniform_real_distribution<double> dist(0.1, 100.0);
   StreamingStats s;
   for (int i = 0; i < 1'000'000; ++i) s.add(dist(rng));
-  // 0.1..100 spans log(1000)/log(1.01005) ≈ 691 buckets.
-  EXPECT_LT(s.footprint(), 800u);
+  // 0.1..100 spans log(1000)/log(1.01005) ≈ 691 buckets, 3 words each.
+  EXPECT_LT(s.footprint(), 2400u);
   EXPECT_EQ(s.count(), 1'000'000u);
+}
+
+TEST(StreamingStatsTest, ASteadyMetricPastTheExactBufferReadsAsItself) {
+  // A 60 Hz frame interval with a few slips either way: the bucket's centre
+  // would read 16.69 ms.
+  StreamingStats s;
+  for (int i = 0; i < 10'000; ++i) s.add(i % 100 == 0 ? 33.3 : i % 100 == 1 ? 8.0 : i % 2 == 0 ? 16.6666 : 16.6668);
+  ASSERT_FALSE(s.exact());
+  for (const double p : {0.5, 0.95}) {
+    EXPECT_GE(s.percentile(p), 16.6666) << p;
+    EXPECT_LE(s.percentile(p), 16.6668) << p;
+  }
+  StreamingStats negative;
+  for (int i = 0; i < 10'000; ++i) negative.add(i % 100 == 0 ? -100.0 : -3.25);
+  EXPECT_EQ(negative.percentile(0.5), -3.25);
 }
 
 TEST(StreamingStatsTest, MergingPartsAnswersLikeOneStream) {
