@@ -35,13 +35,14 @@ Result<std::string> find_node_exe() {
                                         " (set WALLSYNC_NODE to its path)");
 }
 
-// GL runs that save front buffers end with the last saved frame stitched into
-// <out>/wall.png. Stitching is done by wallsync-node, since the master never links GL.
+// GL runs that save front buffers end with the newest frame every tile saved
+// stitched into <out>/wall.png. Stitching is done by wallsync-node, since the master never links GL.
 void stitch_wall(const config::Config& config, const std::string& node_exe,
                  const std::string& config_path, const std::string& out_dir) {
   if (config.render.backend != config::RenderBackend::kGl || config.render.save_every_frames <= 0)
     return;
-  const std::string pattern = out_dir + "/tiles/{tile}.png";
+  // The newest frame every tile kept: nodes that ran apart end on different frames.
+  const std::string pattern = out_dir + "/tiles/frames/{tile}.{frame}.png";
   const std::string wall = out_dir + "/wall.png";
   std::vector<std::string> words = {node_exe, "stitch", config_path, "--in", pattern, "--out", wall};
   std::vector<char*> argv;

@@ -64,8 +64,11 @@ int run_node(const RunArgs& args) {
   options.make_renderer =
       [&config, id = *self,
        gl](const std::atomic<bool>* cancel) -> Result<std::unique_ptr<TileRenderer>> {
-    if (config.render.backend == config::RenderBackend::kGl)
-      return make_gl_tile_renderer(config, id, gl);
+    if (config.render.backend == config::RenderBackend::kGl) {
+      GlTileRendererOptions with_cancel = gl;
+      with_cancel.cancel = cancel;
+      return make_gl_tile_renderer(config, id, with_cancel);
+    }
     return std::unique_ptr<TileRenderer>(std::make_unique<NullTileRenderer>(config, id, cancel));
   };
   NodeProcess process(config, *self, std::move(options));

@@ -1,11 +1,16 @@
 #include "node/gl_tile_renderer.h"
 
+#include <cmath>
 #include <filesystem>
 #include <system_error>
 #include <utility>
 
 #include <spdlog/spdlog.h>
+#include <unistd.h>
 
+#include "node/null_tile_renderer.h"
+#include "node/precise_wait.h"
+#include "node/system_clock.h"
 #include "render/image.h"
 #include "render/scene.h"
 
@@ -31,6 +36,8 @@ Result<std::unique_ptr<GlTileRenderer>> GlTileRenderer::create(const config::Con
   std::unique_ptr<GlTileRenderer> out(new GlTileRenderer());
   out->renderer_ = std::move(wall).value();
   out->save_every_frames_ = config.render.save_every_frames;
+  out->node_ = n;
+  out->cancel_ = options.cancel;
   out->save_dir_ = options.save_dir.empty() ? config.report.out_dir + "/tiles" : options.save_dir;
   if (!options.passes_csv.empty()) {
     std::error_code ec;
@@ -48,6 +55,17 @@ Result<RenderTiming> GlTileRenderer::render(const FrameInput& in) {
   if (!t) return t.error();
   RenderTiming out;
   out.ms_render = t->ms_render;
+  // The simulated cost comes on top of the real work (a heavier scene).
+  const double cost_ms = NullTileRenderer::cost_ms(node_, in.frame);
+  if (cost_ms > 0.0) {
+    const sync::TimePoint start = SystemClock::read();
+    PreciseWaitOptions wait;
+    wait.cancel = cancel_;
+    wait.realtime = true;
+    const WaitResult woke =
+        wait_until(start + sync::Duration(static_cast<std::int64_t>(std::llround(cost_ms * 1e6))), wait);
+    out.ms_render += sync::to_ms(woke.woke - start);
+  }
   out.ms_gpu = t->ms_gpu;
   for (const render::GpuTime& p : t->passes)
     out.passes.push_back({p.eye == 1 ? p.pass + ".right" : p.pass, p.view, p.ms_gpu});
@@ -65,20 +83,49 @@ void GlTileRenderer::swap() {
   front_frame_ = back_frame_;
 }
 
+namespace {
+
+// `latest` becomes another name of `kept` (no second write); where hard links
+// fail, a copy is written.
+Status publish(const std::string& kept, const std::string& latest, const render::Image& image) {
+  const std::string temp = latest + ".link";
+  ::unlink(temp.c_str());
+  if (::link(kept.c_str(), temp.c_str()) == 0) {
+    if (::rename(temp.c_str(), latest.c_str()) == 0) return {};
+    ::unlink(temp.c_str());
+  }
+  return render::write_png(image, latest);
+}
+
+}  // namespace
+
 void GlTileRenderer::display() {
   renderer_->present_windows();
   const std::int64_t frame = front_frame_;
   if (save_every_frames_ <= 0 || frame < 0 || frame % save_every_frames_ != 0) return;
+  const std::string frames_dir = save_dir_ + "/frames";
   std::error_code ec;
-  std::filesystem::create_directories(save_dir_, ec);
+  std::filesystem::create_directories(frames_dir, ec);
+  auto image_name = [this](std::size_t tile, int eye) {
+    return renderer_->tile_name(tile) + (eye == 1 ? ".right" : "");
+  };
   for (std::size_t i = 0; i < renderer_->tile_count(); ++i) {
     for (int eye = 0; eye < renderer_->eye_count(); ++eye) {
-      const std::string path = save_dir_ + "/" + renderer_->tile_name(i) + (eye == 1 ? ".right" : "") + ".png";
+      const render::Image image = renderer_->read_front(i, eye);
+      const std::string kept = frames_dir + "/" + image_name(i, eye) + "." + std::to_string(frame) + ".png";
       // A failed save must not stop the wall: it is reported and the run goes on.
-      if (Status s = render::write_png(renderer_->read_front(i, eye), path); !s)
-        spdlog::warn("frame {}: {}", frame, s.error().to_string());
+      Status s = render::write_png(image, kept);
+      if (s) s = publish(kept, save_dir_ + "/" + image_name(i, eye) + ".png", image);
+      if (!s) spdlog::warn("frame {}: {}", frame, s.error().to_string());
     }
   }
+  saved_frames_.push_back(frame);
+  if (saved_frames_.size() <= kKeptSaves) return;
+  const std::string old = std::to_string(saved_frames_.front());
+  saved_frames_.pop_front();
+  for (std::size_t i = 0; i < renderer_->tile_count(); ++i)
+    for (int eye = 0; eye < renderer_->eye_count(); ++eye)
+      std::filesystem::remove(frames_dir + "/" + image_name(i, eye) + "." + old + ".png", ec);
 }
 
 Result<std::unique_ptr<TileRenderer>> make_gl_tile_renderer(const config::Config& config, config::NodeId node,

@@ -252,8 +252,10 @@ struct NodeProcess::Impl {
                               : Result<std::unique_ptr<TileRenderer>>(
                                     std::make_unique<NullTileRenderer>(config, self, &cancel));
     if (!made) {
-      asio::post(io,
-                 [this, e = made.error()] { end(1, "cannot start the renderer: " + e.message); });
+      // Bad scene input (an OBJ line) is the user's to fix: exit 2, naming where.
+      asio::post(io, [this, e = made.error()] {
+        end(e.code == ErrorCode::kInvalidInput ? 2 : 1, "cannot start the renderer: " + e.to_string());
+      });
     } else {
       std::unique_ptr<TileRenderer> renderer = std::move(made).value();
       run_jobs(*renderer);

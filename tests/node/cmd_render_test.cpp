@@ -67,6 +67,42 @@ TEST(GlNodeCli, RenderedTilesStitchIntoTheFullWallImage) {
   EXPECT_LT(differing, 960 * 540 / 100);
 }
 
+// Saves as a node keeps them (tiles/frames/<tile>.<frame>.png), one colour per frame.
+void save_tile(const std::string& dir, const char* tile, int frame, render::Rgba8 colour) {
+  ASSERT_TRUE(render::write_png(render::Image(480, 270, colour), dir + "/" + tile + "." + std::to_string(frame) + ".png").ok());
+}
+
+TEST(GlNodeCli, StitchingAFramePatternTakesTheNewestFrameEveryTileHas) {
+  const std::string dir = temp_dir();
+  for (const char* tile : {"r0c0", "r0c1", "r1c0", "r1c1"}) save_tile(dir, tile, 10, {200, 0, 0, 255});
+  for (const char* tile : {"r0c0", "r0c1", "r1c0"}) save_tile(dir, tile, 20, {0, 200, 0, 255});  // r1c1 lagged
+  const CliRun r = run_cli("stitch " + kExamples + "local-2x2.toml --in '" + dir + "/{tile}.{frame}.png' --out " +
+                               dir + "/wall.png",
+                           dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  Result<render::Image> wall = render::read_png(dir + "/wall.png");
+  ASSERT_TRUE(wall.ok());
+  EXPECT_EQ(wall->at(100, 100).r, 200);  // frame 10 everywhere
+  EXPECT_EQ(wall->at(700, 400).r, 200);
+  // No frame common to all: each tile's newest, and a warning naming them.
+  std::filesystem::remove(dir + "/r1c1.10.png");
+  save_tile(dir, "r1c1", 30, {0, 0, 200, 255});
+  const CliRun mixed = run_cli("stitch " + kExamples + "local-2x2.toml --in '" + dir +
+                                   "/{tile}.{frame}.png' --out " + dir + "/wall.png",
+                               dir);
+  ASSERT_EQ(mixed.status, 0) << mixed.err;
+  EXPECT_NE(mixed.err.find("warning: no frame was saved by every tile; each tile's newest: r0c0 20, r0c1 20, "
+                           "r1c0 20, r1c1 30"),
+            std::string::npos)
+      << mixed.err;
+  const CliRun none = run_cli("stitch " + kExamples + "local-2x2.toml --in '" + dir +
+                                  "/{tile}.x{frame}.png' --out " + dir + "/wall.png",
+                              dir);
+  EXPECT_EQ(none.status, 2);
+  EXPECT_NE(none.err.find("no saved frame of tile r0c0"), std::string::npos) << none.err;
+}
+
 TEST(GlNodeCli, AnUnknownTileIsOneLineAndExitStatusTwo) {
   const std::string dir = temp_dir();
   const CliRun r = run_cli("render " + kExamples + "local-2x2.toml --tile nope --out " + dir + "/x.png", dir);

@@ -151,6 +151,40 @@ TEST(GlTileRenderer, SavesTheFrontBufferEveryNthFrame) {
   EXPECT_EQ(render::read_png(dir + "/r0c1.png")->rgba, r.wall_renderer().read_front(1).rgba);
 }
 
+TEST(GlTileRenderer, KeepsTheLastSavesByFrameAndTheNewestAsTheTilesPng) {
+  config::Config c = example("one-node-two-tiles.toml");
+  c.render.save_every_frames = 1;
+  const std::string dir = temp_dir() + "/tiles";
+  Result<std::unique_ptr<GlTileRenderer>> made = GlTileRenderer::create(c, config::NodeId{0}, {dir, ""});
+  ASSERT_TRUE(made.ok()) << made.error().to_string();
+  GlTileRenderer& r = **made;
+  for (std::int64_t f = 0; f < 6; ++f) {
+    ASSERT_TRUE(r.render({f, 0.5 * static_cast<double>(f), glm::dvec3(0.0)}).ok());
+    r.swap();
+    r.display();
+  }
+  std::set<std::string> kept;
+  for (const auto& e : std::filesystem::directory_iterator(dir + "/frames")) kept.insert(e.path().filename());
+  std::set<std::string> expected;
+  for (const char* tile : {"r0c0", "r0c1"})
+    for (int f = 6 - static_cast<int>(GlTileRenderer::kKeptSaves); f < 6; ++f)
+      expected.insert(std::string(tile) + "." + std::to_string(f) + ".png");
+  EXPECT_EQ(kept, expected);
+  EXPECT_EQ(render::read_png(dir + "/r0c1.png")->rgba, r.wall_renderer().read_front(1).rgba);
+  EXPECT_EQ(render::read_png(dir + "/frames/r0c1.5.png")->rgba, r.wall_renderer().read_front(1).rgba);
+}
+
+TEST(GlTileRenderer, TheSimulatedRenderCostIsAddedToTheRealWork) {
+  config::Config c = example("one-node-two-tiles.toml");
+  c.nodes[0].render_ms = 40.0;
+  c.nodes[0].render_jitter_ms = 0.0;
+  Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0}, {temp_dir(), ""});
+  ASSERT_TRUE(r.ok()) << r.error().to_string();
+  Result<RenderTiming> t = (*r)->render({0, 0.0, glm::dvec3(0.0)});
+  ASSERT_TRUE(t.ok()) << t.error().to_string();
+  EXPECT_GE(t->ms_render, 40.0);  // a wait until a deadline: never shorter
+}
+
 TEST(GlTileRenderer, ABadModelFileIsAnInputErrorNamingIt) {
   config::Config c = example("one-node-two-tiles.toml");
   c.scene.model_path = "/nonexistent/model.obj";
