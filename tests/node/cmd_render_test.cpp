@@ -123,6 +123,21 @@ TEST(GlNodeCli, AnObjWithABadIndexIsRefusedWithFileAndLine) {
   EXPECT_EQ(r.err.rfind(dir + "/bad.obj:4: error: vertex index 9 is out of range", 0), 0u) << r.err;
 }
 
+TEST(GlNodeCli, ANodeWhoseModelIsBadExitsTwoNamingFileAndLine) {
+  const std::string dir = temp_dir();
+  std::ofstream(dir + "/bad.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n";
+  std::ifstream base(kExamples + "local-2x2.toml");
+  std::stringstream text;
+  text << base.rdbuf() << "\n[scene]\nmodel = \"bad.obj\"\n[render]\nbackend = \"gl\"\n";
+  std::ofstream(dir + "/wall.toml") << text.str();
+  // The renderer starts beside the connection attempts; no master is needed.
+  const CliRun r = run_cli(dir + "/wall.toml --node n0 --connect-timeout 5 --out " + dir + "/out", dir);
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("cannot start the renderer: " + dir + "/bad.obj:4: error: vertex index 9 is out of range"),
+            std::string::npos)
+      << r.err;
+}
+
 TEST(NodeCli, AMissingConfigIsExitStatusTwo) {
   const std::string dir = temp_dir();
   EXPECT_EQ(run_cli("render /nonexistent.toml --tile r0c0 --out " + dir + "/x.png", dir).status, 2);
