@@ -57,6 +57,7 @@ class FrameRows {
   void dropped(config::NodeId node, TimePoint now);   // by the late policy
   void readmitted(config::NodeId node);               // after being dropped
   void left(config::NodeId node);                     // disconnected: owes nothing now
+  bool owes_any(config::NodeId node) const { return !nodes_[node.value].owed.empty(); }
 
   // Keeps the records `from` owes (into `frames`); the first other one gives
   // one "bad_record" event per connection.

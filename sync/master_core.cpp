@@ -64,6 +64,10 @@ struct MasterCore::Impl {
   std::optional<std::int64_t> drain_frame;  // its Ready ends the run
   std::string end_reason = "run complete";  // the Quit of a drained end
   std::optional<TimePoint> stop_deadline;   // stop(): finish() if the drain is not done by then
+  // The drain released, but a node the late policy dropped (or one back from
+  // its late Swap) still owes the record of a frame it presented: wait for
+  // its Ready until then.
+  std::optional<TimePoint> last_records_deadline;
   std::vector<config::NodeId> waited_for;   // kWait: late in the open frame
 
   const std::string& name(config::NodeId n) const { return config.nodes[n.value].name; }
@@ -160,7 +164,17 @@ struct MasterCore::Impl {
       if (std::binary_search(step.arrived.begin(), step.arrived.end(), n)) out.status.emplace_back(n, "ok");
     const std::int64_t frame = step.frame.value;
     if (drain_frame && frame >= *drain_frame) {
-      end_run(now, end_reason, out);
+      if (!nodes_owe_records()) {
+        end_run(now, end_reason, out);
+        return;
+      }
+      last_records_deadline = now + kDroppedRecordWait;
+      if (stop_deadline) last_records_deadline = std::min(*last_records_deadline, *stop_deadline);
+      // A node back from a late Swap waits for a FrameStart: the drain's
+      // brings its last records, and its Ready is answered with Quit.
+      for (std::uint32_t i = 0; i < slots.size(); ++i)
+        if (slots[i].state == MasterNodeState::kAdmitted && rows.owes_any(config::NodeId{i}))
+          out.send.push_back({config::NodeId{i}, frame_start(frame)});
       return;
     }
     if (!step.arrived.empty()) {
@@ -253,6 +267,25 @@ struct MasterCore::Impl {
 
   void emit_complete(MasterOutput& out, bool all, TimePoint now) { rows.emit(now, all, out.cluster, out.events); }
 
+  // Nodes outside the wall at the drain: dropped, or back from a late Swap
+  // (one in the wall sent its last records in the drain's Ready; one that
+  // left owes nothing).
+  bool nodes_owe_records() const {
+    for (std::uint32_t i = 0; i < slots.size(); ++i) {
+      const auto st = slots[i].state;
+      if ((st == MasterNodeState::kDropped || st == MasterNodeState::kAdmitted) && rows.owes_any(config::NodeId{i}))
+        return true;
+    }
+    return false;
+  }
+
+  // After the drain: the run ends once no node owes a record.
+  bool ended_by_last_records(TimePoint now, MasterOutput& out) {
+    if (!last_records_deadline) return false;
+    if (!nodes_owe_records() || now >= *last_records_deadline) end_run(now, end_reason, out);
+    return true;
+  }
+
   void end_run(TimePoint now, const std::string& reason, MasterOutput& out) {
     if (finished) return;
     finished = true;
@@ -270,6 +303,7 @@ struct MasterCore::Impl {
 
   void on_ready(config::NodeId n, const msg::Ready& ready, TimePoint now, MasterOutput& out) {
     rows.take(ready.records, n, out.frames, out.events);
+    if (ended_by_last_records(now, out)) return;  // no more Swaps: its frame would owe another record
     auto& s = slots[n.value];
     if (config.sync.swaplock) {
       if (s.state == MasterNodeState::kActive) {
@@ -353,6 +387,7 @@ struct MasterCore::Impl {
     // by the late policy, that goes is "left".
     out.events.push_back(event(n, was_in ? "dropped" : "left", why));
     out.status.emplace_back(n, "disconnected");
+    if (ended_by_last_records(now, out)) return;
     if (config.sync.swaplock) {
       const BarrierStep step = barrier.remove(n, now);
       if (was_in) on_step(step, now, out);
@@ -370,6 +405,7 @@ struct MasterCore::Impl {
     if (const auto d = barrier.deadline()) wake = *d;
     if (const auto t = rows.wait_ends(now); t && (!wake || *t < *wake)) wake = *t;
     if (stop_deadline && (!wake || *stop_deadline < *wake)) wake = *stop_deadline;
+    if (last_records_deadline && (!wake || *last_records_deadline < *wake)) wake = *last_records_deadline;
     if (!started && first_join) {
       const TimePoint t = *first_join + options.start_timeout;
       if (!wake || t < *wake) wake = t;
@@ -461,6 +497,7 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
     }
   }
   if (s.stop_deadline && now >= *s.stop_deadline) s.end_run(now, s.end_reason, out);
+  if (!s.finished) s.ended_by_last_records(now, out);
   if (!s.finished && s.config.sync.swaplock && s.barrier.is_open()) s.on_step(s.barrier.poll(now), now, out);
   if (!s.finished) s.emit_complete(out, false, now);
   s.set_wake(out, now);

@@ -36,7 +36,10 @@
 // End: after frame_limit frames, or run_duration after the first frame, one
 // more FrameStart drains the last records (its Ready is answered with Quit,
 // not Swap); stop() drains the same way from the open frame, at most
-// kStopDrainWait; finish() ends at once. The last MasterOutput has finished = true.
+// kStopDrainWait; finish() ends at once. A node outside the wall at the
+// drain that owes a record (dropped, or back from a late Swap: it gets the
+// drain's FrameStart) is waited for up to kDroppedRecordWait, so every
+// presented frame's record arrives. The last MasterOutput has finished = true.
 // Records (sync/frame_rows.h): only one per frame released to the node
 // counts (event "bad_record" for the first other); a frame's cluster record
 // waits for every node it was released to, a dropped one up to

@@ -159,5 +159,33 @@ TEST_F(FailureTest, KillingTheLauncherLeavesNoProcessOfTheRun) {
   EXPECT_FALSE(group_alive(group));
 }
 
+// A node slower than the barrier timeout is dropped and presents late, over
+// and over, up to the end: each frame it presented still has its record.
+TEST(SlowNodeTest, ANodeDroppedEveryFrameHasARecordOfEveryFrameItPresented) {
+  TempDir dir("wallsync-slow-node");
+  ClusterSpec spec;
+  spec.barrier_timeout_ms = 30;
+  spec.nodes = default_nodes(2);
+  spec.nodes[1].render_ms = 120.0;
+  spec.nodes[1].render_jitter_ms = 0.0;
+  const std::string out = dir.str("out");
+  ChildProcess launch({wallsync_exe(), "launch", write_config(dir, spec), "--out", out, "--frames", "40"},
+                      dir.str("launch.log"));
+  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
+  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+  const RunReport r = read_report(out);
+  ASSERT_FALSE(r.event_frames("dropped", "n1").empty()) << r.summary.dump(2);
+  for (const auto& n : spec.nodes) {
+    const std::string node_log = read_file(out + "/logs/" + n.name + ".log");
+    const auto at = node_log.find(" frames presented)");
+    ASSERT_NE(at, std::string::npos) << node_log;
+    const auto from = node_log.rfind('(', at);
+    ASSERT_NE(from, std::string::npos) << node_log;
+    EXPECT_EQ(std::stoul(node_log.substr(from + 1, at - from - 1)), r.presented.at(n.name).size())
+        << n.name << ": " << node_log;
+    EXPECT_EQ(r.summary["nodes"][n.name]["frames_presented"], r.presented.at(n.name).size()) << n.name;
+  }
+}
+
 }  // namespace
 }  // namespace wallsync::integration

@@ -275,6 +275,70 @@ TEST(MasterCoreRecordsTest, ANodeThatGoesFromTheWallIsDroppedAndOneThatGoesWhile
   EXPECT_EQ(status_of(again, kB), "disconnected");
 }
 
+// Two nodes, late policy drop, 100 ms timeout, 2 frames: frame 2 is the drain.
+MasterCore two_frame_pair() {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kDrop;
+  c.sync.barrier_timeout_ms = 100;
+  MasterOptions o;
+  o.frame_limit = 2;
+  auto m = started_pair(c, o);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100));
+  return m;
+}
+
+TEST(MasterCoreRecordsTest, TheEndWaitsForTheLastRecordOfANodeDroppedFromTheDrain) {
+  auto m = two_frame_pair();
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'100));  // drain opens
+  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(35'000));
+  const auto released = m.on_tick(at_us(118'100));  // B misses the drain: dropped, owing frame 1's record
+  EXPECT_FALSE(released.finished);
+  ASSERT_TRUE(released.wake_at.has_value());
+  EXPECT_LE(*released.wake_at, at_us(118'100) + MasterCore::kDroppedRecordWait);
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 33'343'333)}}, at_us(150'000));
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.frames.size(), 1u);
+  EXPECT_EQ(out.frames[0].node, kB);
+  EXPECT_TRUE(sent<msg::Swap>(out).empty());
+  EXPECT_EQ(sent<msg::Quit>(out).size(), 2u);
+  ASSERT_EQ(out.cluster.size(), 1u);  // frame 1, with both
+  EXPECT_EQ(out.cluster[0].nodes_presented, 2u);
+}
+
+TEST(MasterCoreRecordsTest, ANodeBackFromALateSwapAtTheEndGetsTheDrainFrameForItsLastRecord) {
+  auto m = two_frame_pair();
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  m.on_tick(at_us(101'100));  // B dropped from frame 1; the drain opens with A
+  const auto late = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(130'000));
+  ASSERT_EQ(sent<msg::Swap>(late).size(), 1u);  // presents frame 1 late
+  const auto drained = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 116'666'666)}}, at_us(140'000));
+  EXPECT_FALSE(drained.finished);
+  const auto starts = sent<msg::FrameStart>(drained);
+  ASSERT_EQ(starts.size(), 1u);
+  EXPECT_EQ(starts[0].first, kB);
+  EXPECT_EQ(starts[0].second.frame, FrameNumber{2});
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 133'333'333)}}, at_us(160'000));
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.frames.size(), 1u);
+  EXPECT_EQ(out.frames[0].frame, FrameNumber{1});
+}
+
+TEST(MasterCoreRecordsTest, TheEndWaitsForAHungDroppedNodeOnlyUpToTheRecordWait) {
+  auto m = two_frame_pair();
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'100));
+  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(35'000));
+  const TimePoint dropped = at_us(118'100);
+  EXPECT_FALSE(m.on_tick(dropped).finished);
+  EXPECT_FALSE(m.on_tick(dropped + MasterCore::kDroppedRecordWait - std::chrono::microseconds(1)).finished);
+  const auto out = m.on_tick(dropped + MasterCore::kDroppedRecordWait);
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.cluster.size(), 1u);
+  EXPECT_EQ(out.cluster[0].nodes_presented, 1u);
+}
+
 TEST(MasterCoreRecordsTest, TheStopPolicysStoppedEventNamesTheOneLateNode) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.late_policy = config::LatePolicy::kStop;
