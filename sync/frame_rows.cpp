@@ -108,7 +108,7 @@ void FrameRows::emit(TimePoint now, bool all, std::vector<ClusterFrameRecord>& r
   while (!pending_.empty()) {
     auto it = pending_.begin();
     auto& [frame, p] = *it;
-    if (!all && !complete(frame, p, now)) break;
+    if (!all && pending_.size() <= kMaxPendingRows && !complete(frame, p, now)) break;
     // A frame no node reported on (all left, or the run ended first) has no row.
     if (!p.records.empty()) {
       std::sort(p.records.begin(), p.records.end(),

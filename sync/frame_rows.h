@@ -11,6 +11,9 @@
 //   split shows): waited for up to `dropped_wait` after it was dropped;
 // - swaplock off, where no barrier drops anyone: a node silent (no message at
 //   all) for `silent_wait`; a hung node must not hold every later row.
+// - any node, once kMaxPendingRows rows wait (swaplock off, a node that
+//   keeps talking but runs slower falls ever further behind): memory and
+//   cluster.csv's delay stay bounded.
 // Its record still goes to frames.csv when it comes. Rows come out in frame order.
 // Thread safety: none; one owner. Deterministic.
 #pragma once
@@ -40,6 +43,8 @@ class FrameRows {
   // Frames a node may owe its record of at once: one or two in practice; a
   // node that never reports cannot grow it.
   static constexpr std::size_t kMaxOwed = 64;
+  // Rows that may wait at once: 17 s at 60 Hz.
+  static constexpr std::size_t kMaxPendingRows = 1024;
 
   explicit FrameRows(FrameRowsOptions options);
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "master_core_test_util.h"
+#include "sync/frame_rows.h"
 #include "sim_test_util.h"
 
 namespace wallsync::sync {
@@ -231,6 +232,26 @@ TEST(MasterCoreRecordsTest, WithSwaplockOffRowsWaitForASlowNodeButNotForASilentO
   const auto late = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'676'666)}}, gives_up + std::chrono::seconds(1));
   ASSERT_EQ(late.frames.size(), 1u);  // still in frames.csv
   EXPECT_TRUE(late.cluster.empty());
+}
+
+TEST(MasterCoreRecordsTest, WithSwaplockOffAtMostTheRowCapWaitsForANodeFallingBehind) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swaplock = false;
+  auto m = started_pair(c);
+  std::vector<ClusterFrameRecord> rows;
+  const auto frames = static_cast<std::int64_t>(FrameRows::kMaxPendingRows) + 100;
+  for (std::int64_t f = 0; f <= frames; ++f) {
+    std::vector<NodeFrameRecord> last;
+    if (f > 0) last.push_back(record(f - 1, (f - 1) * 16'666'667));
+    const auto out = m.on_message(kA, msg::Ready{FrameNumber{f}, last}, at_us(10'000 * (f + 1)));
+    rows.insert(rows.end(), out.cluster.begin(), out.cluster.end());
+    msg::TimeRequest alive;  // B talks, but never finishes frame 0
+    m.on_message(kB, alive, at_us(10'000 * (f + 1) + 1));
+  }
+  ASSERT_GE(rows.size(), 100u);
+  EXPECT_EQ(rows[0].frame, FrameNumber{0});
+  EXPECT_EQ(rows[0].nodes_presented, 1u);
+  for (std::size_t i = 1; i < rows.size(); ++i) EXPECT_EQ(rows[i].frame.value, rows[i - 1].frame.value + 1);
 }
 
 TEST(MasterCoreRecordsTest, ANodeWaitedForThatArrivesForTheDrainFrameIsOkAgain) {
