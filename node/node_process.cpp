@@ -254,7 +254,8 @@ struct NodeProcess::Impl {
     if (!made) {
       // Bad scene input (an OBJ line) is the user's to fix: exit 2, naming where.
       asio::post(io, [this, e = made.error()] {
-        end(e.code == ErrorCode::kInvalidInput ? 2 : 1, "cannot start the renderer: " + e.to_string());
+        end(e.code == ErrorCode::kInvalidInput ? 2 : 1,
+            "cannot start the renderer: " + (e.where.file.empty() ? e.message : e.to_string()));
       });
     } else {
       std::unique_ptr<TileRenderer> renderer = std::move(made).value();

@@ -43,7 +43,7 @@ sync::NodeFrameRecord random_record(std::mt19937_64& rng) {
   r.ms_vsync_wait = random_double(rng);
   r.ms_between_presents = random_double(rng);
   r.ms_until_displayed = random_double(rng);
-  r.missed_retraces = random_i64(rng);
+  r.missed_retraces = static_cast<std::int64_t>(rng() % (sync::kMaxMissedRetraces + 1));  // valid: 0..2^31
   r.wake_error_us = random_double(rng);
   r.t_swap_received_true_ns = random_i64(rng);
   return r;
