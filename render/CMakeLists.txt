@@ -10,6 +10,7 @@ set(RENDER_GL_SOURCES
   scene.cpp
   builtin_scene.cpp
   obj_loader.cpp
+  obj_text_check.cpp
   culling.cpp
   view_setup.cpp
   gpu_timer.cpp
@@ -26,6 +27,7 @@ set(RENDER_GL_SOURCES
 # Mesh topology, shadow-volume geometry, CPU oracles (Warnock, ray-cast shadows).
 set(RENDER_CPU_SOURCES
   mesh_topology.cpp
+  polygon_triangulation.cpp
   convex_separation.cpp
   shadow_volume_geometry.cpp
   cpu_raster.cpp

@@ -116,6 +116,7 @@ Image Framebuffer::read_color() const {
   glReadPixels(0, 0, desc_.width, desc_.height, GL_RGBA, GL_UNSIGNED_BYTE, out.rgba.data());
   glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);
   flip_rows(out.rgba, 4 * desc_.width, desc_.height);
+  make_opaque(out);
   return out;
 }
 

@@ -48,7 +48,7 @@ class Framebuffer {
 
   // Binds for drawing with the full viewport, draw buffers 0 (and 1 with ids).
   void bind() const;
-  // Reads colour back (waits for the GPU), top row first.
+  // Reads colour back (waits for the GPU), top row first, opaque (make_opaque).
   Image read_color() const;
   // Reads primitive ids back, top row first. Requires: has_ids().
   std::vector<std::uint32_t> read_ids() const;

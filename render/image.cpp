@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 
@@ -38,6 +39,10 @@ void Image::set(int x, int y, Rgba8 c) {
   rgba[i + 1] = c.g;
   rgba[i + 2] = c.b;
   rgba[i + 3] = c.a;
+}
+
+void make_opaque(Image& image) {
+  for (std::size_t i = 3; i < image.rgba.size(); i += 4) image.rgba[i] = 255;
 }
 
 int channel_difference(Rgba8 a, Rgba8 b) {
@@ -122,12 +127,26 @@ Status write_png(const Image& image, const std::string& path) {
 }
 
 Result<Image> read_png(const std::string& path) {
+  // Opened here, not by stbi_load, whose "can't fopen" hides the OS's reason.
+  std::FILE* file = std::fopen(path.c_str(), "rb");
+  if (file == nullptr) {
+    return make_error(ErrorCode::kInvalidInput, std::string("cannot open PNG file: ") + std::strerror(errno),
+                      {path, 0, 0});
+  }
   int w = 0, h = 0, channels = 0;
-  stbi_uc* data = stbi_load(path.c_str(), &w, &h, &channels, 4);
+  errno = 0;
+  stbi_uc* data = stbi_load_from_file(file, &w, &h, &channels, 4);
+  // A read error (a directory, EIO) is the OS's to explain, not the decoder's.
+  const int read_errno = std::ferror(file) != 0 ? (errno != 0 ? errno : EIO) : 0;
+  std::fclose(file);  // read-only: close can't lose data
   if (data == nullptr) {
+    if (read_errno != 0) {
+      return make_error(ErrorCode::kInvalidInput,
+                        std::string("cannot read PNG file: ") + std::strerror(read_errno), {path, 0, 0});
+    }
     const char* why = stbi_failure_reason();
     return make_error(ErrorCode::kInvalidInput,
-                      std::string("cannot read PNG file: ") + (why ? why : "unknown reason"),
+                      std::string("not a valid PNG file (") + (why ? why : "unknown reason") + ")",
                       {path, 0, 0});
   }
   Image out;

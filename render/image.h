@@ -30,6 +30,11 @@ struct Image {
   bool empty() const { return width == 0 || height == 0; }
 };
 
+// Sets every pixel's alpha to 255. Images for display are opaque, but blending
+// (a mirror's tint) leaves the framebuffer's alpha below 255, which a PNG viewer
+// would show as see-through.
+void make_opaque(Image& image);
+
 // Largest per-channel absolute difference (RGB; alpha ignored) at one pixel.
 int channel_difference(Rgba8 a, Rgba8 b);
 
@@ -37,6 +42,8 @@ int channel_difference(Rgba8 a, Rgba8 b);
 // full disk) is a kIo Error and never leaves a truncated PNG there. A path
 // that is not a regular file (a device, FIFO or symlink) is written in place.
 Status write_png(const Image& image, const std::string& path);
+// Errors name the file: the OS's reason for a missing or unreadable one, "not
+// a valid PNG file (<decoder's reason>)" for anything else.
 Result<Image> read_png(const std::string& path);
 
 }  // namespace wallsync::render

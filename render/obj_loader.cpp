@@ -1,14 +1,9 @@
 #include "render/obj_loader.h"
 
 #include <cerrno>
-#include <charconv>
-#include <cmath>
-#include <cstdlib>
 #include <cstring>
-#include <limits>
 #include <map>
 #include <optional>
-#include <sstream>
 #include <tuple>
 
 #include <fcntl.h>
@@ -18,92 +13,11 @@
 #include <glm/geometric.hpp>
 #include <tiny_obj_loader.h>
 
+#include "render/obj_text_check.h"
+#include "render/polygon_triangulation.h"
+
 namespace wallsync::render {
 namespace {
-
-Error obj_error(const std::string& path, int line, const std::string& message) {
-  return make_error(ErrorCode::kInvalidInput, message, {path, line, 0});
-}
-
-// Checks one "v/vt/vn" reference against the element counts so far.
-Status check_reference(const std::string& token, const int counts[3], const std::string& path, int line) {
-  static const char* const kWhat[3] = {"vertex", "texture coordinate", "normal"};
-  static const char* const kWhatPlural[3] = {"vertices", "texture coordinates", "normals"};
-  std::size_t start = 0;
-  for (int part = 0; part < 3 && start <= token.size(); ++part) {
-    const std::size_t slash = token.find('/', start);
-    const std::string field = token.substr(start, slash == std::string::npos ? std::string::npos : slash - start);
-    start = slash == std::string::npos ? token.size() + 1 : slash + 1;
-    if (field.empty()) {
-      if (part == 0) return obj_error(path, line, "face reference '" + token + "' has no vertex index");
-      continue;  // "v//vn" or "v/vt"
-    }
-    long value = 0;
-    const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), value);
-    if (ec != std::errc() || end != field.data() + field.size())
-      return obj_error(path, line, "face reference '" + token + "' is not an integer index");
-    const long count = counts[part];
-    const long resolved = value < 0 ? count + value + 1 : value;
-    if (value == 0 || resolved < 1 || resolved > count) {
-      return obj_error(path, line,
-                       std::string(kWhat[part]) + " index " + field + " is out of range (" +
-                           std::to_string(count) + " " +
-                           (count == 1 ? kWhat[part] : kWhatPlural[part]) + " defined so far)");
-    }
-  }
-  return {};
-}
-
-// A coordinate must be a number that stays finite as a float (nan, inf and
-// 1e400 would poison every bound, normal and shadow volume downstream).
-Status check_coordinate(const std::string& token, const char* what, const std::string& path, int line) {
-  char* end = nullptr;
-  const double value = std::strtod(token.c_str(), &end);
-  if (end != token.c_str() + token.size())
-    return obj_error(path, line, std::string(what) + " coordinate '" + token + "' is not a number");
-  if (!(std::fabs(value) <= std::numeric_limits<float>::max()))
-    return obj_error(path, line, std::string(what) + " coordinate '" + token + "' is not a finite number");
-  return {};
-}
-
-// Up to `n` coordinates of a v, vt or vn line, each checked.
-Status check_coordinates(std::istringstream& ls, int n, const char* what, const std::string& path, int line) {
-  std::string token;
-  for (int axis = 0; axis < n && ls >> token; ++axis) {
-    if (Status s = check_coordinate(token, what, path, line); !s) return s;
-  }
-  return {};
-}
-
-Status validate(const std::string& text, const std::string& path) {
-  int counts[3] = {0, 0, 0};  // v, vt, vn
-  std::size_t start = 0;
-  for (int line = 1; start < text.size(); ++line) {
-    std::size_t stop = text.find('\n', start);
-    if (stop == std::string::npos) stop = text.size();
-    std::istringstream ls(text.substr(start, stop - start));
-    start = stop + 1;
-    std::string tag;
-    if (!(ls >> tag)) continue;
-    if (tag == "v") {
-      ++counts[0];
-      if (Status s = check_coordinates(ls, 3, "vertex", path, line); !s) return s;
-    } else if (tag == "vt") {
-      ++counts[1];
-      if (Status s = check_coordinates(ls, 3, "texture", path, line); !s) return s;
-    } else if (tag == "vn") {
-      ++counts[2];
-      if (Status s = check_coordinates(ls, 3, "normal", path, line); !s) return s;
-    } else if (tag == "f") {
-      int n = 0;
-      for (std::string token; ls >> token; ++n) {
-        if (Status s = check_reference(token, counts, path, line); !s) return s;
-      }
-      if (n < 3) return obj_error(path, line, "face has " + std::to_string(n) + " vertices, expected at least 3");
-    }
-  }
-  return {};
-}
 
 const char* file_kind(mode_t mode) {
   if (S_ISDIR(mode)) return " (a directory)";
@@ -162,19 +76,79 @@ Result<std::string> read_obj_text(const std::string& path) {
   return text;
 }
 
+// In double: with coordinates up to kMaxObjPositionMagnitude a cross product
+// fits a float, but the sum over a vertex's faces and its squared length don't.
 void compute_normals(Mesh& mesh) {
-  mesh.normals.assign(mesh.positions.size(), glm::vec3(0.0f));
+  std::vector<glm::dvec3> sums(mesh.positions.size(), glm::dvec3(0.0));
   for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
     const std::uint32_t a = mesh.indices[t], b = mesh.indices[t + 1], c = mesh.indices[t + 2];
-    const glm::vec3 n = glm::cross(mesh.positions[b] - mesh.positions[a], mesh.positions[c] - mesh.positions[a]);
-    mesh.normals[a] += n;
-    mesh.normals[b] += n;
-    mesh.normals[c] += n;
+    const glm::dvec3 pa(mesh.positions[a]);
+    const glm::dvec3 n = glm::cross(glm::dvec3(mesh.positions[b]) - pa, glm::dvec3(mesh.positions[c]) - pa);
+    sums[a] += n;
+    sums[b] += n;
+    sums[c] += n;
   }
-  for (glm::vec3& n : mesh.normals) {
-    const float len = glm::length(n);
-    n = len > 0.0f ? n / len : glm::vec3(0.0f, 1.0f, 0.0f);
+  mesh.normals.resize(sums.size());
+  for (std::size_t i = 0; i < sums.size(); ++i) {
+    const double len = glm::length(sums[i]);
+    mesh.normals[i] = len > 0.0 ? glm::vec3(sums[i] / len) : glm::vec3(0.0f, 1.0f, 0.0f);
   }
+}
+
+// A file's normal as a unit vector (its length carries no meaning, and a long
+// one would overflow the shader's float normalize); zero stays zero.
+glm::vec3 unit_normal(const std::vector<tinyobj::real_t>& normals, int index) {
+  const auto n = static_cast<std::size_t>(index);
+  const glm::dvec3 v(normals[3 * n], normals[3 * n + 1], normals[3 * n + 2]);
+  const double len = glm::length(v);
+  return len > 0.0 ? glm::vec3(v / len) : glm::vec3(0.0f);
+}
+
+// Walks the corner counts of every face in file order, restoring the ones
+// that tinyobjloader cut to a byte from the counts the text check recorded.
+class FaceSizes {
+ public:
+  explicit FaceSizes(const LargeObjFaces& large) : large_(large) {}
+  std::size_t next(unsigned char stored) {
+    std::size_t n = stored;
+    if (next_large_ < large_.size() && large_[next_large_].first == face_) n = large_[next_large_++].second;
+    ++face_;
+    return n;
+  }
+
+ private:
+  const LargeObjFaces& large_;
+  std::size_t face_ = 0;
+  std::size_t next_large_ = 0;
+};
+
+// The shape's faces as triangles. tinyobjloader's own triangulation splits a
+// concave face wrongly, so it parses untriangulated and we split here.
+Result<std::vector<tinyobj::index_t>> triangles_of(const tinyobj::mesh_t& mesh, const tinyobj::attrib_t& attrib,
+                                                   FaceSizes& sizes, const std::string& path) {
+  std::vector<tinyobj::index_t> out;
+  out.reserve(3 * mesh.indices.size());
+  std::vector<glm::dvec3> corners;
+  std::size_t at = 0;
+  for (const unsigned char stored : mesh.num_face_vertices) {
+    const std::size_t n = sizes.next(stored);
+    if (n < 3 || (n & 0xFF) != stored || n > mesh.indices.size() - at) break;
+    if (n == 3) {
+      out.insert(out.end(), mesh.indices.begin() + std::ptrdiff_t(at), mesh.indices.begin() + std::ptrdiff_t(at + 3));
+    } else {
+      corners.clear();
+      for (std::size_t k = 0; k < n; ++k) {
+        const auto v = static_cast<std::size_t>(mesh.indices[at + k].vertex_index);
+        corners.emplace_back(attrib.vertices[3 * v], attrib.vertices[3 * v + 1], attrib.vertices[3 * v + 2]);
+      }
+      for (const std::uint32_t k : triangulate_polygon(corners)) out.push_back(mesh.indices[at + k]);
+    }
+    at += n;
+  }
+  // Only a parse unlike the text check's could get here.
+  if (at != mesh.indices.size())
+    return make_error(ErrorCode::kInvalidInput, "malformed OBJ file: its faces could not be read back", {path, 0, 0});
+  return out;
 }
 
 }  // namespace
@@ -182,9 +156,10 @@ void compute_normals(Mesh& mesh) {
 Result<std::vector<Mesh>> load_obj_meshes(const std::string& path) {
   Result<std::string> text = read_obj_text(path);
   if (!text) return text.error();
-  if (Status s = validate(*text, path); !s) return s.error();
+  LargeObjFaces large_faces;
+  if (Status s = check_obj_text(*text, path, large_faces); !s) return s.error();
   tinyobj::ObjReaderConfig cfg;
-  cfg.triangulate = true;
+  cfg.triangulate = false;  // see triangles_of
   cfg.vertex_color = false;
   tinyobj::ObjReader reader;
   // From memory: the file is read once, checked; materials are not used, so
@@ -197,21 +172,23 @@ Result<std::vector<Mesh>> load_obj_meshes(const std::string& path) {
   }
   const tinyobj::attrib_t& attrib = reader.GetAttrib();
   std::vector<Mesh> meshes;
+  FaceSizes sizes(large_faces);
   for (const tinyobj::shape_t& shape : reader.GetShapes()) {
-    if (shape.mesh.indices.empty()) continue;
+    Result<std::vector<tinyobj::index_t>> triangles = triangles_of(shape.mesh, attrib, sizes, path);
+    if (!triangles) return triangles.error();
+    if (triangles->empty()) continue;
     Mesh mesh;
     mesh.name = shape.name.empty() ? "obj" + std::to_string(meshes.size()) : shape.name;
     bool has_normals = true;
     std::map<std::tuple<int, int>, std::uint32_t> remap;  // (v, vn) → vertex
-    for (const tinyobj::index_t& idx : shape.mesh.indices) {
+    for (const tinyobj::index_t& idx : *triangles) {
       const auto key = std::make_tuple(idx.vertex_index, idx.normal_index);
       auto it = remap.find(key);
       if (it == remap.end()) {
         const auto v = static_cast<std::size_t>(idx.vertex_index);
         mesh.positions.emplace_back(attrib.vertices[3 * v], attrib.vertices[3 * v + 1], attrib.vertices[3 * v + 2]);
         if (idx.normal_index >= 0) {
-          const auto n = static_cast<std::size_t>(idx.normal_index);
-          mesh.normals.emplace_back(attrib.normals[3 * n], attrib.normals[3 * n + 1], attrib.normals[3 * n + 2]);
+          mesh.normals.push_back(unit_normal(attrib.normals, idx.normal_index));
         } else {
           has_normals = false;
           mesh.normals.emplace_back(0.0f);

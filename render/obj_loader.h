@@ -2,12 +2,12 @@
 //
 // The path must name a regular file of at most kMaxObjFileBytes (a directory,
 // FIFO or /dev/zero is refused before it is read). Before tinyobjloader parses
-// the text, each vertex's x, y, z must be a number finite as a float, and each
-// face's vertex, texture and normal index a non-zero integer that refers to
-// an element defined above it (negative = relative). A violation is an Error
-// at FILE:LINE; a missing or unreadable file is an Error naming the file.
-// Normals missing from the file are computed (area-weighted, smooth).
-// Thread safety: reentrant.
+// the text, render/obj_text_check.h checks it: coordinates finite and within
+// range, face indices defined above their use. A violation is an Error at
+// FILE:LINE; a missing or unreadable file is an Error naming the file.
+// Polygon faces, concave ones too, are split by render/polygon_triangulation.h
+// with the face's winding. File normals are normalized; missing ones are
+// computed (area-weighted, smooth). Thread safety: reentrant.
 #pragma once
 
 #include <cstdint>

@@ -36,7 +36,15 @@ Result<Image> stitch_tiles(const config::Config& config, const std::vector<Image
   return canvas;
 }
 
+Status check_tile_pattern(const std::string& pattern) {
+  if (pattern.find("{tile}") != std::string::npos) return {};
+  return make_error(ErrorCode::kInvalidInput,
+                    "stitch: tile image pattern '" + pattern +
+                        "' must contain {tile} (replaced by each tile's name, e.g. out/{tile}.png)");
+}
+
 Result<Image> stitch_tile_files(const config::Config& config, const std::string& pattern, Rgba8 bezel) {
+  if (Status s = check_tile_pattern(pattern); !s) return s.error();
   std::vector<Image> images;
   for (const config::TileConfig& t : config.wall.tiles) {
     std::string path = pattern;

@@ -19,8 +19,13 @@ namespace wallsync::render {
 Result<Image> stitch_tiles(const config::Config& config, const std::vector<Image>& tiles,
                            Rgba8 bezel = {0, 0, 0, 255});
 
+// Ok when `pattern` contains "{tile}"; otherwise a kInvalidInput Error saying
+// it must (without it every tile would show the same image, quietly).
+Status check_tile_pattern(const std::string& pattern);
+
 // Reads one PNG per tile from `pattern` with "{tile}" replaced by the tile's
-// name (e.g. "out/{tile}.png") and stitches them.
+// name (e.g. "out/{tile}.png") and stitches them. Checks the pattern first
+// (check_tile_pattern).
 Result<Image> stitch_tile_files(const config::Config& config, const std::string& pattern,
                                 Rgba8 bezel = {0, 0, 0, 255});
 

@@ -210,6 +210,7 @@ void WindowContext::present(std::size_t index, GLuint color_texture, int width, 
                        img.rgba.begin() + 4 * std::ptrdiff_t(y + 1) * fb_w,
                        img.rgba.begin() + 4 * std::ptrdiff_t(fb_h - 1 - y) * fb_w);
     }
+    make_opaque(img);  // the blit copies the texture's alpha when the window has one
     *readback = std::move(img);
   }
   glBindFramebuffer(GL_READ_FRAMEBUFFER, 0);

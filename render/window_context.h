@@ -74,7 +74,7 @@ class WindowContext final : public GlContext {
 
   // Blits `color_texture` (width × height, made by the render context) into
   // window `index` and swaps that window's buffers. With `readback`, the
-  // window's framebuffer is read back (top row first) just before the swap.
+  // window's framebuffer is read back (top row first, opaque) just before the swap.
   // Leaves the render context current.
   void present(std::size_t index, GLuint color_texture, int width, int height,
                Image* readback = nullptr);

@@ -22,6 +22,7 @@ set(RENDER_GL_TESTS
 )
 set(RENDER_CPU_TESTS
   mesh_topology_test.cpp
+  polygon_triangulation_test.cpp
   convex_separation_test.cpp
   shadow_volume_geometry_test.cpp
   cpu_raster_test.cpp

@@ -3,6 +3,7 @@
 // the shadow counts stay apart, and recursion stops at mirror_depth.
 #include <algorithm>
 #include <cstdio>
+#include <initializer_list>
 
 #include <gtest/gtest.h>
 
@@ -176,6 +177,23 @@ TEST(GlMirror, FacingMirrorsRecurseToTheConfiguredDepth) {
     int deepest = 0;
     for (const StencilCapture& c : shot.captures) deepest = std::max(deepest, c.mirror_level);
     EXPECT_EQ(deepest, depth) << "mirror_depth " << depth;
+  }
+}
+
+// The mirror's tint is blended with alpha 0.2, which left alpha 214 in the
+// framebuffer and so in every saved PNG: a viewer showed the mirror see-through.
+TEST(GlMirror, ReadBackImagesAreOpaque) {
+  const config::Config c = mirror_view();
+  testing::StencilRig rig = testing::make_rig(c, mirror_scene(1));
+  ASSERT_TRUE(rig.renderer);
+  const Shot shot = shoot(rig);
+  Result<Image> canvas = rig.renderer->render_canvas(0.0, config::Eye::kCenter);
+  ASSERT_TRUE(canvas.ok()) << canvas.error().to_string();
+  for (const Image* img : std::initializer_list<const Image*>{&shot.color, &canvas.value()}) {
+    ASSERT_FALSE(img->empty());
+    long see_through = 0;
+    for (std::size_t i = 3; i < img->rgba.size(); i += 4) see_through += img->rgba[i] != 255;
+    EXPECT_EQ(see_through, 0);
   }
 }
 

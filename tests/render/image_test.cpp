@@ -131,11 +131,72 @@ TEST(ImageTest, WritePngIntoAMissingFolderNamesTheOsError) {
       std::string("/nonexistent/x.png: error: cannot write PNG file: ") + std::strerror(ENOENT));
 }
 
-TEST(ImageTest, ReadingAMissingPngNamesTheFile) {
+TEST(ImageTest, ReadingAMissingPngNamesTheFileAndTheOsError) {
   Result<Image> r = read_png("/nonexistent/x.png");
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.error().where.file, "/nonexistent/x.png");
   EXPECT_EQ(r.error().code, ErrorCode::kInvalidInput);
+  EXPECT_EQ(r.error().to_string(),
+            std::string("/nonexistent/x.png: error: cannot open PNG file: ") + std::strerror(ENOENT));
+}
+
+TEST(ImageTest, ReadingADirectoryAsAPngGivesTheOsError) {
+  const std::string dir = testing::temp_dir();
+  Result<Image> r = read_png(dir);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().to_string(), dir + ": error: cannot read PNG file: " + std::strerror(EISDIR));
+}
+
+TEST(ImageTest, ReadingAnUnreadablePngGivesTheOsError) {
+  const std::string top = testing::temp_dir();
+  const std::string path = top + "/locked.png";
+  ASSERT_TRUE(write_png(Image(2, 2), path).ok());
+  ASSERT_EQ(::chmod(path.c_str(), 0), 0);
+  ASSERT_EQ(::chmod(top.c_str(), 0711), 0);  // "nobody" must reach the file
+  // Root reads any file: the read runs as "nobody", who may not.
+  EXPECT_EXIT(
+      {
+        if (::geteuid() == 0 && (::setgid(65534) != 0 || ::setuid(65534) != 0)) std::_Exit(3);
+        const Result<Image> r = read_png(path);
+        const std::string expected = path + ": error: cannot open PNG file: " + std::strerror(EACCES);
+        if (r.ok() || r.error().to_string() != expected)
+          std::fprintf(stderr, "%s\n", r.ok() ? "read it" : r.error().to_string().c_str());
+        std::_Exit(!r.ok() && r.error().to_string() == expected ? 0 : 1);
+      },
+      ::testing::ExitedWithCode(0), "");
+}
+
+// The decoder's own words ("bad png sig", "bad dist") mean little alone.
+TEST(ImageTest, AFileThatIsNotAPngSaysSoWithTheDecodersReason) {
+  const std::string text = testing::temp_dir() + "/text.png";
+  std::FILE* f = std::fopen(text.c_str(), "wb");
+  ASSERT_NE(f, nullptr);
+  std::fputs("hello, not a picture\n", f);
+  std::fclose(f);
+  Result<Image> a = read_png(text);
+  ASSERT_FALSE(a.ok());
+  EXPECT_EQ(a.error().where.file, text);
+  EXPECT_EQ(a.error().message.rfind("not a valid PNG file (", 0), 0u) << a.error().to_string();
+  EXPECT_EQ(a.error().message.back(), ')');
+
+  // A real PNG cut short: the header is fine, the pixels are not there.
+  const std::string cut = testing::temp_dir() + "/cut.png";
+  ASSERT_TRUE(write_png(noise(32, 32), cut).ok());
+  std::filesystem::resize_file(cut, 200);
+  Result<Image> b = read_png(cut);
+  ASSERT_FALSE(b.ok());
+  EXPECT_EQ(b.error().where.file, cut);
+  EXPECT_EQ(b.error().message.rfind("not a valid PNG file (", 0), 0u) << b.error().to_string();
+}
+
+TEST(ImageTest, MakeOpaqueSetsEveryAlphaAndKeepsTheColour) {
+  Image img(3, 2, {10, 20, 30, 214});
+  img.set(1, 1, {1, 2, 3, 0});
+  make_opaque(img);
+  for (int y = 0; y < 2; ++y)
+    for (int x = 0; x < 3; ++x) EXPECT_EQ(img.at(x, y).a, 255);
+  EXPECT_EQ(img.at(1, 1), (Rgba8{1, 2, 3, 255}));
+  EXPECT_EQ(img.at(0, 0), (Rgba8{10, 20, 30, 255}));
 }
 
 TEST(ImageTest, ChannelDifferenceIsTheLargestRgbDifference) {

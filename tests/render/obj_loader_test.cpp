@@ -1,10 +1,12 @@
 #include "render/obj_loader.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
 #include <sys/stat.h>
 
+#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 
 #include "tests/render/test_configs.h"
@@ -109,8 +111,7 @@ TEST(ObjLoaderTest, AFileOverTheSizeCapIsRefusedNamingBothSizes) {
 }
 
 TEST(ObjLoaderTest, RefusesNonFiniteVertexCoordinatesWithFileAndLine) {
-  // 1e39 is a finite double but infinite as the float a Mesh stores.
-  for (const std::string bad : {"nan", "inf", "-infinity", "1e400", "1e39"}) {
+  for (const std::string bad : {"nan", "inf", "-infinity"}) {
     const std::string path = write_file("nf.obj", "v 0 0 0\nv 1 0 0\nv 0 " + bad + " 0\nf 1 2 3\n");
     Result<std::vector<Mesh>> meshes = load_obj_meshes(path);
     ASSERT_FALSE(meshes.ok()) << bad;
@@ -122,17 +123,60 @@ TEST(ObjLoaderTest, RefusesNonFiniteVertexCoordinatesWithFileAndLine) {
       load_obj_meshes(write_file("tiny.obj", "v 1e-400 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")).ok());
 }
 
+// 1e39 is finite (it only overflows a float); 1e20 fits a float but its
+// products (normals) don't, and rendered unlit; 3e38 rendered nothing.
+TEST(ObjLoaderTest, RefusesVertexCoordinatesAbove1e18AsOutOfRangeNamingTheLimit) {
+  for (const std::string bad : {"1e39", "-1e39", "3e38", "1e20", "-1.0000001e18", "1e400"}) {
+    const std::string path = write_file("big.obj", "v 0 0 0\nv 1 0 0\nv 0 " + bad + " 0\nf 1 2 3\n");
+    Result<std::vector<Mesh>> meshes = load_obj_meshes(path);
+    ASSERT_FALSE(meshes.ok()) << bad;
+    EXPECT_EQ(meshes.error().to_string(),
+              path + ":3: error: vertex coordinate '" + bad +
+                  "' is out of range (its magnitude must be at most 1e+18)");
+  }
+}
+
+TEST(ObjLoaderTest, CoordinatesAt1e18StillGetUnitNormals) {
+  Result<std::vector<Mesh>> meshes =
+      load_obj_meshes(write_file("e18.obj", "v -1e18 -1e18 5\nv 1e18 -1e18 5\nv 1e18 1e18 5\n"
+                                            "v -1e18 1e18 5\nf 1 2 3 4\n"));
+  ASSERT_TRUE(meshes.ok()) << meshes.error().to_string();
+  for (const glm::vec3& n : meshes->front().normals) {
+    EXPECT_NEAR(n.x, 0.0f, 1e-6f);
+    EXPECT_NEAR(n.z, 1.0f, 1e-6f);
+  }
+}
+
 TEST(ObjLoaderTest, RefusesNonFiniteNormalsAndTextureCoordinatesWithFileAndLine) {
   const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
   const std::string normal = write_file("vn.obj", tri + "vn 0 nan 1\nf 1//1 2//1 3//1\n");
   Result<std::vector<Mesh>> a = load_obj_meshes(normal);
   ASSERT_FALSE(a.ok());
   EXPECT_EQ(a.error().to_string(), normal + ":4: error: normal coordinate 'nan' is not a finite number");
-  const std::string texture = write_file("vt.obj", tri + "vt 0.5 1e400\nf 1/1 2/1 3/1\n");
+  const std::string texture = write_file("vt.obj", tri + "vt 0.5 inf\nf 1/1 2/1 3/1\n");
   Result<std::vector<Mesh>> b = load_obj_meshes(texture);
   ASSERT_FALSE(b.ok());
-  EXPECT_EQ(b.error().to_string(), texture + ":4: error: texture coordinate '1e400' is not a finite number");
+  EXPECT_EQ(b.error().to_string(), texture + ":4: error: texture coordinate 'inf' is not a finite number");
   EXPECT_TRUE(load_obj_meshes(write_file("ok.obj", tri + "vt 0 1\nvn 0 0 1\nf 1/1/1 2/1/1 3/1/1\n")).ok());
+}
+
+// A normal is a direction: any length a float holds is fine (it is normalized
+// on load); past the float range it is out of range.
+TEST(ObjLoaderTest, LongNormalsAreNormalizedAndNormalsPastTheFloatRangeRefused) {
+  const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+  Result<std::vector<Mesh>> longer = load_obj_meshes(write_file("vl.obj", tri + "vn 0 0 1e30\nf 1//1 2//1 3//1\n"));
+  ASSERT_TRUE(longer.ok()) << longer.error().to_string();
+  for (const glm::vec3& n : longer->front().normals) EXPECT_EQ(n, glm::vec3(0.0f, 0.0f, 1.0f));
+  const std::string normal = write_file("vb.obj", tri + "vn 0 0 1e39\nf 1//1 2//1 3//1\n");
+  Result<std::vector<Mesh>> a = load_obj_meshes(normal);
+  ASSERT_FALSE(a.ok());
+  EXPECT_EQ(a.error().to_string(), normal + ":4: error: normal coordinate '1e39' is out of range "
+                                            "(its magnitude must be at most 3.4028235e+38)");
+  const std::string texture = write_file("vtb.obj", tri + "vt 0.5 1e400\nf 1/1 2/1 3/1\n");
+  Result<std::vector<Mesh>> b = load_obj_meshes(texture);
+  ASSERT_FALSE(b.ok());
+  EXPECT_EQ(b.error().to_string(), texture + ":4: error: texture coordinate '1e400' is out of range "
+                                             "(its magnitude must be at most 3.4028235e+38)");
 }
 
 TEST(ObjLoaderTest, RefusesAVertexCoordinateThatIsNotANumber) {
@@ -150,6 +194,97 @@ TEST(ObjLoaderTest, AnOutOfRangeIndexCountsWhatIsDefinedInPlainEnglish) {
   Result<std::vector<Mesh>> one = load_obj_meshes(write_file("s.obj", "v 0 0 0\nf 1 2 3\n"));
   ASSERT_FALSE(one.ok());
   EXPECT_EQ(one.error().message, "vertex index 2 is out of range (1 vertex defined so far)");
+}
+
+// Sum of the triangles' areas, and how many face away from `facing`.
+struct Coverage {
+  double area = 0.0;
+  int facing_away = 0;
+};
+Coverage coverage(const Mesh& m, glm::vec3 facing) {
+  Coverage c;
+  for (std::size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+    const glm::dvec3 a(m.positions[m.indices[t]]), b(m.positions[m.indices[t + 1]]), d(m.positions[m.indices[t + 2]]);
+    const glm::dvec3 n = glm::cross(b - a, d - a);
+    c.area += 0.5 * glm::length(n);
+    if (glm::dot(n, glm::dvec3(facing)) <= 0.0) ++c.facing_away;
+  }
+  return c;
+}
+
+std::string face_line(int corners, bool reverse) {
+  std::string f = "f";
+  for (int i = 0; i < corners; ++i) f += " " + std::to_string(reverse ? corners - i : i + 1);
+  return f + "\n";
+}
+
+// tinyobjloader's triangulation lost about half of these faces.
+TEST(ObjLoaderTest, ConcaveFacesKeepTheirAreaAndTheirWinding) {
+  const std::string l_shape =
+      "v -0.6 1.2 -1\nv 0.6 1.2 -1\nv 0.6 1.35 -1\nv -0.3 1.35 -1\nv -0.3 1.75 -1\nv -0.6 1.75 -1\n";
+  const std::string u_shape =
+      "v -0.6 1.2 -1\nv 0.6 1.2 -1\nv 0.6 1.75 -1\nv 0.3 1.75 -1\nv 0.3 1.4 -1\nv -0.3 1.4 -1\n"
+      "v -0.3 1.75 -1\nv -0.6 1.75 -1\n";
+  const std::string dart = "v 0 0 0\nv 3 -0.2 0\nv 2.5 0 0\nv 3 0.2 0\n";  // shorter diagonal outside
+  struct Case {
+    const char* name;
+    std::string vertices;
+    int corners;
+    double area;
+  };
+  for (const Case& c : {Case{"L", l_shape, 6, 0.30}, Case{"U", u_shape, 8, 0.45}, Case{"dart", dart, 4, 0.5}}) {
+    for (const bool reverse : {false, true}) {
+      const std::string what = std::string(c.name) + (reverse ? " clockwise" : " counter-clockwise");
+      Result<std::vector<Mesh>> meshes =
+          load_obj_meshes(write_file("concave.obj", c.vertices + face_line(c.corners, reverse)));
+      ASSERT_TRUE(meshes.ok()) << meshes.error().to_string();
+      const Mesh& m = meshes->front();
+      const glm::vec3 facing(0.0f, 0.0f, reverse ? -1.0f : 1.0f);
+      EXPECT_EQ(m.indices.size(), 3u * (c.corners - 2)) << what;
+      const Coverage cov = coverage(m, facing);
+      EXPECT_NEAR(cov.area, c.area, 1e-6) << what;
+      EXPECT_EQ(cov.facing_away, 0) << what;
+      for (const glm::vec3& n : m.normals) EXPECT_NEAR(glm::dot(n, facing), 1.0f, 1e-5f) << what;
+    }
+  }
+}
+
+// tinyobjloader keeps a face's corner count in a byte: 302 must not read as 46.
+TEST(ObjLoaderTest, AConcaveFaceOfManyCornersAmongTrianglesKeepsItsCornersAndArea) {
+  // A comb: a 75 x 1 base with 75 teeth 0.5 wide and 1 high, 2 + 4 x 75 corners.
+  constexpr int kTeeth = 75;
+  std::string text = "o comb\nv 0 0 0\nv " + std::to_string(kTeeth) + " 0 0\n";
+  for (int i = kTeeth - 1; i >= 0; --i) {
+    const std::string right = std::to_string(i + 1), middle = std::to_string(i + 0.5), left = std::to_string(i);
+    text += "v " + right + " 2 0\nv " + middle + " 2 0\nv " + middle + " 1 0\nv " + left + " 1 0\n";
+  }
+  const int corners = 2 + 4 * kTeeth;
+  text += "v 100 0 0\nv 101 0 0\nv 100 1 0\n";
+  text += "f -3 -2 -1\n" + face_line(corners, false) + "f -3 -2 -1\n";
+  Result<std::vector<Mesh>> meshes = load_obj_meshes(write_file("comb.obj", text));
+  ASSERT_TRUE(meshes.ok()) << meshes.error().to_string();
+  ASSERT_EQ(meshes->size(), 1u);
+  const Mesh& m = meshes->front();
+  EXPECT_EQ(m.indices.size(), 3u * (1 + (corners - 2) + 1));
+  const Coverage cov = coverage(m, {0.0f, 0.0f, 1.0f});
+  EXPECT_NEAR(cov.area, 0.5 + kTeeth * 1.5 + 0.5, 1e-6);
+  EXPECT_EQ(cov.facing_away, 0);
+}
+
+TEST(ObjLoaderTest, AHugeConvexFaceLoadsAsAFan) {
+  constexpr int kCorners = 100000;
+  std::string text;
+  text.reserve(std::size_t(kCorners) * 40);
+  for (int i = 0; i < kCorners; ++i) {
+    const double a = 2.0 * 3.14159265358979323846 * i / kCorners;
+    text += "v " + std::to_string(std::cos(a)) + " " + std::to_string(std::sin(a)) + " 0\n";
+  }
+  text += face_line(kCorners, false);
+  Result<std::vector<Mesh>> meshes = load_obj_meshes(write_file("circle.obj", text));
+  ASSERT_TRUE(meshes.ok()) << meshes.error().to_string();
+  const Mesh& m = meshes->front();
+  EXPECT_EQ(m.indices.size(), 3u * (kCorners - 2));
+  EXPECT_NEAR(coverage(m, {0.0f, 0.0f, 1.0f}).area, 3.14159265358979323846, 1e-4);
 }
 
 TEST(ObjLoaderTest, AFileWithoutFacesIsRefused) {

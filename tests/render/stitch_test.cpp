@@ -59,5 +59,20 @@ TEST(StitchTest, ReadsTileFilesByPattern) {
   EXPECT_EQ(missing.error().where.file, dir + "/none-r0c0.png");
 }
 
+// Without {tile} every tile read the same file: a wall of one image, quietly.
+TEST(StitchTest, APatternWithoutTileIsRefusedBeforeAnyFileIsRead) {
+  const config::Config c = two_by_one_with_bezel();
+  const std::string dir = testing::temp_dir();
+  ASSERT_TRUE(write_png(Image(4, 2, {1, 2, 3, 255}), dir + "/r0c0.png").ok());
+  Result<Image> wall = stitch_tile_files(c, dir + "/r0c0.png");
+  ASSERT_FALSE(wall.ok());
+  EXPECT_EQ(wall.error().code, ErrorCode::kInvalidInput);  // exit 2 in wallsync-node
+  EXPECT_EQ(wall.error().to_string(), "error: stitch: tile image pattern '" + dir +
+                                          "/r0c0.png' must contain {tile} (replaced by each tile's "
+                                          "name, e.g. out/{tile}.png)");
+  EXPECT_TRUE(check_tile_pattern("st/{tile}.png").ok());
+  EXPECT_FALSE(check_tile_pattern("st/{tile.png").ok());
+}
+
 }  // namespace
 }  // namespace wallsync::render

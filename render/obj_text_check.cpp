@@ -1,0 +1,121 @@
+#include "render/obj_text_check.h"
+
+#include <array>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
+#include <sstream>
+
+namespace wallsync::render {
+namespace {
+
+Error obj_error(const std::string& path, int line, const std::string& message) {
+  return make_error(ErrorCode::kInvalidInput, message, {path, line, 0});
+}
+
+// Checks one "v/vt/vn" reference against the element counts so far.
+Status check_reference(const std::string& token, const int counts[3], const std::string& path, int line) {
+  static const char* const kWhat[3] = {"vertex", "texture coordinate", "normal"};
+  static const char* const kWhatPlural[3] = {"vertices", "texture coordinates", "normals"};
+  std::size_t start = 0;
+  for (int part = 0; part < 3 && start <= token.size(); ++part) {
+    const std::size_t slash = token.find('/', start);
+    const std::string field = token.substr(start, slash == std::string::npos ? std::string::npos : slash - start);
+    start = slash == std::string::npos ? token.size() + 1 : slash + 1;
+    if (field.empty()) {
+      if (part == 0) return obj_error(path, line, "face reference '" + token + "' has no vertex index");
+      continue;  // "v//vn" or "v/vt"
+    }
+    long value = 0;
+    const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), value);
+    if (ec != std::errc() || end != field.data() + field.size())
+      return obj_error(path, line, "face reference '" + token + "' is not an integer index");
+    const long count = counts[part];
+    const long resolved = value < 0 ? count + value + 1 : value;
+    if (value == 0 || resolved < 1 || resolved > count) {
+      return obj_error(path, line,
+                       std::string(kWhat[part]) + " index " + field + " is out of range (" +
+                           std::to_string(count) + " " +
+                           (count == 1 ? kWhat[part] : kWhatPlural[part]) + " defined so far)");
+    }
+  }
+  return {};
+}
+
+// The shortest text that reads back as `limit` (1e18 -> "1e+18").
+std::string format_limit(double limit) {
+  std::array<char, 32> buffer{};
+  const bool is_float = limit == std::numeric_limits<float>::max();
+  const auto result = is_float ? std::to_chars(buffer.data(), buffer.data() + buffer.size(), float(limit))
+                               : std::to_chars(buffer.data(), buffer.data() + buffer.size(), limit);
+  return std::string(buffer.data(), result.ptr);
+}
+
+// nan and inf would poison every bound, normal and shadow volume downstream;
+// a finite value past `limit` (1e39, or 1e400 that even a double can't hold)
+// is "out of range", so the message doesn't call a finite number infinite.
+Status check_coordinate(const std::string& token, const char* what, double limit, const std::string& path,
+                        int line) {
+  char* end = nullptr;
+  errno = 0;
+  const double value = std::strtod(token.c_str(), &end);
+  const bool overflowed = errno == ERANGE && std::isinf(value);
+  if (end != token.c_str() + token.size())
+    return obj_error(path, line, std::string(what) + " coordinate '" + token + "' is not a number");
+  if (std::isnan(value) || (std::isinf(value) && !overflowed))
+    return obj_error(path, line, std::string(what) + " coordinate '" + token + "' is not a finite number");
+  if (!(std::fabs(value) <= limit)) {
+    return obj_error(path, line,
+                     std::string(what) + " coordinate '" + token +
+                         "' is out of range (its magnitude must be at most " + format_limit(limit) + ")");
+  }
+  return {};
+}
+
+// Up to `n` coordinates of a v, vt or vn line, each checked.
+Status check_coordinates(std::istringstream& ls, int n, const char* what, double limit, const std::string& path,
+                         int line) {
+  std::string token;
+  for (int axis = 0; axis < n && ls >> token; ++axis) {
+    if (Status s = check_coordinate(token, what, limit, path, line); !s) return s;
+  }
+  return {};
+}
+
+}  // namespace
+
+Status check_obj_text(const std::string& text, const std::string& path, LargeObjFaces& large) {
+  int counts[3] = {0, 0, 0};  // v, vt, vn
+  std::size_t faces = 0;
+  std::size_t start = 0;
+  for (int line = 1; start < text.size(); ++line) {
+    std::size_t stop = text.find('\n', start);
+    if (stop == std::string::npos) stop = text.size();
+    std::istringstream ls(text.substr(start, stop - start));
+    start = stop + 1;
+    std::string tag;
+    if (!(ls >> tag)) continue;
+    if (tag == "v") {
+      ++counts[0];
+      if (Status s = check_coordinates(ls, 3, "vertex", kMaxObjPositionMagnitude, path, line); !s) return s;
+    } else if (tag == "vt") {
+      ++counts[1];
+      if (Status s = check_coordinates(ls, 3, "texture", kMaxObjTextureMagnitude, path, line); !s) return s;
+    } else if (tag == "vn") {
+      ++counts[2];
+      if (Status s = check_coordinates(ls, 3, "normal", kMaxObjNormalMagnitude, path, line); !s) return s;
+    } else if (tag == "f") {
+      std::size_t n = 0;
+      for (std::string token; ls >> token; ++n) {
+        if (Status s = check_reference(token, counts, path, line); !s) return s;
+      }
+      if (n < 3) return obj_error(path, line, "face has " + std::to_string(n) + " vertices, expected at least 3");
+      if (n > 255) large.emplace_back(faces, n);
+      ++faces;
+    }
+  }
+  return {};
+}
+
+}  // namespace wallsync::render
