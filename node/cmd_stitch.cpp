@@ -105,6 +105,10 @@ int run_stitch(const StitchArgs& a) {
     std::cerr << c.error().to_string() << '\n';
     return 2;
   }
+  if (Status s = render::check_tile_pattern(a.pattern); !s) {
+    std::cerr << s.error().to_string() << '\n';
+    return exit_status_for(s.error());
+  }
   std::string chosen;
   Result<render::Image> wall = a.pattern.find("{frame}") != std::string::npos
                                    ? stitch_frame(*c, a.pattern, chosen)

@@ -39,6 +39,7 @@ Result<std::unique_ptr<GlTileRenderer>> GlTileRenderer::create(const config::Con
   out->node_ = n;
   out->cancel_ = options.cancel;
   out->save_dir_ = options.save_dir.empty() ? config.report.out_dir + "/tiles" : options.save_dir;
+  if (out->save_every_frames_ > 0) out->forget_old_saves();
   if (!options.passes_csv.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(std::filesystem::path(options.passes_csv).parent_path(), ec);
@@ -98,6 +99,27 @@ Status publish(const std::string& kept, const std::string& latest, const render:
 }
 
 }  // namespace
+
+// Saves an earlier process left (an earlier run into the same folder, or
+// this node before a restart) must not be stitched as this run's frames.
+void GlTileRenderer::forget_old_saves() const {
+  std::error_code ec;
+  for (std::filesystem::directory_iterator it(save_dir_ + "/frames", ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    for (std::size_t i = 0; i < renderer_->tile_count(); ++i) {
+      for (const std::string& prefix : {renderer_->tile_name(i) + ".", renderer_->tile_name(i) + ".right."}) {
+        if (name.size() <= prefix.size() + 4 || name.compare(0, prefix.size(), prefix) != 0 ||
+            name.compare(name.size() - 4, 4, ".png") != 0)
+          continue;
+        const std::string digits = name.substr(prefix.size(), name.size() - prefix.size() - 4);
+        if (digits.find_first_not_of("0123456789") == std::string::npos) {
+          std::error_code ignored;
+          std::filesystem::remove(it->path(), ignored);
+        }
+      }
+    }
+  }
+}
 
 void GlTileRenderer::display() {
   renderer_->present_windows();

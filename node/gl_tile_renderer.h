@@ -12,7 +12,8 @@
 // for the last kKeptSaves saves (<tile>.right.<frame>.png for the right eye
 // in stereo), and the newest again as <save_dir>/<tile>.png (a hard link).
 // Nodes that ran apart (one dropped) end on different frames: the launcher
-// stitches the newest frame every tile kept into wall.png. With a passes_csv path it
+// stitches the newest frame every tile kept into wall.png. create() removes
+// the node's saves in frames/ that an earlier process left. With a passes_csv path it
 // appends the node's per-pass records there, one row per pass that ran:
 // `frame,tile,pass,ms_gpu` (flushed every 60 frames and at destruction).
 // Thread safety: create it on the thread that will call render(), swap() and display()
@@ -57,6 +58,7 @@ class GlTileRenderer final : public TileRenderer {
 
  private:
   GlTileRenderer() = default;
+  void forget_old_saves() const;
   std::unique_ptr<render::WallRenderer> renderer_;
   std::string save_dir_;
   int save_every_frames_ = 0;

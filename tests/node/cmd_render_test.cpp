@@ -101,6 +101,11 @@ TEST(GlNodeCli, StitchingAFramePatternTakesTheNewestFrameEveryTileHas) {
                               dir);
   EXPECT_EQ(none.status, 2);
   EXPECT_NE(none.err.find("no saved frame of tile r0c0"), std::string::npos) << none.err;
+  const CliRun one = run_cli("stitch " + kExamples + "local-2x2.toml --in '" + dir + "/r0c0.{frame}.png' --out " +
+                                 dir + "/wall.png",
+                             dir);
+  EXPECT_EQ(one.status, 2);  // one tile's files for every tile
+  EXPECT_NE(one.err.find("must contain {tile}"), std::string::npos) << one.err;
 }
 
 TEST(GlNodeCli, AnUnknownTileIsOneLineAndExitStatusTwo) {

@@ -155,6 +155,10 @@ TEST(GlTileRenderer, KeepsTheLastSavesByFrameAndTheNewestAsTheTilesPng) {
   config::Config c = example("one-node-two-tiles.toml");
   c.render.save_every_frames = 1;
   const std::string dir = temp_dir() + "/tiles";
+  // An earlier run's saves (and another node's) in the same folder.
+  std::filesystem::create_directories(dir + "/frames");
+  for (const char* old : {"r0c0.900.png", "r0c1.right.900.png", "other.900.png", "r0c0.notes.png"})
+    std::ofstream(dir + "/frames/" + old) << "x";
   Result<std::unique_ptr<GlTileRenderer>> made = GlTileRenderer::create(c, config::NodeId{0}, {dir, ""});
   ASSERT_TRUE(made.ok()) << made.error().to_string();
   GlTileRenderer& r = **made;
@@ -165,7 +169,7 @@ TEST(GlTileRenderer, KeepsTheLastSavesByFrameAndTheNewestAsTheTilesPng) {
   }
   std::set<std::string> kept;
   for (const auto& e : std::filesystem::directory_iterator(dir + "/frames")) kept.insert(e.path().filename());
-  std::set<std::string> expected;
+  std::set<std::string> expected = {"other.900.png", "r0c0.notes.png"};  // not this node's saves
   for (const char* tile : {"r0c0", "r0c1"})
     for (int f = 6 - static_cast<int>(GlTileRenderer::kKeptSaves); f < 6; ++f)
       expected.insert(std::string(tile) + "." + std::to_string(f) + ".png");
@@ -176,13 +180,13 @@ TEST(GlTileRenderer, KeepsTheLastSavesByFrameAndTheNewestAsTheTilesPng) {
 
 TEST(GlTileRenderer, TheSimulatedRenderCostIsAddedToTheRealWork) {
   config::Config c = example("one-node-two-tiles.toml");
-  c.nodes[0].render_ms = 40.0;
+  c.nodes[0].render_ms = 400.0;  // far above what llvmpipe takes for these tiles
   c.nodes[0].render_jitter_ms = 0.0;
   Result<std::unique_ptr<TileRenderer>> r = make_gl_tile_renderer(c, config::NodeId{0}, {temp_dir(), ""});
   ASSERT_TRUE(r.ok()) << r.error().to_string();
   Result<RenderTiming> t = (*r)->render({0, 0.0, glm::dvec3(0.0)});
   ASSERT_TRUE(t.ok()) << t.error().to_string();
-  EXPECT_GE(t->ms_render, 40.0);  // a wait until a deadline: never shorter
+  EXPECT_GE(t->ms_render, 400.0);  // a wait until a deadline: never shorter
 }
 
 TEST(GlTileRenderer, ABadModelFileIsAnInputErrorNamingIt) {
