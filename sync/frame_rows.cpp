@@ -20,6 +20,15 @@ void FrameRows::release(std::int64_t frame, const std::vector<config::NodeId>& n
 }
 
 void FrameRows::release_one(std::int64_t frame, config::NodeId node) {
+  // A node that fell behind gets frames whose rows are out: its record is
+  // still owed (frames.csv), but a row comes once.
+  NodeRows& n = nodes_[node.value];
+  n.running = true;
+  n.released_through = std::max(n.released_through.value_or(frame), frame);
+  if (emitted_through_ && frame <= *emitted_through_) {
+    owe(node, frame);
+    return;
+  }
   auto& e = pending_[frame].expected;
   e.insert(std::lower_bound(e.begin(), e.end(), node), node);
   owe(node, frame);
@@ -35,6 +44,7 @@ void FrameRows::heard(config::NodeId node, TimePoint now) { nodes_[node.value].l
 void FrameRows::dropped(config::NodeId node, TimePoint now) { nodes_[node.value].dropped_at = now; }
 void FrameRows::readmitted(config::NodeId node) { nodes_[node.value].dropped_at.reset(); }
 void FrameRows::left(config::NodeId node) { nodes_[node.value] = NodeRows{}; }
+void FrameRows::done(config::NodeId node) { nodes_[node.value].running = false; }
 
 void FrameRows::take(const std::vector<NodeFrameRecord>& records, config::NodeId from,
                      std::vector<NodeFrameRecord>& frames, std::vector<Event>& events) {
@@ -70,20 +80,29 @@ bool FrameRows::owes(const NodeRows& n, std::int64_t frame) const {
   return std::binary_search(n.owed.begin(), n.owed.end(), frame);
 }
 
+bool FrameRows::will_present(const NodeRows& n, std::int64_t frame) const {
+  return !options_.swaplock && n.running && n.released_through && *n.released_through < frame;
+}
+
 bool FrameRows::waits_for(config::NodeId id, std::int64_t frame, TimePoint now) const {
   const NodeRows& n = nodes_[id.value];
   // Dropped, owing or not: its late Ready still gets the frame's Swap.
   if (n.dropped_at) return now < *n.dropped_at + options_.dropped_wait;
-  if (!owes(n, frame)) return false;  // a reconnected process owes nothing
+  // A reconnected process owes nothing.
+  if (!owes(n, frame) && !will_present(n, frame)) return false;
   if (!options_.swaplock && n.last_heard && now >= *n.last_heard + options_.silent_wait) return false;
   return true;
 }
 
 bool FrameRows::complete(std::int64_t frame, const Pending& p, TimePoint now) const {
-  if (p.records.size() == p.expected.size()) return true;
-  for (const auto n : p.expected) {
-    if (n.value < p.got.size() && p.got[n.value]) continue;
-    if (waits_for(n, frame, now)) return false;
+  if (options_.swaplock && p.records.size() == p.expected.size()) return true;
+  for (std::uint32_t i = 0; i < nodes_.size(); ++i) {
+    if (i < p.got.size() && p.got[i]) continue;
+    const config::NodeId n{i};
+    // Swaplock off, a slower node gets to this frame later: the row waits for it too.
+    const bool in_row = std::binary_search(p.expected.begin(), p.expected.end(), n) ||
+                        will_present(nodes_[i], frame);
+    if (in_row && waits_for(n, frame, now)) return false;
   }
   return true;
 }
@@ -97,7 +116,7 @@ std::optional<TimePoint> FrameRows::wait_ends(TimePoint now) const {
   for (const auto& n : nodes_) {
     if (n.dropped_at) {
       consider(*n.dropped_at + options_.dropped_wait);
-    } else if (!options_.swaplock && !n.owed.empty() && n.last_heard) {
+    } else if (!options_.swaplock && (!n.owed.empty() || n.running) && n.last_heard) {
       consider(*n.last_heard + options_.silent_wait);
     }
   }
@@ -121,6 +140,7 @@ void FrameRows::emit(TimePoint now, bool all, std::vector<ClusterFrameRecord>& r
                                    " was presented on different retraces by different nodes"});
       }
     }
+    emitted_through_ = frame;
     pending_.erase(it);
   }
 }

@@ -6,7 +6,8 @@
 // count a frame twice nor invent one), and, per frame, the records a cluster
 // row waits for. A row is complete when every node it was released to has
 // sent its record, or no longer owes it (it left or reconnected), or is one
-// the row stops waiting for:
+// the row stops waiting for (with swaplock off, a node that runs free and has
+// not reached the frame yet is waited for as if it owed it):
 // - a node the late policy dropped (it often presents the frame late, so the
 //   split shows): waited for up to `dropped_wait` after it was dropped;
 // - swaplock off, where no barrier drops anyone: a node silent (no message at
@@ -62,6 +63,7 @@ class FrameRows {
   void dropped(config::NodeId node, TimePoint now);   // by the late policy
   void readmitted(config::NodeId node);               // after being dropped
   void left(config::NodeId node);                     // disconnected: owes nothing now
+  void done(config::NodeId node);                     // swaplock off: given its last frame
   bool owes_any(config::NodeId node) const { return !nodes_[node.value].owed.empty(); }
 
   // Keeps the records `from` owes (into `frames`); the first other one gives
@@ -81,6 +83,9 @@ class FrameRows {
     bool bad_record_reported = false;
     std::optional<TimePoint> dropped_at;
     std::optional<TimePoint> last_heard;
+    // Swaplock off: it runs free (frames after released_through come to it).
+    bool running = false;
+    std::optional<std::int64_t> released_through;
   };
   struct Pending {
     std::vector<config::NodeId> expected;  // ascending
@@ -90,6 +95,7 @@ class FrameRows {
   };
 
   bool owes(const NodeRows& n, std::int64_t frame) const;
+  bool will_present(const NodeRows& n, std::int64_t frame) const;
   bool waits_for(config::NodeId n, std::int64_t frame, TimePoint now) const;
   bool complete(std::int64_t frame, const Pending& p, TimePoint now) const;
 
@@ -97,6 +103,7 @@ class FrameRows {
   std::vector<NodeRows> nodes_;
   std::map<std::int64_t, Pending> pending_;
   bool diverged_reported_ = false;
+  std::optional<std::int64_t> emitted_through_;  // rows of frames up to it are out
 };
 
 }  // namespace wallsync::sync

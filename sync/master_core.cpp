@@ -107,7 +107,8 @@ struct MasterCore::Impl {
   // --- swaplock on ---------------------------------------------------------
 
   void open_next(TimePoint now, MasterOutput& out) {
-    if (finished || barrier.is_open()) return;
+    // After the drain's release nothing opens: an admission then waits for the end.
+    if (finished || barrier.is_open() || last_records_deadline) return;
     // Admissions become members at this boundary.
     bool any = false;
     for (std::uint32_t i = 0; i < slots.size(); ++i) {
@@ -208,6 +209,7 @@ struct MasterCore::Impl {
     if (end_reached(f, now)) {
       // One more FrameStart whose Ready brings this node's last records.
       s.drain_frame = f;
+      rows.done(n);
     } else {
       rows.release_one(f, n);
       frames_released = std::max(frames_released, f + 1);
@@ -523,6 +525,9 @@ MasterOutput MasterCore::stop(TimePoint now, const std::string& reason) {
   } else if (s.barrier.is_open()) {
     // The open frame's Ready brings the last records and gets Quit, not Swap.
     s.drain_frame = std::min(s.drain_frame.value_or(s.next_frame), s.next_frame);
+  } else if (s.last_records_deadline) {
+    // The drain was released: the last records may take the stop's wait, no longer.
+    s.last_records_deadline = std::min(*s.last_records_deadline, *s.stop_deadline);
   } else {
     s.end_run(now, reason, out);  // nobody in the wall: nothing in flight
   }

@@ -28,8 +28,8 @@
 // (event "rejoined" for a node that was in the wall before). Frames start once
 // every configured node is admitted, or start_timeout after the first join
 // with the nodes admitted so far.
-// Disconnect: removed from the barrier at once (event "dropped", status
-// "disconnected"). Barrier timeout: the late policy (events "late",
+// Disconnect: removed from the barrier at once (event "dropped" from the
+// wall, "left" otherwise; status "disconnected"). Barrier timeout: the late policy (events "late",
 // "dropped", "stopped"). A dropped node that is still connected and sends a
 // late Ready gets that frame's Swap (it presents late) and is admitted again at
 // the next frame boundary.

@@ -11,6 +11,8 @@ set(SYNC_WIRE_TESTS
   protocol_test.cpp
 )
 set(SYNC_CORE_TESTS
+  frame_rows_test.cpp
+  master_core_end_test.cpp
   master_core_records_test.cpp
   master_core_test.cpp
   node_core_test.cpp

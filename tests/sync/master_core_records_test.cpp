@@ -1,4 +1,4 @@
-// MasterCore: which records count, an orderly stop that keeps the last ones,
+// MasterCore: which records count, when cluster rows come out,
 // and what the statuses and cluster rows say about nodes that were not there.
 #include <gtest/gtest.h>
 
@@ -15,27 +15,6 @@ using config::NodeId;
 using sim::testing::make_config;
 using namespace master_core_testing;
 
-NodeFrameRecord record(std::int64_t frame, std::int64_t t_present_ns) {
-  NodeFrameRecord r;
-  r.frame = FrameNumber{frame};
-  r.retrace = frame + 1;
-  r.t_present_true_ns = t_present_ns;
-  r.t_swap_received_true_ns = t_present_ns - 10'000'000;
-  return r;
-}
-
-bool has_event(const MasterOutput& out, const char* kind, std::optional<NodeId> node) {
-  return std::any_of(out.events.begin(), out.events.end(),
-                     [&](const Event& e) { return e.kind == kind && e.node == node; });
-}
-
-std::optional<std::string> status_of(const MasterOutput& out, NodeId node) {
-  std::optional<std::string> s;
-  for (const auto& [n, status] : out.status)
-    if (n == node) s = status;
-  return s;
-}
-
 // One node, swaplock off, locked: FrameStart 0 has gone out.
 MasterCore free_running_node() {
   auto c = make_config(1, 60.0, 1.0);
@@ -44,75 +23,6 @@ MasterCore free_running_node() {
   m.on_joined(kA, at_us(0));
   m.on_message(kA, locked_report(), at_us(100));
   return m;
-}
-
-// Frame 0 released to both; frame 1 is open.
-MasterCore pair_in_frame1(const config::Config& c) {
-  auto m = started_pair(c);
-  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
-  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100));
-  return m;
-}
-
-TEST(MasterCoreRecordsTest, StopEndsAtTheOpenFramesReadyWithTheLastPresentedFramesRecords) {
-  auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
-  const auto asked = m.stop(at_us(5000), "master stopped by SIGINT");
-  EXPECT_FALSE(asked.finished);
-  EXPECT_TRUE(asked.send.empty());
-  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
-  const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'676'666)}}, at_us(18'100));
-  EXPECT_TRUE(out.finished);
-  EXPECT_TRUE(sent<msg::Swap>(out).empty());  // frame 1 is not presented
-  const auto quits = sent<msg::Quit>(out);
-  ASSERT_EQ(quits.size(), 2u);
-  EXPECT_EQ(quits[0].second.reason, "master stopped by SIGINT");
-  ASSERT_EQ(out.frames.size(), 1u);
-  ASSERT_EQ(out.cluster.size(), 1u);  // frame 0, both records; no row for frame 1
-  EXPECT_EQ(out.cluster[0].frame, FrameNumber{0});
-  EXPECT_EQ(out.cluster[0].nodes_presented, 2u);
-  EXPECT_NEAR(out.cluster[0].swap_skew_us, 10.0, 1e-9);
-  EXPECT_EQ(m.frames_released(), 1);
-}
-
-TEST(MasterCoreRecordsTest, StopGivesUpOnAStalledNodeAfterTheDrainWaitWithoutInventingARow) {
-  auto c = make_config(2, 60.0, 1.0);
-  c.sync.late_policy = config::LatePolicy::kWait;
-  c.sync.barrier_timeout_ms = 10'000;
-  auto m = pair_in_frame1(c);
-  const TimePoint t = at_us(5000);
-  const auto asked = m.stop(t, "master stopped by SIGTERM");
-  ASSERT_TRUE(asked.wake_at.has_value());
-  EXPECT_LE(*asked.wake_at, t + MasterCore::kStopDrainWait);
-  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
-  EXPECT_FALSE(m.on_tick(t + MasterCore::kStopDrainWait - std::chrono::microseconds(1)).finished);
-  const auto out = m.on_tick(t + MasterCore::kStopDrainWait);
-  EXPECT_TRUE(out.finished);
-  ASSERT_EQ(out.cluster.size(), 1u);  // frame 0 from kA's record alone
-  EXPECT_EQ(out.cluster[0].nodes_presented, 1u);
-}
-
-TEST(MasterCoreRecordsTest, StopAgainOrBeforeTheFirstFrameEndsAtOnce) {
-  auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
-  EXPECT_FALSE(m.stop(at_us(5000), "first").finished);
-  const auto again = m.stop(at_us(5001), "second");
-  EXPECT_TRUE(again.finished);
-  EXPECT_TRUE(again.cluster.empty());  // frame 0's records never came: no row
-  MasterCore idle(make_config(2, 60.0, 1.0), {});
-  EXPECT_TRUE(idle.stop(at_us(0), "early").finished);
-}
-
-TEST(MasterCoreRecordsTest, WithSwaplockOffStopDrainsEachNodesLastRecord) {
-  MasterCore m = free_running_node();
-  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));  // FrameStart 1
-  EXPECT_FALSE(m.stop(at_us(12'000), "master stopped by SIGINT").finished);
-  const auto drain = m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(27'000));
-  ASSERT_EQ(sent<msg::FrameStart>(drain).size(), 1u);  // the draining FrameStart 2
-  const auto out = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(44'000));
-  EXPECT_TRUE(out.finished);
-  ASSERT_EQ(out.frames.size(), 1u);
-  EXPECT_EQ(out.frames[0].frame, FrameNumber{1});
-  ASSERT_EQ(sent<msg::Quit>(out).size(), 1u);
-  EXPECT_EQ(sent<msg::Quit>(out)[0].second.reason, "master stopped by SIGINT");
 }
 
 TEST(MasterCoreRecordsTest, OnlyARecordOfAFrameReleasedToTheNodeCountsAndOnlyOnce) {
@@ -254,19 +164,6 @@ TEST(MasterCoreRecordsTest, WithSwaplockOffAtMostTheRowCapWaitsForANodeFallingBe
   for (std::size_t i = 1; i < rows.size(); ++i) EXPECT_EQ(rows[i].frame.value, rows[i - 1].frame.value + 1);
 }
 
-TEST(MasterCoreRecordsTest, ANodeWaitedForThatArrivesForTheDrainFrameIsOkAgain) {
-  auto c = make_config(2, 60.0, 1.0);
-  c.sync.late_policy = config::LatePolicy::kWait;
-  c.sync.barrier_timeout_ms = 100;
-  auto m = pair_in_frame1(c);  // frame 1 opened at 1.1 ms
-  m.stop(at_us(2000), "master stopped by SIGINT");
-  m.on_message(kA, msg::Ready{FrameNumber{1}, {}}, at_us(18'000));
-  EXPECT_EQ(status_of(m.on_tick(at_us(101'100)), kB), "late");
-  const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {}}, at_us(200'000));
-  EXPECT_TRUE(out.finished);
-  EXPECT_EQ(status_of(out, kB), "ok");
-}
-
 TEST(MasterCoreRecordsTest, ANodeWaitedForUnderTheWaitPolicyIsInItsFramesLateNodes) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.late_policy = config::LatePolicy::kWait;
@@ -296,68 +193,43 @@ TEST(MasterCoreRecordsTest, ANodeThatGoesFromTheWallIsDroppedAndOneThatGoesWhile
   EXPECT_EQ(status_of(again, kB), "disconnected");
 }
 
-// Two nodes, late policy drop, 100 ms timeout, 2 frames: frame 2 is the drain.
-MasterCore two_frame_pair() {
+TEST(MasterCoreRecordsTest, ANodeDroppedByTheLatePolicyThatThenGoesLeft) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.late_policy = config::LatePolicy::kDrop;
   c.sync.barrier_timeout_ms = 100;
-  MasterOptions o;
-  o.frame_limit = 2;
-  auto m = started_pair(c, o);
+  auto m = started_pair(c);
   m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
-  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100));
-  return m;
+  EXPECT_TRUE(has_event(m.on_tick(at_us(100'200)), "dropped", kB));
+  const auto gone = m.on_disconnected(kB, at_us(200'000));
+  EXPECT_TRUE(has_event(gone, "left", kB));
+  EXPECT_FALSE(has_event(gone, "dropped", kB));
 }
 
-TEST(MasterCoreRecordsTest, TheEndWaitsForTheLastRecordOfANodeDroppedFromTheDrain) {
-  auto m = two_frame_pair();
-  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
-  m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'100));  // drain opens
-  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(35'000));
-  const auto released = m.on_tick(at_us(118'100));  // B misses the drain: dropped, owing frame 1's record
-  EXPECT_FALSE(released.finished);
-  ASSERT_TRUE(released.wake_at.has_value());
-  EXPECT_LE(*released.wake_at, at_us(118'100) + MasterCore::kDroppedRecordWait);
-  const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 33'343'333)}}, at_us(150'000));
-  EXPECT_TRUE(out.finished);
-  ASSERT_EQ(out.frames.size(), 1u);
-  EXPECT_EQ(out.frames[0].node, kB);
-  EXPECT_TRUE(sent<msg::Swap>(out).empty());
-  EXPECT_EQ(sent<msg::Quit>(out).size(), 2u);
-  ASSERT_EQ(out.cluster.size(), 1u);  // frame 1, with both
-  EXPECT_EQ(out.cluster[0].nodes_presented, 2u);
-}
-
-TEST(MasterCoreRecordsTest, ANodeBackFromALateSwapAtTheEndGetsTheDrainFrameForItsLastRecord) {
-  auto m = two_frame_pair();
-  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
-  m.on_tick(at_us(101'100));  // B dropped from frame 1; the drain opens with A
-  const auto late = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(130'000));
-  ASSERT_EQ(sent<msg::Swap>(late).size(), 1u);  // presents frame 1 late
-  const auto drained = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 116'666'666)}}, at_us(140'000));
-  EXPECT_FALSE(drained.finished);
-  const auto starts = sent<msg::FrameStart>(drained);
-  ASSERT_EQ(starts.size(), 1u);
-  EXPECT_EQ(starts[0].first, kB);
-  EXPECT_EQ(starts[0].second.frame, FrameNumber{2});
-  const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 133'333'333)}}, at_us(160'000));
-  EXPECT_TRUE(out.finished);
-  ASSERT_EQ(out.frames.size(), 1u);
-  EXPECT_EQ(out.frames[0].frame, FrameNumber{1});
-}
-
-TEST(MasterCoreRecordsTest, TheEndWaitsForAHungDroppedNodeOnlyUpToTheRecordWait) {
-  auto m = two_frame_pair();
-  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
-  m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'100));
-  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(35'000));
-  const TimePoint dropped = at_us(118'100);
-  EXPECT_FALSE(m.on_tick(dropped).finished);
-  EXPECT_FALSE(m.on_tick(dropped + MasterCore::kDroppedRecordWait - std::chrono::microseconds(1)).finished);
-  const auto out = m.on_tick(dropped + MasterCore::kDroppedRecordWait);
-  EXPECT_TRUE(out.finished);
-  ASSERT_EQ(out.cluster.size(), 1u);
-  EXPECT_EQ(out.cluster[0].nodes_presented, 1u);
+TEST(MasterCoreRecordsTest, WithSwaplockOffRowsOfANodeAtHalfSpeedComeOnceAndInOrder) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swaplock = false;
+  auto m = started_pair(c);
+  std::vector<ClusterFrameRecord> rows;
+  std::int64_t b_frame = 0;
+  const auto steps = 2 * static_cast<std::int64_t>(FrameRows::kMaxPendingRows) + 600;
+  for (std::int64_t f = 0; f <= steps; ++f) {
+    const TimePoint t = at_us(10'000 * (f + 1));
+    std::vector<NodeFrameRecord> last;
+    if (f > 0) last.push_back(record(f - 1, (f - 1) * 16'666'667));
+    auto out = m.on_message(kA, msg::Ready{FrameNumber{f}, last}, t);
+    rows.insert(rows.end(), out.cluster.begin(), out.cluster.end());
+    if (f % 2 == 1) {  // B finishes a frame every second step
+      std::vector<NodeFrameRecord> b_last;
+      if (b_frame > 0) b_last.push_back(record(b_frame - 1, (b_frame - 1) * 33'333'333));
+      out = m.on_message(kB, msg::Ready{FrameNumber{b_frame}, b_last}, t + std::chrono::microseconds(1));
+      rows.insert(rows.end(), out.cluster.begin(), out.cluster.end());
+      ++b_frame;
+    }
+  }
+  ASSERT_GT(rows.size(), 1000u);
+  for (std::size_t i = 1; i < rows.size(); ++i)
+    ASSERT_EQ(rows[i].frame.value, rows[i - 1].frame.value + 1) << "row " << i;
+  EXPECT_EQ(rows[10].nodes_presented, 2u);  // while B is within the cap its rows wait for it
 }
 
 TEST(MasterCoreRecordsTest, TheStopPolicysStoppedEventNamesTheOneLateNode) {

@@ -4,7 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdint>
+#include <optional>
+#include <string>
 #include <utility>
 #include <variant>
 #include <vector>
@@ -41,6 +44,35 @@ inline MasterCore started_pair(const config::Config& c, MasterOptions o = {}) {
   m.on_message(kA, locked_report(), at_us(100));
   const auto out = m.on_message(kB, locked_report(), at_us(200));
   EXPECT_EQ(sent<msg::FrameStart>(out).size(), 2u);
+  return m;
+}
+
+inline NodeFrameRecord record(std::int64_t frame, std::int64_t t_present_ns) {
+  NodeFrameRecord r;
+  r.frame = FrameNumber{frame};
+  r.retrace = frame + 1;
+  r.t_present_true_ns = t_present_ns;
+  r.t_swap_received_true_ns = t_present_ns - 10'000'000;
+  return r;
+}
+
+inline bool has_event(const MasterOutput& out, const char* kind, std::optional<config::NodeId> node) {
+  return std::any_of(out.events.begin(), out.events.end(),
+                     [&](const Event& e) { return e.kind == kind && e.node == node; });
+}
+
+inline std::optional<std::string> status_of(const MasterOutput& out, config::NodeId node) {
+  std::optional<std::string> s;
+  for (const auto& [n, status] : out.status)
+    if (n == node) s = status;
+  return s;
+}
+
+// Frame 0 released to both; frame 1 is open.
+inline MasterCore pair_in_frame1(const config::Config& c) {
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100));
   return m;
 }
 

@@ -1,0 +1,135 @@
+// FrameRows: which records count, when a cluster row is complete, and that
+// each frame gets at most one row, in frame order.
+#include "sync/frame_rows.h"
+
+#include <gtest/gtest.h>
+
+namespace wallsync::sync {
+namespace {
+
+using config::NodeId;
+constexpr NodeId kA{0}, kB{1};
+constexpr Duration kWait = std::chrono::seconds(1);
+
+TimePoint at_ms(std::int64_t ms) { return from_ns(ms * 1'000'000); }
+
+NodeFrameRecord record(std::int64_t frame) {
+  NodeFrameRecord r;
+  r.frame = FrameNumber{frame};
+  r.retrace = frame;
+  r.t_present_true_ns = frame * 16'666'667;
+  return r;
+}
+
+struct Rows {
+  explicit Rows(bool swaplock) : rows(FrameRowsOptions{2, swaplock, kWait, kWait}) {}
+  void take(NodeId from, std::int64_t frame) {
+    std::vector<NodeFrameRecord> frames;
+    rows.take({record(frame)}, from, frames, events);
+    taken += frames.size();
+  }
+  std::vector<ClusterFrameRecord> emit(TimePoint now, bool all = false) {
+    std::vector<ClusterFrameRecord> out;
+    rows.emit(now, all, out, events);
+    return out;
+  }
+  FrameRows rows;
+  std::vector<Event> events;
+  std::size_t taken = 0;
+};
+
+TEST(FrameRowsTest, ARowIsCompleteWhenEveryNodeItWasReleasedToHasSentItsRecord) {
+  Rows r(true);
+  r.rows.release(0, {kA, kB}, {}, {});
+  r.take(kA, 0);
+  EXPECT_TRUE(r.emit(at_ms(1)).empty());
+  r.take(kB, 0);
+  const auto out = r.emit(at_ms(2));
+  ASSERT_EQ(out.size(), 1u);
+  EXPECT_EQ(out[0].nodes_presented, 2u);
+}
+
+TEST(FrameRowsTest, OnlyOwedRecordsCountAndTheRestGiveOneEvent) {
+  Rows r(true);
+  r.rows.release(0, {kA}, {}, {});
+  r.take(kA, 0);
+  r.take(kA, 0);
+  r.take(kA, 5);
+  EXPECT_EQ(r.taken, 1u);
+  ASSERT_EQ(r.events.size(), 1u);
+  EXPECT_EQ(r.events[0].kind, "bad_record");
+}
+
+TEST(FrameRowsTest, ANodeThatLeftIsNotWaitedFor) {
+  Rows r(true);
+  r.rows.release(0, {kA, kB}, {}, {});
+  r.take(kA, 0);
+  r.rows.left(kB);
+  EXPECT_EQ(r.emit(at_ms(1)).size(), 1u);
+}
+
+TEST(FrameRowsTest, ADroppedNodeIsWaitedForUpToTheDroppedWait) {
+  Rows r(true);
+  r.rows.release(0, {kA}, {kB}, {});  // B was dropped from frame 0
+  r.rows.dropped(kB, at_ms(10));
+  r.take(kA, 0);
+  EXPECT_TRUE(r.emit(at_ms(10) + kWait - std::chrono::nanoseconds(1)).empty());
+  EXPECT_EQ(r.rows.wait_ends(at_ms(20)), at_ms(10) + kWait);
+  EXPECT_EQ(r.emit(at_ms(10) + kWait).size(), 1u);
+}
+
+TEST(FrameRowsTest, WithSwaplockOffARowWaitsForASlowerNodeToReachItsFrame) {
+  Rows r(false);
+  r.rows.release_one(0, kA);
+  r.rows.release_one(0, kB);
+  r.take(kA, 0);
+  r.rows.release_one(1, kA);
+  r.take(kA, 1);
+  r.rows.heard(kB, at_ms(5));
+  r.take(kB, 0);
+  const auto first = r.emit(at_ms(6));
+  ASSERT_EQ(first.size(), 1u);  // frame 1 waits: B will present it
+  EXPECT_EQ(first[0].frame, FrameNumber{0});
+  r.rows.release_one(1, kB);
+  r.take(kB, 1);
+  const auto second = r.emit(at_ms(7));
+  ASSERT_EQ(second.size(), 1u);
+  EXPECT_EQ(second[0].nodes_presented, 2u);
+}
+
+TEST(FrameRowsTest, WithSwaplockOffASilentNodeIsNotWaitedForAndItsLaterFramesGetNoSecondRow) {
+  Rows r(false);
+  r.rows.release_one(0, kA);
+  r.rows.release_one(0, kB);
+  r.rows.heard(kB, at_ms(0));
+  for (std::int64_t f = 0; f < 3; ++f) {
+    r.take(kA, f);
+    r.rows.release_one(f + 1, kA);
+  }
+  EXPECT_TRUE(r.emit(at_ms(999)).empty());
+  const auto out = r.emit(at_ms(1000));
+  ASSERT_EQ(out.size(), 3u);  // B hung: frames 0..2 from A alone
+  // B wakes up and goes on: it owes its records, but no row comes twice.
+  r.rows.heard(kB, at_ms(1500));
+  r.take(kB, 0);
+  r.rows.release_one(1, kB);
+  r.take(kB, 1);
+  EXPECT_EQ(r.taken, 5u);
+  EXPECT_TRUE(r.emit(at_ms(1501)).empty());
+}
+
+TEST(FrameRowsTest, WithSwaplockOffANodeGivenItsLastFrameIsNotWaitedForPastIt) {
+  Rows r(false);
+  r.rows.release_one(0, kA);
+  r.rows.release_one(0, kB);
+  r.rows.heard(kB, at_ms(0));
+  r.take(kB, 0);
+  r.rows.done(kB);  // its next FrameStart drains it
+  r.take(kA, 0);
+  r.rows.release_one(1, kA);
+  r.take(kA, 1);
+  EXPECT_EQ(r.emit(at_ms(1)).size(), 2u);
+}
+
+}  // namespace
+}  // namespace wallsync::sync

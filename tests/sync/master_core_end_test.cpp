@@ -1,0 +1,212 @@
+// MasterCore: how a run ends. The drain frame's Ready brings every node's
+// last records, an orderly stop drains the open frame, and the end waits a
+// bounded time for the last record of a node outside the wall.
+#include <gtest/gtest.h>
+
+#include "master_core_test_util.h"
+#include "sim_test_util.h"
+
+namespace wallsync::sync {
+namespace {
+
+using config::NodeId;
+using sim::testing::make_config;
+using namespace master_core_testing;
+
+// One node, swaplock off, locked: FrameStart 0 has gone out.
+MasterCore free_running_node() {
+  auto c = make_config(1, 60.0, 1.0);
+  c.sync.swaplock = false;
+  MasterCore m(c, {});
+  m.on_joined(kA, at_us(0));
+  m.on_message(kA, locked_report(), at_us(100));
+  return m;
+}
+
+// Two nodes, late policy drop, 100 ms timeout, 2 frames: frame 2 is the drain.
+MasterCore two_frame_pair() {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kDrop;
+  c.sync.barrier_timeout_ms = 100;
+  MasterOptions o;
+  o.frame_limit = 2;
+  auto m = started_pair(c, o);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100));
+  return m;
+}
+
+TEST(MasterCoreEndTest, StopEndsAtTheOpenFramesReadyWithTheLastPresentedFramesRecords) {
+  auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
+  const auto asked = m.stop(at_us(5000), "master stopped by SIGINT");
+  EXPECT_FALSE(asked.finished);
+  EXPECT_TRUE(asked.send.empty());
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'676'666)}}, at_us(18'100));
+  EXPECT_TRUE(out.finished);
+  EXPECT_TRUE(sent<msg::Swap>(out).empty());  // frame 1 is not presented
+  const auto quits = sent<msg::Quit>(out);
+  ASSERT_EQ(quits.size(), 2u);
+  EXPECT_EQ(quits[0].second.reason, "master stopped by SIGINT");
+  ASSERT_EQ(out.frames.size(), 1u);
+  ASSERT_EQ(out.cluster.size(), 1u);  // frame 0, both records; no row for frame 1
+  EXPECT_EQ(out.cluster[0].frame, FrameNumber{0});
+  EXPECT_EQ(out.cluster[0].nodes_presented, 2u);
+  EXPECT_NEAR(out.cluster[0].swap_skew_us, 10.0, 1e-9);
+  EXPECT_EQ(m.frames_released(), 1);
+}
+
+TEST(MasterCoreEndTest, StopGivesUpOnAStalledNodeAfterTheDrainWaitWithoutInventingARow) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kWait;
+  c.sync.barrier_timeout_ms = 10'000;
+  auto m = pair_in_frame1(c);
+  const TimePoint t = at_us(5000);
+  const auto asked = m.stop(t, "master stopped by SIGTERM");
+  ASSERT_TRUE(asked.wake_at.has_value());
+  EXPECT_LE(*asked.wake_at, t + MasterCore::kStopDrainWait);
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  EXPECT_FALSE(m.on_tick(t + MasterCore::kStopDrainWait - std::chrono::microseconds(1)).finished);
+  const auto out = m.on_tick(t + MasterCore::kStopDrainWait);
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.cluster.size(), 1u);  // frame 0 from kA's record alone
+  EXPECT_EQ(out.cluster[0].nodes_presented, 1u);
+}
+
+TEST(MasterCoreEndTest, StopAgainOrBeforeTheFirstFrameEndsAtOnce) {
+  auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
+  EXPECT_FALSE(m.stop(at_us(5000), "first").finished);
+  const auto again = m.stop(at_us(5001), "second");
+  EXPECT_TRUE(again.finished);
+  EXPECT_TRUE(again.cluster.empty());  // frame 0's records never came: no row
+  MasterCore idle(make_config(2, 60.0, 1.0), {});
+  EXPECT_TRUE(idle.stop(at_us(0), "early").finished);
+}
+
+TEST(MasterCoreEndTest, WithSwaplockOffStopDrainsEachNodesLastRecord) {
+  MasterCore m = free_running_node();
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));  // FrameStart 1
+  EXPECT_FALSE(m.stop(at_us(12'000), "master stopped by SIGINT").finished);
+  const auto drain = m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(27'000));
+  ASSERT_EQ(sent<msg::FrameStart>(drain).size(), 1u);  // the draining FrameStart 2
+  const auto out = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(44'000));
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.frames.size(), 1u);
+  EXPECT_EQ(out.frames[0].frame, FrameNumber{1});
+  ASSERT_EQ(sent<msg::Quit>(out).size(), 1u);
+  EXPECT_EQ(sent<msg::Quit>(out)[0].second.reason, "master stopped by SIGINT");
+}
+
+TEST(MasterCoreEndTest, ANodeWaitedForThatArrivesForTheDrainFrameIsOkAgain) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kWait;
+  c.sync.barrier_timeout_ms = 100;
+  auto m = pair_in_frame1(c);  // frame 1 opened at 1.1 ms
+  m.stop(at_us(2000), "master stopped by SIGINT");
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {}}, at_us(18'000));
+  EXPECT_EQ(status_of(m.on_tick(at_us(101'100)), kB), "late");
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {}}, at_us(200'000));
+  EXPECT_TRUE(out.finished);
+  EXPECT_EQ(status_of(out, kB), "ok");
+}
+
+TEST(MasterCoreEndTest, TheEndWaitsForTheLastRecordOfANodeDroppedFromTheDrain) {
+  auto m = two_frame_pair();
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'100));  // drain opens
+  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(35'000));
+  const auto released = m.on_tick(at_us(118'100));  // B misses the drain: dropped, owing frame 1's record
+  EXPECT_FALSE(released.finished);
+  ASSERT_TRUE(released.wake_at.has_value());
+  EXPECT_LE(*released.wake_at, at_us(118'100) + MasterCore::kDroppedRecordWait);
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 33'343'333)}}, at_us(150'000));
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.frames.size(), 1u);
+  EXPECT_EQ(out.frames[0].node, kB);
+  EXPECT_TRUE(sent<msg::Swap>(out).empty());
+  EXPECT_EQ(sent<msg::Quit>(out).size(), 2u);
+  ASSERT_EQ(out.cluster.size(), 1u);  // frame 1, with both
+  EXPECT_EQ(out.cluster[0].nodes_presented, 2u);
+}
+
+TEST(MasterCoreEndTest, ANodeBackFromALateSwapAtTheEndGetsTheDrainFrameForItsLastRecord) {
+  auto m = two_frame_pair();
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  m.on_tick(at_us(101'100));  // B dropped from frame 1; the drain opens with A
+  const auto late = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(130'000));
+  ASSERT_EQ(sent<msg::Swap>(late).size(), 1u);  // presents frame 1 late
+  const auto drained = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 116'666'666)}}, at_us(140'000));
+  EXPECT_FALSE(drained.finished);
+  const auto starts = sent<msg::FrameStart>(drained);
+  ASSERT_EQ(starts.size(), 1u);
+  EXPECT_EQ(starts[0].first, kB);
+  EXPECT_EQ(starts[0].second.frame, FrameNumber{2});
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 133'333'333)}}, at_us(160'000));
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.frames.size(), 1u);
+  EXPECT_EQ(out.frames[0].frame, FrameNumber{1});
+}
+
+TEST(MasterCoreEndTest, TheEndWaitsForAHungDroppedNodeOnlyUpToTheRecordWait) {
+  auto m = two_frame_pair();
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'100));
+  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(35'000));
+  const TimePoint dropped = at_us(118'100);
+  EXPECT_FALSE(m.on_tick(dropped).finished);
+  EXPECT_FALSE(m.on_tick(dropped + MasterCore::kDroppedRecordWait - std::chrono::microseconds(1)).finished);
+  const auto out = m.on_tick(dropped + MasterCore::kDroppedRecordWait);
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.cluster.size(), 1u);
+  EXPECT_EQ(out.cluster[0].nodes_presented, 1u);
+}
+
+TEST(MasterCoreEndTest, ANodeLockingDuringTheEndWaitOpensNoFrame) {
+  auto c = make_config(3, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kDrop;
+  c.sync.barrier_timeout_ms = 100;
+  MasterOptions o;
+  o.frame_limit = 2;
+  o.start_timeout = std::chrono::milliseconds(1);
+  MasterCore m(c, o);
+  m.on_joined(kA, at_us(0));
+  m.on_joined(kB, at_us(0));
+  m.on_message(kA, locked_report(), at_us(100));
+  m.on_message(kB, locked_report(), at_us(200));
+  m.on_tick(at_us(2000));  // starts without the third node
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(3000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(3100));
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'100));
+  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(35'000));
+  EXPECT_FALSE(m.on_tick(at_us(118'100)).finished);  // B dropped from the drain, owing frame 1
+  const NodeId late_joiner{2};
+  m.on_joined(late_joiner, at_us(120'000));
+  const auto locked = m.on_message(late_joiner, locked_report(), at_us(121'000));
+  EXPECT_TRUE(sent<msg::FrameStart>(locked).empty());
+  EXPECT_EQ(m.node_state(late_joiner), MasterNodeState::kAdmitted);  // waits for the end
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 33'343'333)}}, at_us(150'000));
+  EXPECT_TRUE(out.finished);
+  EXPECT_EQ(out.frames.size(), 1u);
+}
+
+TEST(MasterCoreEndTest, AStopDuringTheEndWaitWaitsAtMostTheStopsDrainWait) {
+  auto m = two_frame_pair();
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'100));
+  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(35'000));
+  ASSERT_FALSE(m.on_tick(at_us(118'100)).finished);
+  const TimePoint signalled = at_us(200'000);
+  const auto asked = m.stop(signalled, "master stopped by SIGINT");
+  EXPECT_FALSE(asked.finished);  // B's record may still come
+  ASSERT_TRUE(asked.wake_at.has_value());
+  EXPECT_LE(*asked.wake_at, signalled + MasterCore::kStopDrainWait);
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 33'343'333)}}, at_us(300'000));
+  EXPECT_TRUE(out.finished);
+  EXPECT_EQ(out.frames.size(), 1u);
+  ASSERT_FALSE(sent<msg::Quit>(out).empty());
+  EXPECT_EQ(sent<msg::Quit>(out)[0].second.reason, "master stopped by SIGINT");
+}
+
+}  // namespace
+}  // namespace wallsync::sync
