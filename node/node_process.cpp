@@ -163,12 +163,13 @@ struct NodeProcess::Impl {
 
   void on_message(const sync::Message& m) {
     const sync::TimePoint now = local.now();
-    // Stamped: handing the Swap on, and the rest (the next FrameStart,
-    // records), yield to the nodes on this core still waiting for theirs.
-    // run_loop raises the thread again before it sleeps.
-    if (std::holds_alternative<sync::msg::Swap>(m)) set_network_realtime(false);
     const int code = std::holds_alternative<sync::msg::Refuse>(m) ? 2 : 0;
     apply(core.on_message(m, now), code);
+    // The Swap is handed to the frame thread (at real-time priority: on a
+    // busy machine a normal-priority hand-over can wait past the retrace);
+    // the rest (the next FrameStart, records) yields to the nodes on this
+    // core still waiting for theirs. run_loop raises the thread again before it sleeps.
+    if (std::holds_alternative<sync::msg::Swap>(m)) set_network_realtime(false);
   }
 
   void on_rendered(sync::FrameNumber frame, sync::TimePoint done_local, double ms_gpu,

@@ -142,10 +142,14 @@ TEST(ClusterTest, NodeWith22MsRenderAt60HzPresentsAt30HzWaiting11MsForVsync) {
   const auto vsync = r.column("n0", "ms_vsync_wait");
   ASSERT_GE(between.size(), 140u);
   // Medians: a noisy machine moves single frames, not the typical one. The
-  // 1 ms and 1.5 ms tolerances are a few times the wake-up error of a node
-  // woken at real-time priority here (tens to hundreds of µs).
+  // 1 ms tolerance is a few times the wake-up error of a node woken at
+  // real-time priority here (tens to hundreds of µs). The vsync wait (Swap
+  // received → present) also absorbs the normal-priority steps of the cycle
+  // (after a render, before its Ready), which a heavily loaded 2-CPU machine
+  // (load 9) stretched by up to 2.7 ms; 4 ms still tells 11.3 ms from any
+  // other quantisation, which moves it by a whole 16.7 ms refresh.
   EXPECT_NEAR(median(between), 2 * period_ms, 1.0);
-  EXPECT_NEAR(median(vsync), 2 * period_ms - 22.0, 1.5);
+  EXPECT_NEAR(median(vsync), 2 * period_ms - 22.0, 4.0);
   // At least 90 % of the intervals are two refreshes, not counting one the
   // probe saw the machine stall 1.5 ms or more in (and none when it cannot
   // run real-time).
