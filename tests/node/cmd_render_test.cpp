@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "render/image.h"
+#include "tests/node/temp_dir.h"
 
 namespace wallsync::node {
 namespace {
@@ -34,11 +35,7 @@ CliRun run_cli(const std::string& args, const std::string& dir) {
   return out;
 }
 
-std::string temp_dir() {
-  std::string tmpl = (std::filesystem::temp_directory_path() / "wallsync-cli-XXXXXX").string();
-  if (mkdtemp(tmpl.data()) == nullptr) std::abort();
-  return tmpl;
-}
+std::string temp_dir() { return testing::temp_dir("wallsync-cli"); }
 
 const std::string kExamples = std::string(WALLSYNC_SOURCE_DIR) + "/config/examples/";
 

@@ -15,17 +15,14 @@
 #include <gtest/gtest.h>
 
 #include "scripted_master.h"
+#include "tests/node/temp_dir.h"
 
 namespace wallsync::node {
 namespace {
 
 const std::string kToken = "fedcba9876543210fedcba9876543210";
 
-std::string temp_dir() {
-  std::string tmpl = (std::filesystem::temp_directory_path() / "wallsync-run-XXXXXX").string();
-  if (mkdtemp(tmpl.data()) == nullptr) std::abort();
-  return tmpl;
-}
+std::string temp_dir() { return testing::temp_dir("wallsync-run"); }
 
 std::string read_text(const std::string& path) {
   std::ifstream in(path);

@@ -11,15 +11,12 @@
 
 #include "config/config_loader.h"
 #include "render/image.h"
+#include "tests/node/temp_dir.h"
 
 namespace wallsync::node {
 namespace {
 
-std::string temp_dir() {
-  std::string tmpl = (std::filesystem::temp_directory_path() / "wallsync-node-XXXXXX").string();
-  if (mkdtemp(tmpl.data()) == nullptr) std::abort();
-  return tmpl;
-}
+std::string temp_dir() { return testing::temp_dir("wallsync-node"); }
 
 config::Config example(const std::string& name) {
   Result<config::Config> c = config::load_config(std::string(WALLSYNC_SOURCE_DIR) + "/config/examples/" + name);
