@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "master/commands.h"
@@ -36,27 +37,32 @@ Result<std::string> find_node_exe() {
 }
 
 // GL runs that save front buffers end with the newest frame every tile saved
-// stitched into <out>/wall.png. Stitching is done by wallsync-node, since the master never links GL.
+// stitched into <out>/wall.png (and wall.right.png in stereo). Stitching is
+// done by wallsync-node, since the master never links GL.
 void stitch_wall(const config::Config& config, const std::string& node_exe,
                  const std::string& config_path, const std::string& out_dir) {
   if (config.render.backend != config::RenderBackend::kGl || config.render.save_every_frames <= 0)
     return;
-  // The newest frame every tile kept: nodes that ran apart end on different frames.
-  const std::string pattern = out_dir + "/tiles/frames/{tile}.{frame}.png";
-  const std::string wall = out_dir + "/wall.png";
-  std::vector<std::string> words = {node_exe, "stitch", config_path, "--in", pattern, "--out", wall};
-  std::vector<char*> argv;
-  for (std::string& w : words) argv.push_back(w.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  int status = 0;
-  if (posix_spawn(&pid, node_exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0 ||
-      waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-    std::fprintf(stderr, "launch: could not stitch the tiles in %s/tiles into %s\n",
-                 out_dir.c_str(), wall.c_str());
-    return;
+  std::vector<std::pair<std::string, std::string>> eyes = {{"", "wall.png"}};
+  if (config.display.stereo != config::StereoMode::kMono) eyes.emplace_back(".right", "wall.right.png");
+  for (const auto& [suffix, file] : eyes) {
+    // The newest frame every tile kept: nodes that ran apart end on different frames.
+    const std::string pattern = out_dir + "/tiles/frames/{tile}" + suffix + ".{frame}.png";
+    const std::string wall = out_dir + "/" + file;
+    std::vector<std::string> words = {node_exe, "stitch", config_path, "--in", pattern, "--out", wall};
+    std::vector<char*> argv;
+    for (std::string& w : words) argv.push_back(w.data());
+    argv.push_back(nullptr);
+    pid_t pid = 0;
+    int status = 0;
+    if (posix_spawn(&pid, node_exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0 ||
+        waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+      std::fprintf(stderr, "launch: could not stitch the tiles in %s/tiles into %s\n", out_dir.c_str(),
+                   wall.c_str());
+      continue;
+    }
+    std::printf("wall: %s\n", wall.c_str());
   }
-  std::printf("wall: %s\n", wall.c_str());
 }
 
 int run_launch(const RunArgs& args) {

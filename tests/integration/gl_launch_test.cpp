@@ -55,5 +55,27 @@ TEST(GlLaunchTest, LaunchStitchesTheLastSavedFrameIntoWallPng) {
   EXPECT_EQ(wall.second, tile.second);
 }
 
+TEST(GlLaunchTest, AStereoWallAlsoEndsWithTheRightEyeStitched) {
+  TempDir dir("wallsync-gl-stereo");
+  ClusterSpec spec;
+  spec.nodes = default_nodes(2);
+  std::string text = config_toml(spec);
+  const std::string display = "\n[display]\n";
+  ASSERT_NE(text.find(display), std::string::npos);
+  text.insert(text.find(display) + display.size(), "stereo = \"quad\"\n");
+  const std::string config = dir.str("cluster.toml");
+  std::ofstream(config) << text << "\n[render]\nbackend = \"gl\"\nsave_every_frames = 10\n";
+  const std::string out = dir.str("out");
+  ChildProcess launch({wallsync_exe(), "launch", config, "--out", out, "--frames", "20", "--no-progress"},
+                      dir.str("launch.log"));
+  ASSERT_TRUE(launch.wait_for(120s)) << launch.log();
+  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+  const auto left = png_size(out + "/wall.png");
+  const auto right = png_size(out + "/wall.right.png");
+  ASSERT_GT(left.first, 0u) << launch.log();
+  EXPECT_EQ(right, left) << launch.log();
+  EXPECT_NE(launch.log().find("wall: " + out + "/wall.right.png"), std::string::npos) << launch.log();
+}
+
 }  // namespace
 }  // namespace wallsync::integration
