@@ -215,13 +215,8 @@ TEST(ClusterTest, SigintStopsTheRunInOrderWithCompleteParsableFramesCsv) {
   // and cluster.csv has no row for a frame no node presented.
   for (const auto& n : spec.nodes) {
     EXPECT_EQ(r.missing(n.name), std::vector<std::int64_t>{}) << n.name;
-    const std::string node_log = read_file(out + "/logs/" + n.name + ".log");
-    const auto at = node_log.find(" frames presented)");
-    ASSERT_NE(at, std::string::npos) << node_log;
-    const auto from = node_log.rfind('(', at);
-    ASSERT_NE(from, std::string::npos) << node_log;
-    EXPECT_EQ(std::stoul(node_log.substr(from + 1, at - from - 1)), r.presented.at(n.name).size())
-        << n.name << ": " << node_log;
+    EXPECT_EQ(frames_presented_in_log(out, n.name), r.presented.at(n.name).size())
+        << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
   }
   ASSERT_TRUE(r.summary.is_object());
   EXPECT_EQ(r.summary["schema"], "wallsync.summary/1");

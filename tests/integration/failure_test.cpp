@@ -176,13 +176,8 @@ TEST(SlowNodeTest, ANodeDroppedEveryFrameHasARecordOfEveryFrameItPresented) {
   const RunReport r = read_report(out);
   ASSERT_FALSE(r.event_frames("dropped", "n1").empty()) << r.summary.dump(2);
   for (const auto& n : spec.nodes) {
-    const std::string node_log = read_file(out + "/logs/" + n.name + ".log");
-    const auto at = node_log.find(" frames presented)");
-    ASSERT_NE(at, std::string::npos) << node_log;
-    const auto from = node_log.rfind('(', at);
-    ASSERT_NE(from, std::string::npos) << node_log;
-    EXPECT_EQ(std::stoul(node_log.substr(from + 1, at - from - 1)), r.presented.at(n.name).size())
-        << n.name << ": " << node_log;
+    EXPECT_EQ(frames_presented_in_log(out, n.name), r.presented.at(n.name).size())
+        << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
     EXPECT_EQ(r.summary["nodes"][n.name]["frames_presented"], r.presented.at(n.name).size()) << n.name;
   }
 }

@@ -68,4 +68,13 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+std::optional<std::size_t> frames_presented_in_log(const std::string& out_dir, const std::string& node) {
+  const std::string log = read_file(out_dir + "/logs/" + node + ".log");
+  const auto at = log.find(" frames presented)");
+  if (at == std::string::npos) return std::nullopt;
+  const auto from = log.rfind('(', at);
+  if (from == std::string::npos) return std::nullopt;
+  return static_cast<std::size_t>(std::stoul(log.substr(from + 1, at - from - 1)));
+}
+
 }  // namespace wallsync::integration

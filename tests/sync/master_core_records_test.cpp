@@ -15,16 +15,6 @@ using config::NodeId;
 using sim::testing::make_config;
 using namespace master_core_testing;
 
-// One node, swaplock off, locked: FrameStart 0 has gone out.
-MasterCore free_running_node() {
-  auto c = make_config(1, 60.0, 1.0);
-  c.sync.swaplock = false;
-  MasterCore m(c, {});
-  m.on_joined(kA, at_us(0));
-  m.on_message(kA, locked_report(), at_us(100));
-  return m;
-}
-
 TEST(MasterCoreRecordsTest, OnlyARecordOfAFrameReleasedToTheNodeCountsAndOnlyOnce) {
   auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
   const NodeFrameRecord mine = record(0, 16'666'666);

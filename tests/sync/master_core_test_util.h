@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "sync/genlock_state.h"
+#include "sim_test_util.h"
 #include "sync/master_core.h"
 
 namespace wallsync::sync::master_core_testing {
@@ -73,6 +74,16 @@ inline MasterCore pair_in_frame1(const config::Config& c) {
   auto m = started_pair(c);
   m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
   m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100));
+  return m;
+}
+
+// One node, swaplock off, locked: FrameStart 0 has gone out.
+inline MasterCore free_running_node() {
+  auto c = sim::testing::make_config(1, 60.0, 1.0);
+  c.sync.swaplock = false;
+  MasterCore m(c, {});
+  m.on_joined(kA, at_us(0));
+  m.on_message(kA, locked_report(), at_us(100));
   return m;
 }
 
