@@ -35,11 +35,6 @@ void main() {
 // The mirror surface blended over its reflection.
 const glm::vec4 kMirrorTint{0.35f, 0.4f, 0.45f, 0.2f};
 
-glm::vec4 plane_of(const Mirror& m) {
-  const glm::vec3 n = glm::normalize(m.normal);
-  return {n, -glm::dot(n, m.center)};
-}
-
 // A plane under a point transform A: (A^-T) pi.
 glm::vec4 transform_plane(const glm::mat4& a, const glm::vec4& plane) {
   return glm::transpose(glm::inverse(a)) * plane;
@@ -113,7 +108,7 @@ void MirrorPass::draw_level(const PassContext& ctx, const Reflection& parent, in
     const Mirror& mirror = scene.mirrors[k];
     // The mirror as it appears in the parent's (reflected) world.
     const glm::mat4 model = parent.matrix * mirror_model(mirror);
-    const glm::vec4 plane_here = transform_plane(parent.matrix, plane_of(mirror));
+    const glm::vec4 plane_here = transform_plane(parent.matrix, mirror_plane(mirror));
     // Only a mirror's front reflects; a viewer behind it sees its back.
     if (glm::dot(plane_here, glm::vec4(ctx.view.setup.eye_m, 1.0f)) <= 0.0f) continue;
     const int level = parent.level + 1;
@@ -155,7 +150,7 @@ void MirrorPass::draw_level(const PassContext& ctx, const Reflection& parent, in
     // 3. The reflected world.
     Reflection child;
     child.matrix = parent.matrix * reflection_matrix(mirror.center, mirror.normal);
-    child.clip_plane = transform_plane(child.matrix, plane_of(mirror));
+    child.clip_plane = transform_plane(child.matrix, mirror_plane(mirror));
     child.flip_winding = !parent.flip_winding;
     child.level = level;
     draw_scene(ctx, child);

@@ -1,5 +1,6 @@
 #include "render/obj_loader.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <map>
@@ -78,7 +79,8 @@ Result<std::string> read_obj_text(const std::string& path) {
 
 // In double: with coordinates up to kMaxObjPositionMagnitude a cross product
 // fits a float, but the sum over a vertex's faces and its squared length don't.
-void compute_normals(Mesh& mesh) {
+// Only vertices marked in `missing` get one; the others keep the file's.
+void compute_normals(Mesh& mesh, const std::vector<std::uint8_t>& missing) {
   std::vector<glm::dvec3> sums(mesh.positions.size(), glm::dvec3(0.0));
   for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
     const std::uint32_t a = mesh.indices[t], b = mesh.indices[t + 1], c = mesh.indices[t + 2];
@@ -90,18 +92,21 @@ void compute_normals(Mesh& mesh) {
   }
   mesh.normals.resize(sums.size());
   for (std::size_t i = 0; i < sums.size(); ++i) {
+    if (!missing[i]) continue;
     const double len = glm::length(sums[i]);
     mesh.normals[i] = len > 0.0 ? glm::vec3(sums[i] / len) : glm::vec3(0.0f, 1.0f, 0.0f);
   }
 }
 
 // A file's normal as a unit vector (its length carries no meaning, and a long
-// one would overflow the shader's float normalize); zero stays zero.
-glm::vec3 unit_normal(const std::vector<tinyobj::real_t>& normals, int index) {
+// one would overflow the shader's float normalize); none for a zero one,
+// which has no direction (the shader's normalize would make it NaN).
+std::optional<glm::vec3> unit_normal(const std::vector<tinyobj::real_t>& normals, int index) {
   const auto n = static_cast<std::size_t>(index);
   const glm::dvec3 v(normals[3 * n], normals[3 * n + 1], normals[3 * n + 2]);
   const double len = glm::length(v);
-  return len > 0.0 ? glm::vec3(v / len) : glm::vec3(0.0f);
+  if (!(len > 0.0)) return std::nullopt;
+  return glm::vec3(v / len);
 }
 
 // Walks the corner counts of every face in file order, restoring the ones
@@ -179,25 +184,25 @@ Result<std::vector<Mesh>> load_obj_meshes(const std::string& path) {
     if (triangles->empty()) continue;
     Mesh mesh;
     mesh.name = shape.name.empty() ? "obj" + std::to_string(meshes.size()) : shape.name;
-    bool has_normals = true;
-    std::map<std::tuple<int, int>, std::uint32_t> remap;  // (v, vn) → vertex
+    std::vector<std::uint8_t> missing;  // per vertex: no usable file normal
+    std::map<std::tuple<int, int>, std::uint32_t> remap;  // (v, vn or -1 for none) → vertex
     for (const tinyobj::index_t& idx : *triangles) {
-      const auto key = std::make_tuple(idx.vertex_index, idx.normal_index);
+      std::optional<glm::vec3> normal;
+      if (idx.normal_index >= 0) normal = unit_normal(attrib.normals, idx.normal_index);
+      // A zero normal counts as none: the corner shares the computed vertex.
+      const auto key = std::make_tuple(idx.vertex_index, normal ? idx.normal_index : -1);
       auto it = remap.find(key);
       if (it == remap.end()) {
         const auto v = static_cast<std::size_t>(idx.vertex_index);
         mesh.positions.emplace_back(attrib.vertices[3 * v], attrib.vertices[3 * v + 1], attrib.vertices[3 * v + 2]);
-        if (idx.normal_index >= 0) {
-          mesh.normals.push_back(unit_normal(attrib.normals, idx.normal_index));
-        } else {
-          has_normals = false;
-          mesh.normals.emplace_back(0.0f);
-        }
+        mesh.normals.push_back(normal.value_or(glm::vec3(0.0f)));
+        missing.push_back(normal ? 0 : 1);
         it = remap.emplace(key, static_cast<std::uint32_t>(mesh.positions.size() - 1)).first;
       }
       mesh.indices.push_back(it->second);
     }
-    if (!has_normals) compute_normals(mesh);
+    if (std::find(missing.begin(), missing.end(), 1) != missing.end())
+      compute_normals(mesh, missing);
     meshes.push_back(std::move(mesh));
   }
   if (meshes.empty()) return make_error(ErrorCode::kInvalidInput, "OBJ file has no faces", {path, 0, 0});

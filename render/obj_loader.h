@@ -6,8 +6,13 @@
 // range, face indices defined above their use. A violation is an Error at
 // FILE:LINE; a missing or unreadable file is an Error naming the file.
 // Polygon faces, concave ones too, are split by render/polygon_triangulation.h
-// with the face's winding. File normals are normalized; missing ones are
-// computed (area-weighted, smooth). Thread safety: reentrant.
+// with the face's winding. File normals are normalized. A corner without one
+// gets a computed normal (area-weighted over the faces that share its vertex
+// and also lack one: the face's own normal for a lone corner); the other
+// corners keep the file's. A zero-length file normal (`vn 0 0 0`, an
+// exporter's glitch the shader would turn into NaN) counts as none and is
+// computed the same way rather than refused: the model still loads and shades.
+// Thread safety: reentrant.
 #pragma once
 
 #include <cstdint>

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <glm/geometric.hpp>
+
 namespace wallsync::render {
 
 std::vector<const PassDecl*> PassGraph::plan(const PassContext& ctx, std::uint32_t outputs) const {
@@ -50,8 +52,12 @@ ViewState make_view_state(const FrameState& frame, const ViewSetup& setup) {
       b.max = glm::max(b.max, c);
     }
     const bool in = intersects(v.frustum, b);
+    // The test MirrorPass::draw_level makes at level 0: the two must agree.
+    const bool facing = glm::dot(mirror_plane(m), glm::vec4(setup.eye_m, 1.0f)) > 0.0f;
     v.mirror_visible.push_back(in ? 1 : 0);
+    v.mirror_facing.push_back(facing ? 1 : 0);
     v.mirrors_visible += in ? 1 : 0;
+    v.mirrors_facing += in && facing ? 1 : 0;
   }
   return v;
 }

@@ -49,8 +49,11 @@ struct ViewState {
   glm::mat4 view_projection{1.0f};
   std::vector<std::uint8_t> instance_visible;  // per instance
   std::vector<std::uint8_t> mirror_visible;    // per scene mirror
+  std::vector<std::uint8_t> mirror_facing;     // per scene mirror: the eye sees its front
   int instances_visible = 0;
   int mirrors_visible = 0;
+  // Visible mirrors whose front faces the eye: only they reflect anything.
+  int mirrors_facing = 0;
 };
 
 struct PassContext {

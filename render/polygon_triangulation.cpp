@@ -66,6 +66,20 @@ std::vector<std::uint32_t> fan(std::size_t n) {
   return out;
 }
 
+bool strictly_convex(const std::vector<Point>& p) {
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if (!(turn(p[(i + p.size() - 1) % p.size()], p[i], p[(i + 1) % p.size()]) > 0.0)) return false;
+  return true;
+}
+
+// A non-planar quad folds along the diagonal it is split on; the shorter one
+// keeps the fold (and the triangles' spread) small. Ties keep the fan 0-2.
+std::vector<std::uint32_t> split_convex_quad(const std::vector<glm::dvec3>& c) {
+  const glm::dvec3 d02 = c[2] - c[0], d13 = c[3] - c[1];
+  if (glm::dot(d13, d13) < glm::dot(d02, d02)) return {1, 2, 3, 1, 3, 0};  // a fan from corner 1
+  return fan(4);
+}
+
 // Ear clipping over a doubly linked ring of corners.
 std::vector<std::uint32_t> clip_ears(const std::vector<Point>& p) {
   const auto n = static_cast<std::uint32_t>(p.size());
@@ -128,6 +142,7 @@ std::vector<std::uint32_t> triangulate_polygon(const std::vector<glm::dvec3>& co
     std::abort();
   }
   const std::vector<Point> p = project(corners);
+  if (corners.size() == 4 && !p.empty() && strictly_convex(p)) return split_convex_quad(corners);
   // No area: any split is as good (and as empty) as another.
   if (p.empty() || fan_covers(p)) return fan(corners.size());
   return clip_ears(p);

@@ -4,12 +4,20 @@
 #include <cmath>
 #include <limits>
 
+#include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 
 #include "render/builtin_scene.h"
 #include "render/obj_loader.h"
 
 namespace wallsync::render {
+
+bool light_is_dark(const Light& light) { return light.color * light.intensity == glm::vec3(0.0f); }
+
+glm::vec4 mirror_plane(const Mirror& mirror) {
+  const glm::vec3 n = glm::normalize(mirror.normal);
+  return {n, -glm::dot(n, mirror.center)};
+}
 
 std::size_t Scene::add_instance(std::uint32_t mesh, const glm::mat4& model,
                                 const Material& material, const Motion& motion) {

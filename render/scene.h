@@ -15,6 +15,7 @@
 
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
+#include <glm/vec4.hpp>
 
 #include "config/config.h"
 #include "config/result.h"
@@ -31,6 +32,10 @@ struct Light {
   bool casts_shadows = true;
 };
 
+// True when the light adds nothing to any pixel: its colour times intensity,
+// what the shaders get, is zero. Such a light gets no passes.
+bool light_is_dark(const Light& light);
+
 // A rectangle; its front side faces `normal`. Drawn as a surface by the
 // shading passes; the stencil reflection passes (issue 6) draw through it.
 struct Mirror {
@@ -40,6 +45,10 @@ struct Mirror {
   float width = 1.0f;
   float height = 1.0f;
 };
+
+// The plane (unit normal, d) of the mirror's front: dot(plane, (p, 1)) > 0 in
+// front of it. Only an eye in front sees a reflection; edge-on sees none.
+glm::vec4 mirror_plane(const Mirror& mirror);
 
 // Model(t) = translate(orbit(t) + bob(t)) · base · rotate(spin(t)).
 struct Motion {

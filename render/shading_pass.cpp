@@ -11,15 +11,19 @@ namespace {
 constexpr int kMaxLights = 8;
 const Material kMirrorMaterial{glm::vec3(0.35f, 0.4f, 0.45f), glm::vec3(0.9f), 128.0f};
 
+// Dark lights are left out: they add nothing, and would take one of the
+// shader's kMaxLights slots from a light that does.
 void set_lights(const ShaderProgram& p, const Scene& scene) {
-  const int n = std::min<int>(kMaxLights, static_cast<int>(scene.lights.size()));
+  int n = 0;
   glm::vec4 positions[kMaxLights];
   glm::vec3 colors[kMaxLights];
-  for (int i = 0; i < n; ++i) {
-    const Light& l = scene.lights[i];
-    positions[i] = l.kind == config::LightKind::kDirectional ? glm::vec4(l.direction, 0.0f)
+  for (const Light& l : scene.lights) {
+    if (n == kMaxLights) break;
+    if (light_is_dark(l)) continue;
+    positions[n] = l.kind == config::LightKind::kDirectional ? glm::vec4(l.direction, 0.0f)
                                                               : glm::vec4(l.position, 1.0f);
-    colors[i] = l.color * l.intensity;
+    colors[n] = l.color * l.intensity;
+    ++n;
   }
   p.set("u_light_count", n);
   if (n > 0) {

@@ -1,7 +1,7 @@
 // The passes of the base pipeline and the default pass graph.
 //
 //   clear          writes colour, depth, stencil, ids   (scissored to the view)
-//   surface        writes colour, depth, ids            Blinn-Phong, every light, no shadows
+//   surface        writes colour, depth, ids            Blinn-Phong, every light but dark ones, no shadows
 //   mirror_surface reads depth; writes colour, depth, ids   needed only when a mirror is in the frustum
 //
 // Each function sets all the GL state it relies on (see pass_graph.h). The

@@ -126,7 +126,8 @@ void StencilPipeline::prepare(const FrameState& frame) {
   for (std::size_t li = 0; li < lights_.size(); ++li) {
     LightFrame& lf = lights_[li];
     const Light& light = scene.lights[li];
-    lf.casts = light.casts_shadows;
+    // A dark light's shadows darken nothing: no volumes, no map.
+    lf.casts = light.casts_shadows && light_on(li);
     lf.light = to_shadow_light(light);
     lf.volume_bounds.clear();
     lf.map_casters.clear();
@@ -168,6 +169,22 @@ bool StencilPipeline::map_needed(const PassContext& ctx, std::size_t light) {
   if (!lf.casts || lf.map_casters.empty()) return false;
   return shadows_may_touch_frustum(glm::dmat4(ctx.view.setup.view),
                                    glm::dmat4(ctx.view.setup.projection), lf.light, lf.map_bounds);
+}
+
+bool StencilPipeline::light_on(std::size_t light) const {
+  return options_.force_all_passes || !light_is_dark(scene_->lights[light]);
+}
+
+bool StencilPipeline::reflects(const PassContext& ctx) const {
+  return ctx.frame.scene->mirror_depth > 0 && ctx.view.mirrors_facing > 0;
+}
+
+bool StencilPipeline::mirrors_needed(const PassContext& ctx) const {
+  if (options_.force_all_passes) return true;
+  if (ctx.view.mirrors_visible == 0) return false;
+  // Without reflections the pass draws every visible mirror, backs included,
+  // as a plain surface; with them it draws only mirrors seen from the front.
+  return ctx.frame.scene->mirror_depth <= 0 || ctx.view.mirrors_facing > 0;
 }
 
 GLuint StencilPipeline::next_query() {
@@ -230,8 +247,7 @@ void StencilPipeline::run_volume(const PassContext& ctx, std::size_t light,
     desc.method = z_pass_safe(corners, lf.light, lf.volume_bounds) ? VolumeMethod::kZPass
                                                                    : VolumeMethod::kZFail;
   }
-  const bool with_mirrors = ctx.view.mirrors_visible > 0 && ctx.frame.scene->mirror_depth > 0;
-  desc.count_mask = (mirrored || with_mirrors) ? kMirrorCountMask : 0xFFu;
+  desc.count_mask = (mirrored || reflects(ctx)) ? kMirrorCountMask : 0xFFu;
   if (mirrored) {
     desc.scissor = whole_view(ctx.view);
     desc.gate = {true, static_cast<std::uint32_t>(reflection.level) << kMirrorLevelShift,
@@ -265,9 +281,7 @@ void StencilPipeline::run_lit(const PassContext& ctx, std::size_t light,
   if (mirrored)
     gate = {true, level_ref, volume_ran ? 0xFFu : kMirrorLevelMask};
   else if (volume_ran)
-    gate = {true, 0,
-            (ctx.view.mirrors_visible > 0 && ctx.frame.scene->mirror_depth > 0) ? kMirrorCountMask
-                                                                                : 0xFFu};
+    gate = {true, 0, reflects(ctx) ? kMirrorCountMask : 0xFFu};
   ShadowMapBinding map;
   const bool map_used =
       mirrored ? lf.map_ready : (light < view_map_used_.size() && view_map_used_[light]);
@@ -284,6 +298,7 @@ void StencilPipeline::draw_reflected(const PassContext& ctx, const Reflection& r
       true, static_cast<std::uint32_t>(reflection.level) << kMirrorLevelShift, kMirrorLevelMask};
   draw_ambient(ctx, lit_, reflection, level_gate);
   for (std::size_t i = 0; i < lights_.size(); ++i) {
+    if (!light_on(i)) continue;
     LightFrame& lf = lights_[i];
     if (lf.casts && !lf.map_casters.empty() && !lf.map_ready) {
       lf.map.render(ctx.frame, ctx.gpu, ctx.frame.scene->lights[i], lf.map_casters, lf.map_bounds);
@@ -376,15 +391,13 @@ PassGraph StencilPipeline::graph() {
     g.add({"lit." + n,
            kColor | kDepth | kStencil | kShadowMaps,
            kColor,
-           {},
+           [this, i](const PassContext&) { return light_on(i); },
            [this, i](const PassContext& ctx) {
              run_lit(ctx, i, Reflection{}, i < view_volume_ran_.size() && view_volume_ran_[i] != 0);
            }});
   }
   g.add({"mirrors", kColor | kDepth | kStencil | kShadowMaps, kColor | kDepth | kStencil | kIds,
-         [this](const PassContext& ctx) {
-           return options_.force_all_passes || ctx.view.mirrors_visible > 0;
-         },
+         [this](const PassContext& ctx) { return mirrors_needed(ctx); },
          [this](const PassContext& ctx) {
            if (ctx.frame.scene->mirror_depth <= 0) {
              run_mirror_surface_pass(ctx);  // no reflections configured: plain surfaces

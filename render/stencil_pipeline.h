@@ -4,11 +4,12 @@
 //
 //   clear                                  writes colour, depth, stencil, ids
 //   ambient                                reads depth; writes colour, depth, ids
-//   per light i:
+//   per light i that is not dark (colour × intensity zero: it adds nothing):
 //     shadow_map.i     needed: light i casts and has fallback casters whose shadows reach the view
 //     shadow_volume.i  needed: light i casts and has volume casters whose shadows reach the view
 //     lit.i            reads depth, stencil (and the map); adds light i where stencil == 0
-//   mirrors          needed: a mirror is in the view's frustum
+//   mirrors          needed: a mirror is in the view's frustum and either mirror_depth
+//                    is 0 (plain surfaces, backs too) or one of them faces the eye
 //
 // Casters: an instance with casts_shadows whose mesh is a closed 2-manifold
 // (mesh_topology.h) and not alpha-tested gets stencil volumes; every other
@@ -16,9 +17,10 @@
 // renders. Per view and light, z-pass is used only where z_pass_safe proves
 // it (the near-plane rectangle outside every volume), z-fail otherwise; the
 // choice and the volume pass's samples passed (occlusion query) are recorded.
-// Stencil bits: with a mirror in view, bits 6-7 hold the mirror level and
-// bits 0-5 the shadow counts (write masks keep them apart); otherwise all 8
-// bits count.
+// Stencil bits: with a mirror in view that faces the eye (and mirror_depth >
+// 0), bits 6-7 hold the mirror level and bits 0-5 the shadow counts (write
+// masks keep them apart); otherwise all 8 bits count.
+// force_all_passes runs every pass, dark lights' and mirrors' included.
 // The graph's passes call back into the pipeline: it must outlive the graph.
 // Requires: a current GL context (the renderer's) for create() and rendering.
 // Thread safety: none (one GL thread).
@@ -125,6 +127,11 @@ class StencilPipeline {
   void prepare(const FrameState& frame);
   bool volume_needed(const PassContext& ctx, std::size_t light);
   bool map_needed(const PassContext& ctx, std::size_t light);
+  // False for a dark light (scene.h light_is_dark) unless every pass is forced.
+  bool light_on(std::size_t light) const;
+  // A visible mirror faces the eye and mirror_depth > 0: stencil bits 6-7 hold levels.
+  bool reflects(const PassContext& ctx) const;
+  bool mirrors_needed(const PassContext& ctx) const;
   void run_ambient(const PassContext& ctx);
   void run_shadow_map(const PassContext& ctx, std::size_t light);
   void run_volume(const PassContext& ctx, std::size_t light, const Reflection& reflection);

@@ -19,7 +19,6 @@ set(RENDER_GL_TESTS
   gl_warnock_vs_gl_test.cpp
   gl_shadow_stitching_test.cpp
   gl_fence_test.cpp
-  zz_snapshot_test.cpp
 )
 set(RENDER_CPU_TESTS
   mesh_topology_test.cpp

@@ -50,6 +50,25 @@ TEST(CullingTest, ViewStateCountsOnlyWhatTheViewSees) {
   EXPECT_EQ(v.mirrors_visible, 0);
 }
 
+TEST(CullingTest, ViewStateCountsTheVisibleMirrorsWhoseFrontFacesTheEye) {
+  Scene scene;
+  const auto add = [&](glm::vec3 center, glm::vec3 normal) {
+    scene.mirrors.push_back(Mirror{center, normal, {0, 1, 0}, 2.0f, 2.0f});
+  };
+  add({0, 0, -5}, {0, 0, 1});   // faces the eye
+  add({2, 0, -5}, {0, 0, -1});  // turned away
+  add({0, 0, -8}, {1, 0, 0});   // edge-on: the eye lies in its plane
+  add({0, 0, 5}, {0, 0, -1});   // faces the eye, but behind it
+  const FrameState frame = make_frame_state(scene, 0.0);
+  ViewSetup setup;
+  // Eye at the origin, looking down -z.
+  setup.projection = glm::perspective(glm::radians(60.0f), 1.0f, 0.1f, 100.0f);
+  const ViewState v = make_view_state(frame, setup);
+  EXPECT_EQ(v.mirrors_visible, 3);
+  EXPECT_EQ(v.mirrors_facing, 1);
+  EXPECT_EQ(v.mirror_facing, (std::vector<std::uint8_t>{1, 0, 0, 1}));
+}
+
 TEST(CullingTest, FrameStateIsAPureFunctionOfSceneTime) {
   Result<Scene> scene = make_builtin_scene("courtyard");
   ASSERT_TRUE(scene.ok());

@@ -2,10 +2,13 @@
 // (the passes each view ran), as a node reports them.
 #include <algorithm>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "render/builtin_scene.h"
+#include "render/shading_pass.h"
 #include "tests/render/stencil_test_util.h"
 #include "tests/render/test_configs.h"
 
@@ -120,6 +123,138 @@ TEST(GlPassCulling, MonoRendersOneEyePerTileAndForcingRunsEveryPass) {
     EXPECT_TRUE(ran(v, "mirrors")) << v.view;
   }
   EXPECT_LT(passes_culled, passes_all);
+}
+
+// The view of tests/render/gl_mirror_test.cpp: a box and a sphere before a
+// mirror at z = -3, a box behind it, and a light above the viewer.
+config::Config mirror_view() {
+  return testing::look_at_config({0.3, 1.8, 2.5}, {0, 0.8, -3}, 75, 160, 90);
+}
+
+Scene mirror_scene(glm::vec3 center, glm::vec3 normal, int depth) {
+  Scene s = testing::ground_scene();
+  testing::add_box(s, {0.6f, 0.5f, -1.5f}, glm::vec3(0.8f));
+  testing::add_sphere(s, {-0.8f, 0.6f, -1.0f}, 0.4f);
+  testing::add_box(s, {0.0f, 1.2f, -3.8f}, glm::vec3(1.0f));
+  testing::add_point_light(s, {1.5f, 4.0f, 0.5f});
+  s.mirrors.push_back(Mirror{center, normal, {0.0f, 1.0f, 0.0f}, 4.0f, 2.4f});
+  s.mirror_depth = depth;
+  assign_primitive_ids(s);
+  return s;
+}
+
+struct Shot {
+  FrameTiming timing;
+  Image color;
+  std::vector<std::uint32_t> ids;
+  std::vector<StencilCapture> captures;
+  std::vector<LightPassRecord> lights;
+};
+
+Shot shoot(testing::StencilRig& rig) {
+  Shot s;
+  s.timing = render(rig);
+  s.lights = rig.pipeline->take_records();
+  rig.renderer->swap();
+  s.color = rig.renderer->read_front(0);
+  s.ids = rig.renderer->read_front_ids(0);
+  s.captures = rig.pipeline->take_captures();
+  return s;
+}
+
+// The rig's graph with `pass` planned whatever its `needed` says: the plan
+// as it was before that pass learnt to stay out.
+void always_plan(testing::StencilRig& rig, const std::string& pass) {
+  const PassGraph declared = rig.pipeline->graph();
+  PassGraph g;
+  for (PassDecl d : declared.passes()) {
+    if (d.name == pass) d.needed = {};
+    g.add(std::move(d));
+  }
+  rig.renderer->pass_graph() = std::move(g);
+}
+
+TEST(GlPassCulling, AMirrorSeenFromBehindOrEdgeOnRunsNoMirrorPassAndChangesNoPixel) {
+  StencilOptions capturing;
+  capturing.capture = true;
+  StencilOptions forced = capturing;
+  forced.force_all_passes = true;
+  // Facing away from the viewer; then edge-on, its plane through the eye (x = 0.3).
+  using Placement = std::pair<glm::vec3, glm::vec3>;  // centre, normal
+  for (const auto& [center, normal] : {Placement{{0.0f, 1.2f, -3.0f}, {0, 0, -1}},
+                                       Placement{{0.3f, 1.2f, -3.0f}, {1, 0, 0}}}) {
+    const std::string what = normal.z < 0 ? "behind" : "edge-on";
+    const Scene scene = mirror_scene(center, normal, 1);
+    testing::StencilRig culled = testing::make_rig(mirror_view(), scene, capturing);
+    testing::StencilRig planned = testing::make_rig(mirror_view(), scene, capturing);
+    testing::StencilRig all = testing::make_rig(mirror_view(), scene, forced);
+    ASSERT_TRUE(culled.renderer && planned.renderer && all.renderer);
+    always_plan(planned, "mirrors");
+    const Shot a = shoot(culled), b = shoot(planned), c = shoot(all);
+    EXPECT_FALSE(ran(a.timing.views.at(0), "mirrors")) << what;
+    EXPECT_TRUE(ran(b.timing.views.at(0), "mirrors")) << what;
+    EXPECT_TRUE(ran(c.timing.views.at(0), "mirrors")) << what;  // forcing still forces it
+    EXPECT_EQ(a.color.rgba, b.color.rgba) << what;
+    EXPECT_EQ(a.ids, b.ids) << what;
+    // Nothing is reflected, so the shadow counts may use all eight stencil bits.
+    const StencilCapture* direct = testing::find_capture(a.captures, 0, 0);
+    ASSERT_TRUE(direct);
+    EXPECT_EQ(direct->count_mask, 0xFFu) << what;
+    for (const StencilCapture& k : c.captures) EXPECT_EQ(k.mirror_level, 0) << what;
+  }
+}
+
+TEST(GlPassCulling, WithoutReflectionsAMirrorSeenFromBehindIsStillDrawnAsASurface) {
+  // mirror_depth 0: the mirrors pass draws plain surfaces, a mirror's back too.
+  const Scene scene = mirror_scene({0.0f, 1.2f, -3.0f}, {0, 0, -1}, 0);
+  const std::uint32_t first = mirror_first_primitive_id(scene, 0);
+  testing::StencilRig rig = testing::make_rig(mirror_view(), scene);
+  ASSERT_TRUE(rig.renderer);
+  const Shot s = shoot(rig);
+  EXPECT_TRUE(ran(s.timing.views.at(0), "mirrors"));
+  const long mirror_pixels = std::count_if(s.ids.begin(), s.ids.end(), [&](std::uint32_t id) {
+    return id == first || id == first + 1;
+  });
+  EXPECT_GT(mirror_pixels, 1000);
+}
+
+TEST(GlPassCulling, ADarkLightRunsNoShadowOrLitPassAndChangesNoPixel) {
+  // A mirror in view (the reflected world's lights too), the open ground
+  // casting through the shadow map and the box through volumes.
+  const auto scene = [](bool with_dark) {
+    Scene s = mirror_scene({0.0f, 1.2f, -3.0f}, {0, 0, 1}, 1);
+    s.instances[0].casts_shadows = true;
+    if (!with_dark) return s;
+    testing::add_point_light(s, {-1.5f, 3.0f, 1.0f}, 0.0f);  // intensity 0
+    testing::add_directional_light(s, {0.2f, -1.0f, 0.1f});
+    s.lights.back().color = glm::vec3(0.0f);  // colour [0, 0, 0]
+    return s;
+  };
+  StencilOptions forced;
+  forced.force_all_passes = true;
+  testing::StencilRig dark = testing::make_rig(mirror_view(), scene(true));
+  testing::StencilRig plain = testing::make_rig(mirror_view(), scene(false));
+  testing::StencilRig all = testing::make_rig(mirror_view(), scene(true), forced);
+  ASSERT_TRUE(dark.renderer && plain.renderer && all.renderer);
+  const Shot a = shoot(dark), b = shoot(plain), c = shoot(all);
+  const ViewRecord& v = a.timing.views.at(0);
+  EXPECT_TRUE(ran(v, "lit.0"));
+  EXPECT_TRUE(ran(v, "shadow_volume.0"));
+  EXPECT_TRUE(ran(v, "mirrors"));
+  for (const std::string light : {"1", "2"}) {
+    EXPECT_FALSE(ran(v, "shadow_map." + light)) << light;
+    EXPECT_FALSE(ran(v, "shadow_volume." + light)) << light;
+    EXPECT_FALSE(ran(v, "lit." + light)) << light;
+    EXPECT_TRUE(ran(c.timing.views.at(0), "lit." + light)) << light;  // forcing still forces it
+  }
+  // Nor are they drawn in the mirror.
+  bool reflected = false;
+  for (const LightPassRecord& r : a.lights) {
+    EXPECT_EQ(r.light, 0u) << "mirror level " << r.mirror_level;
+    reflected = reflected || r.mirror_level == 1;
+  }
+  EXPECT_TRUE(reflected);
+  EXPECT_EQ(a.color.rgba, b.color.rgba);
 }
 
 }  // namespace

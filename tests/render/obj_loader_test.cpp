@@ -179,6 +179,47 @@ TEST(ObjLoaderTest, LongNormalsAreNormalizedAndNormalsPastTheFloatRangeRefused) 
                                              "(its magnitude must be at most 3.4028235e+38)");
 }
 
+// `vn 0 0 0` has no direction (the shader's normalize would make it NaN): such
+// a corner gets the computed normal, and the file's other normals stay.
+TEST(ObjLoaderTest, AZeroFileNormalFallsBackToTheComputedNormal) {
+  Result<std::vector<Mesh>> meshes = load_obj_meshes(write_file(
+      "vz.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvn 0 0 0\nvn 0.6 0 0.8\n"
+                "f 1//1 2//2 3//2\nf 2//1 4//1 3//1\n"));
+  ASSERT_TRUE(meshes.ok()) << meshes.error().to_string();
+  const Mesh& m = meshes->front();
+  ASSERT_EQ(m.normals.size(), m.positions.size());
+  int kept = 0, computed = 0;
+  for (const glm::vec3& n : m.normals) {
+    if (glm::length(n - glm::vec3(0.6f, 0.0f, 0.8f)) < 1e-6f) {
+      ++kept;
+    } else {
+      EXPECT_NEAR(glm::length(n - glm::vec3(0.0f, 0.0f, 1.0f)), 0.0f, 1e-6f)
+          << n.x << " " << n.y << " " << n.z;
+      ++computed;
+    }
+  }
+  EXPECT_EQ(kept, 2);      // corners 2 and 3 of the first face
+  EXPECT_EQ(computed, 4);  // corner 1, and the second face's three
+}
+
+// A bent quad takes the shorter diagonal: with corner 3 lifted, 2-4 (as the
+// file counts) is shorter than 1-3, and both triangles share it.
+TEST(ObjLoaderTest, AConvexQuadIsSplitAlongItsShorterDiagonal) {
+  Result<std::vector<Mesh>> meshes =
+      load_obj_meshes(write_file("bent.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0.5\nv 0 1 0\nf 1 2 3 4\n"));
+  ASSERT_TRUE(meshes.ok()) << meshes.error().to_string();
+  const Mesh& m = meshes->front();
+  ASSERT_EQ(m.indices.size(), 6u);
+  for (std::size_t t = 0; t < 6; t += 3) {
+    int on_diagonal = 0;
+    for (std::size_t k = t; k < t + 3; ++k) {
+      const glm::vec3 p = m.positions[m.indices[k]];
+      on_diagonal += p == glm::vec3(1, 0, 0) || p == glm::vec3(0, 1, 0);
+    }
+    EXPECT_EQ(on_diagonal, 2) << "triangle " << t / 3;
+  }
+}
+
 TEST(ObjLoaderTest, RefusesAVertexCoordinateThatIsNotANumber) {
   Result<std::vector<Mesh>> meshes = load_obj_meshes(write_file("nn.obj", "v 0 0 0\nv 1 x 0\n"));
   ASSERT_FALSE(meshes.ok());

@@ -136,6 +136,34 @@ TEST(PolygonTriangulationTest, TrianglesAndConvexPolygonsAreFans) {
             (std::vector<std::uint32_t>{0, 1, 2, 0, 2, 3}));
 }
 
+TEST(PolygonTriangulationTest, AConvexQuadIsSplitAlongItsShorterDiagonal) {
+  // Flat, with 1-3 the shorter diagonal; then a unit square with corner 2
+  // lifted, where 1-3 is again shorter and the fold between the triangles smaller.
+  const Polygon flat = in_plane_z({{0, 0}, {3, 0}, {3.5, 1}, {0.5, 1}}, 0.0);
+  const Polygon bent = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0.5}, {0, 1, 0}};
+  // Reversed, then started one corner on so that 1-3 is still the short one.
+  const auto turned = [](Polygon p) {
+    p = reversed(p);
+    std::rotate(p.begin(), p.begin() + 1, p.end());
+    return p;
+  };
+  for (const Polygon& p : {flat, bent, turned(flat), turned(bent)}) {
+    const std::vector<std::uint32_t> t = triangulate_polygon(p);
+    ASSERT_EQ(t.size(), 6u);
+    // Both triangles hold corners 1 and 3, so the cut runs 1-3.
+    for (std::size_t i = 0; i < 6; i += 3) {
+      const auto holds = [&](std::uint32_t k) {
+        return std::count(t.begin() + long(i), t.begin() + long(i) + 3, k) == 1;
+      };
+      EXPECT_TRUE(holds(1) && holds(3)) << t[i] << t[i + 1] << t[i + 2];
+    }
+    EXPECT_EQ(split(p).against_winding, 0);
+  }
+  // Where 0-2 is the shorter diagonal the fan stays.
+  EXPECT_EQ(triangulate_polygon(in_plane_z({{0, 0}, {1, -1}, {2, 0}, {1, 3}})),
+            (std::vector<std::uint32_t>{0, 1, 2, 0, 2, 3}));
+}
+
 // A circle of 100000 corners written with six decimals (std::to_string)
 // wobbles by rounding: it must still take the linear fan, not ear clipping.
 TEST(PolygonTriangulationTest, AHugeRoundedCircleKeepsItsArea) {

@@ -171,6 +171,30 @@ TEST(GlWallRenderer, RunsTheMirrorPassOnlyInTilesThatSeeTheMirror) {
   EXPECT_EQ(without, 2);
 }
 
+TEST(GlWallRenderer, DarkLightsTakeNoneOfTheSurfaceShadersLightSlots) {
+  // The surface shader holds eight lights: eight dark ones first must not
+  // push the one that shines out.
+  const config::Config c = testing::load_example("local-2x2.toml", 96, 54);
+  Scene lit = courtyard();
+  lit.lights.resize(1);
+  Scene dark = lit;
+  Light off = lit.lights[0];
+  off.intensity = 0.0f;
+  dark.lights.insert(dark.lights.begin(), 4, off);
+  off = lit.lights[0];
+  off.color = glm::vec3(0.0f);
+  dark.lights.insert(dark.lights.begin(), 4, off);
+  ASSERT_EQ(dark.lights.size(), 9u);
+  auto a = make_renderer(c, std::move(lit));
+  auto b = make_renderer(c, std::move(dark));
+  ASSERT_TRUE(a && b);
+  ASSERT_TRUE(a->render(0.0).ok() && b->render(0.0).ok());
+  a->swap();
+  b->swap();
+  for (std::size_t t = 0; t < a->tile_count(); ++t)
+    EXPECT_EQ(count_differing(a->read_front(t), b->read_front(t)), 0) << a->tile_name(t);
+}
+
 TEST(GlWallRenderer, EveryNodeDrawsTheSameSceneForTheSameSceneTime) {
   const config::Config c = testing::load_example("local-2x2.toml", 96, 54);
   auto a = make_renderer(c, courtyard());
