@@ -65,6 +65,11 @@ class FrameRows {
   void left(config::NodeId node);                     // disconnected: owes nothing now
   void done(config::NodeId node);                     // swaplock off: given its last frame
   bool owes_any(config::NodeId node) const { return !nodes_[node.value].owed.empty(); }
+  // Swaplock off: when the node, heard last at T, counts as silent (T + silent_wait).
+  std::optional<TimePoint> silent_at(config::NodeId node) const {
+    const auto& heard = nodes_[node.value].last_heard;
+    return heard ? std::optional(*heard + options_.silent_wait) : std::nullopt;
+  }
 
   // Keeps the records `from` owes (into `frames`); the first other one gives
   // one "bad_record" event per connection.

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <deque>
 #include <limits>
+#include <set>
 
 #include "sync/frame_rows.h"
 #include "sync/genlock_state.h"
@@ -23,6 +24,9 @@ void require(bool cond, const char* what) {
 }
 
 constexpr std::size_t kLatencySamples = 8;
+// Frames without a Swap yet whose late Swap would still count (a dropped node
+// presents at most the frame it is late for, so a few in practice).
+constexpr std::size_t kMaxUncounted = 64;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 struct NodeSlot {
@@ -61,6 +65,7 @@ struct MasterCore::Impl {
   std::optional<TimePoint> first_frame_at;
   std::int64_t next_frame = 0;  // swaplock on: the next frame to open
   std::int64_t frames_released = 0;
+  std::set<std::int64_t> uncounted;  // frames every node was late for, no Swap yet
   std::optional<std::int64_t> drain_frame;  // its Ready ends the run
   std::string end_reason = "run complete";  // the Quit of a drained end
   std::optional<TimePoint> stop_deadline;   // stop(): finish() if the drain is not done by then
@@ -178,7 +183,7 @@ struct MasterCore::Impl {
           out.send.push_back({config::NodeId{i}, frame_start(frame)});
       return;
     }
-    if (!step.arrived.empty()) {
+    if (!step.arrived.empty() || !step.late.empty()) {
       const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
       const msg::Swap swap{step.frame, house.index_at_or_after(now + max_latency(step.arrived) + margin),
                            to_ns(now)};
@@ -193,7 +198,13 @@ struct MasterCore::Impl {
       // A node dropped from this frame often presents it late (its late Ready
       // gets a Swap): the row waits for it as for any dropped node, so the split shows.
       rows.release(frame, step.arrived, step.late, std::move(facts));
-      ++frames_released;
+      if (!step.arrived.empty()) {
+        ++frames_released;
+      } else {
+        // Every node was late: the frame counts once one presents it late.
+        uncounted.insert(frame);
+        while (uncounted.size() > kMaxUncounted) uncounted.erase(uncounted.begin());
+      }
     }
     ++next_frame;
     open_next(now, out);
@@ -232,10 +243,26 @@ struct MasterCore::Impl {
     }
   }
 
-  bool free_run_over() const {
-    for (const auto& s : slots)
-      if (s.state == MasterNodeState::kActive && !s.done) return false;
+  // Every node in the run has drained; past the end (`now` given), a node
+  // silent for kSilentRecordWait (stopped, hung) no longer counts: there is
+  // no late policy to drop it.
+  bool free_run_over(std::optional<TimePoint> now = std::nullopt) const {
+    for (std::uint32_t i = 0; i < slots.size(); ++i) {
+      const auto& s = slots[i];
+      if (s.state != MasterNodeState::kActive || s.done) continue;
+      const auto silent = rows.silent_at(config::NodeId{i});
+      if (!now || !silent || *now < *silent) return false;
+    }
     return true;
+  }
+
+  // Swaplock off: the run's end has come (a node was given its draining
+  // FrameStart, or a timed run's time is up).
+  bool free_end_reached(TimePoint now) {
+    if (end_reached(next_frame, now)) return true;
+    for (const auto& s : slots)
+      if (s.drain_frame) return true;
+    return false;
   }
 
   // --- both ----------------------------------------------------------------
@@ -315,6 +342,7 @@ struct MasterCore::Impl {
         const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
         out.send.push_back({n, msg::Swap{ready.frame, house.index_at_or_after(now + s.latency + margin), to_ns(now)}});
         rows.owe(n, ready.frame.value);
+        if (uncounted.erase(ready.frame.value) > 0) ++frames_released;
         admit(n, now, out);
       }
     } else if (s.state == MasterNodeState::kActive && !s.done &&
@@ -408,6 +436,17 @@ struct MasterCore::Impl {
     if (const auto t = rows.wait_ends(now); t && (!wake || *t < *wake)) wake = *t;
     if (stop_deadline && (!wake || *stop_deadline < *wake)) wake = *stop_deadline;
     if (last_records_deadline && (!wake || *last_records_deadline < *wake)) wake = *last_records_deadline;
+    if (!config.sync.swaplock && started) {
+      // The end of a timed run, then the moment each node still running counts as silent.
+      std::optional<TimePoint> end;
+      if (!time_up && options.run_duration && first_frame_at) end = *first_frame_at + *options.run_duration;
+      bool ending = time_up || (options.frame_limit && next_frame >= *options.frame_limit);
+      for (const auto& slot : slots) ending = ending || slot.drain_frame.has_value();
+      for (std::uint32_t i = 0; i < slots.size() && ending; ++i)
+        if (slots[i].state == MasterNodeState::kActive && !slots[i].done)
+          if (const auto t = rows.silent_at(config::NodeId{i}); t && *t > now && (!end || *t < *end)) end = *t;
+      if (end && (!wake || *end < *wake)) wake = *end;
+    }
     if (!started && first_join) {
       const TimePoint t = *first_join + options.start_timeout;
       if (!wake || t < *wake) wake = t;
@@ -500,6 +539,10 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
   }
   if (s.stop_deadline && now >= *s.stop_deadline) s.end_run(now, s.end_reason, out);
   if (!s.finished) s.ended_by_last_records(now, out);
+  if (!s.finished && !s.config.sync.swaplock && s.started && s.free_end_reached(now) && s.free_run_over(now)) {
+    s.emit_complete(out, false, now);
+    s.end_run(now, s.end_reason, out);
+  }
   if (!s.finished && s.config.sync.swaplock && s.barrier.is_open()) s.on_step(s.barrier.poll(now), now, out);
   if (!s.finished) s.emit_complete(out, false, now);
   s.set_wake(out, now);

@@ -39,7 +39,8 @@
 // kStopDrainWait; finish() ends at once. A node outside the wall at the
 // drain that owes a record (dropped, or back from a late Swap: it gets the
 // drain's FrameStart) is waited for up to kDroppedRecordWait, so every
-// presented frame's record arrives. The last MasterOutput has finished = true.
+// presented frame's record arrives. With swaplock off the end waits for a
+// node not yet drained only while it is heard from (kSilentRecordWait). The last MasterOutput has finished = true.
 // Records (sync/frame_rows.h): only one per frame released to the node
 // counts (event "bad_record" for the first other); a frame's cluster record
 // waits for every node it was released to, a dropped one up to

@@ -198,5 +198,38 @@ TEST(MasterCoreEndTest, AStopDuringTheEndWaitWaitsAtMostTheStopsDrainWait) {
   EXPECT_EQ(sent<msg::Quit>(out)[0].second.reason, "master stopped by SIGINT");
 }
 
+TEST(MasterCoreEndTest, WithSwaplockOffTheEndWaitsForAStoppedNodeOnlyUntilItIsSilentFor1s) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swaplock = false;
+  MasterOptions o;
+  o.run_duration = std::chrono::milliseconds(100);
+  auto m = started_pair(c, o);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(10'100));  // B stops after this
+  // A's Ready past the run's time gets the draining FrameStart; its next ends its part.
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(150'000));
+  const auto a_done = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(170'000));
+  EXPECT_FALSE(a_done.finished);  // B was heard 0.16 s ago
+  ASSERT_TRUE(a_done.wake_at.has_value());
+  const TimePoint silent = at_us(10'100) + MasterCore::kSilentRecordWait;
+  EXPECT_LE(*a_done.wake_at, silent);
+  EXPECT_FALSE(m.on_tick(silent - std::chrono::microseconds(1)).finished);
+  const auto out = m.on_tick(silent);
+  EXPECT_TRUE(out.finished);
+  EXPECT_EQ(sent<msg::Quit>(out).size(), 2u);
+}
+
+TEST(MasterCoreEndTest, WithSwaplockOffATimedRunEndsEvenWhenEveryNodeIsStopped) {
+  auto c = make_config(1, 60.0, 1.0);
+  c.sync.swaplock = false;
+  MasterOptions o;
+  o.run_duration = std::chrono::milliseconds(100);
+  MasterCore m(c, o);
+  m.on_joined(kA, at_us(0));
+  m.on_message(kA, locked_report(), at_us(100));  // frame 0 starts; A never answers
+  EXPECT_FALSE(m.on_tick(at_us(100) + MasterCore::kSilentRecordWait - std::chrono::microseconds(1)).finished);
+  EXPECT_TRUE(m.on_tick(at_us(200'000) + MasterCore::kSilentRecordWait).finished);
+}
+
 }  // namespace
 }  // namespace wallsync::sync

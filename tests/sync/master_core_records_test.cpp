@@ -222,6 +222,28 @@ TEST(MasterCoreRecordsTest, WithSwaplockOffRowsOfANodeAtHalfSpeedComeOnceAndInOr
   EXPECT_EQ(rows[10].nodes_presented, 2u);  // while B is within the cap its rows wait for it
 }
 
+TEST(MasterCoreRecordsTest, AFrameEveryNodeWasLateForHasARowOnceTheyPresentItLate) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kDrop;
+  c.sync.barrier_timeout_ms = 100;
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100));  // frame 1 opens
+  const auto timed_out = m.on_tick(at_us(101'100));  // both late: dropped, no Swap
+  EXPECT_TRUE(sent<msg::Swap>(timed_out).empty());
+  EXPECT_EQ(m.frames_released(), 1);
+  EXPECT_EQ(sent<msg::Swap>(m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(120'000))).size(), 1u);
+  EXPECT_EQ(m.frames_released(), 2);  // frame 1 counts once, at its first late Swap
+  EXPECT_EQ(sent<msg::Swap>(m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(125'000))).size(), 1u);
+  EXPECT_EQ(m.frames_released(), 2);
+  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 133'333'333)}}, at_us(140'000));  // frame 2: A alone
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{3}, {record(1, 133'333'333)}}, at_us(160'000));
+  ASSERT_FALSE(out.cluster.empty());
+  EXPECT_EQ(out.cluster[0].frame, FrameNumber{1});
+  EXPECT_EQ(out.cluster[0].nodes_presented, 2u);
+  EXPECT_EQ(out.cluster[0].late_nodes, (std::vector<NodeId>{kA, kB}));
+}
+
 TEST(MasterCoreRecordsTest, TheStopPolicysStoppedEventNamesTheOneLateNode) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.late_policy = config::LatePolicy::kStop;
