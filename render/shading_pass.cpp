@@ -46,6 +46,28 @@ void draw(const ShaderProgram& p, const GpuMesh& mesh, const glm::mat4& model) {
   glDrawElements(GL_TRIANGLES, mesh.index_count, GL_UNSIGNED_INT, nullptr);
 }
 
+// Mirrors as plain opaque surfaces: every visible one, or (`backs_only`) only
+// those the eye sees from behind, which reflect nothing.
+void draw_mirror_surfaces(const PassContext& ctx, bool backs_only) {
+  set_base_state(ctx);
+  glDisable(GL_CULL_FACE);  // a mirror's back is drawn too (plain surface)
+  const Scene& scene = *ctx.frame.scene;
+  const ShaderProgram& p = ctx.gpu.surface_program();
+  p.use();
+  p.set("u_view_projection", ctx.view.view_projection);
+  p.set("u_eye", ctx.view.setup.eye_m);
+  set_lights(p, scene);
+  set_material(p, kMirrorMaterial);
+  p.set("u_alpha_tested", 0);  // mirrors are solid
+  for (std::size_t k = 0; k < scene.mirrors.size(); ++k) {
+    if (!ctx.view.mirror_visible[k]) continue;
+    if (backs_only && ctx.view.mirror_facing[k]) continue;
+    p.set("u_first_id", mirror_first_primitive_id(scene, k));
+    draw(p, ctx.gpu.mirror_quad(), mirror_model(scene.mirrors[k]));
+  }
+  glBindVertexArray(0);
+}
+
 }  // namespace
 
 void set_base_state(const PassContext& ctx) {
@@ -98,24 +120,9 @@ void run_surface_pass(const PassContext& ctx) {
   glBindVertexArray(0);
 }
 
-void run_mirror_surface_pass(const PassContext& ctx) {
-  set_base_state(ctx);
-  glDisable(GL_CULL_FACE);  // a mirror's back is drawn too (plain surface)
-  const Scene& scene = *ctx.frame.scene;
-  const ShaderProgram& p = ctx.gpu.surface_program();
-  p.use();
-  p.set("u_view_projection", ctx.view.view_projection);
-  p.set("u_eye", ctx.view.setup.eye_m);
-  set_lights(p, scene);
-  set_material(p, kMirrorMaterial);
-  p.set("u_alpha_tested", 0);  // mirrors are solid
-  for (std::size_t k = 0; k < scene.mirrors.size(); ++k) {
-    if (!ctx.view.mirror_visible[k]) continue;
-    p.set("u_first_id", mirror_first_primitive_id(scene, k));
-    draw(p, ctx.gpu.mirror_quad(), mirror_model(scene.mirrors[k]));
-  }
-  glBindVertexArray(0);
-}
+void run_mirror_surface_pass(const PassContext& ctx) { draw_mirror_surfaces(ctx, false); }
+
+void run_mirror_back_pass(const PassContext& ctx) { draw_mirror_surfaces(ctx, true); }
 
 glm::mat4 mirror_model(const Mirror& m) {
   const glm::vec3 n = glm::normalize(m.normal);

@@ -27,6 +27,10 @@ void set_base_state(const PassContext& ctx);
 void run_clear_pass(const PassContext& ctx);
 void run_surface_pass(const PassContext& ctx);
 void run_mirror_surface_pass(const PassContext& ctx);
+// Only the visible mirrors whose back faces the eye, drawn exactly as
+// run_mirror_surface_pass draws them: for pipelines that reflect in the
+// fronts but must still draw the backs, which reflect nothing.
+void run_mirror_back_pass(const PassContext& ctx);
 
 // Model matrix taking the unit quad (z = 0, facing +z) onto the mirror.
 glm::mat4 mirror_model(const Mirror& mirror);

@@ -187,6 +187,12 @@ bool StencilPipeline::mirrors_needed(const PassContext& ctx) const {
   return ctx.frame.scene->mirror_depth <= 0 || ctx.view.mirrors_facing > 0;
 }
 
+bool StencilPipeline::mirror_backs_needed(const PassContext& ctx) const {
+  if (options_.force_all_passes) return true;
+  // Without reflections the mirrors pass draws the backs itself.
+  return ctx.frame.scene->mirror_depth > 0 && ctx.view.mirrors_visible > ctx.view.mirrors_facing;
+}
+
 GLuint StencilPipeline::next_query() {
   if (!options_.count_samples) return 0;
   if (queries_used_ == query_pool_.size()) {
@@ -396,6 +402,14 @@ PassGraph StencilPipeline::graph() {
              run_lit(ctx, i, Reflection{}, i < view_volume_ran_.size() && view_volume_ran_[i] != 0);
            }});
   }
+  // Before the mirrors pass, so a back in front of a reflecting front hides it
+  // (the mark there tests depth). Its own pass, so a view that sees only
+  // backs still leaves the mirrors pass (and its stencil levels) out.
+  g.add({"mirror_backs", kDepth, kColor | kDepth | kIds,
+         [this](const PassContext& ctx) { return mirror_backs_needed(ctx); },
+         [](const PassContext& ctx) {
+           if (ctx.frame.scene->mirror_depth > 0) run_mirror_back_pass(ctx);
+         }});
   g.add({"mirrors", kColor | kDepth | kStencil | kShadowMaps, kColor | kDepth | kStencil | kIds,
          [this](const PassContext& ctx) { return mirrors_needed(ctx); },
          [this](const PassContext& ctx) {

@@ -8,6 +8,9 @@
 //     shadow_map.i     needed: light i casts and has fallback casters whose shadows reach the view
 //     shadow_volume.i  needed: light i casts and has volume casters whose shadows reach the view
 //     lit.i            reads depth, stencil (and the map); adds light i where stencil == 0
+//   mirror_backs     needed: mirror_depth > 0 and a mirror in the frustum is seen from
+//                    behind; draws those backs as plain surfaces (run_mirror_back_pass),
+//                    as the mirrors pass does for every mirror when mirror_depth is 0
 //   mirrors          needed: a mirror is in the view's frustum and either mirror_depth
 //                    is 0 (plain surfaces, backs too) or one of them faces the eye
 //
@@ -132,6 +135,8 @@ class StencilPipeline {
   // A visible mirror faces the eye and mirror_depth > 0: stencil bits 6-7 hold levels.
   bool reflects(const PassContext& ctx) const;
   bool mirrors_needed(const PassContext& ctx) const;
+  // A visible mirror is seen from behind while the mirrors pass reflects.
+  bool mirror_backs_needed(const PassContext& ctx) const;
   void run_ambient(const PassContext& ctx);
   void run_shadow_map(const PassContext& ctx, std::size_t light);
   void run_volume(const PassContext& ctx, std::size_t light, const Reflection& reflection);

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "render/builtin_scene.h"
+#include "render/image.h"
 #include "render/shading_pass.h"
 #include "tests/render/stencil_test_util.h"
 #include "tests/render/test_configs.h"
@@ -216,6 +217,45 @@ TEST(GlPassCulling, WithoutReflectionsAMirrorSeenFromBehindIsStillDrawnAsASurfac
     return id == first || id == first + 1;
   });
   EXPECT_GT(mirror_pixels, 1000);
+}
+
+TEST(GlPassCulling, WithReflectionsAMirrorSeenFromBehindIsDrawnAsWithout) {
+  // mirror_depth 1, seen from behind: nothing to reflect, so the mirrors pass
+  // stays out, but the back is still an opaque surface hiding the box beyond it,
+  // with its ids, as in the mirror_depth 0 rendering of the same view.
+  const Scene reflecting = mirror_scene({0.0f, 1.2f, -3.0f}, {0, 0, -1}, 1);
+  const Scene plain = mirror_scene({0.0f, 1.2f, -3.0f}, {0, 0, -1}, 0);
+  Scene open = reflecting;
+  open.mirrors.clear();
+  testing::StencilRig a = testing::make_rig(mirror_view(), reflecting);
+  testing::StencilRig b = testing::make_rig(mirror_view(), plain);
+  testing::StencilRig c = testing::make_rig(mirror_view(), open);
+  ASSERT_TRUE(a.renderer && b.renderer && c.renderer);
+  const Shot with = shoot(a), without = shoot(b), none = shoot(c);
+  EXPECT_FALSE(ran(with.timing.views.at(0), "mirrors"));
+  EXPECT_TRUE(ran(with.timing.views.at(0), "mirror_backs"));
+
+  const MeshInstance& beyond = reflecting.instances.at(3);  // the box at z = -3.8
+  const std::uint32_t box_first = beyond.first_primitive_id;
+  const auto box_last = box_first + static_cast<std::uint32_t>(
+                                        reflecting.meshes.at(beyond.mesh).indices.size() / 3);
+  const std::uint32_t mirror_first = mirror_first_primitive_id(reflecting, 0);
+  const auto count = [](const std::vector<std::uint32_t>& ids, std::uint32_t lo, std::uint32_t hi) {
+    return std::count_if(ids.begin(), ids.end(),
+                         [&](std::uint32_t id) { return id >= lo && id < hi; });
+  };
+  EXPECT_GT(count(none.ids, box_first, box_last), 100);  // visible without the mirror
+  EXPECT_EQ(count(with.ids, box_first, box_last), 0);    // the mirror covers all of it
+  EXPECT_GT(count(with.ids, mirror_first, mirror_first + 2), 1000);
+  EXPECT_EQ(with.ids, without.ids);
+
+  ASSERT_EQ(with.color.width, without.color.width);
+  ASSERT_EQ(with.color.height, without.color.height);
+  long differing = 0;
+  for (int y = 0; y < with.color.height; ++y)
+    for (int x = 0; x < with.color.width; ++x)
+      differing += channel_difference(with.color.at(x, y), without.color.at(x, y)) > 2;
+  EXPECT_EQ(differing, 0);
 }
 
 TEST(GlPassCulling, ADarkLightRunsNoShadowOrLitPassAndChangesNoPixel) {
