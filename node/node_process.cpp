@@ -157,7 +157,7 @@ struct NodeProcess::Impl {
     }
     log("joined cluster '" + config.cluster.name + "' at master " + client->peer() + " (node id " +
         std::to_string(joined->node_id.value) + ", first frame " +
-        std::to_string(joined->join_frame.value) + ")");
+        std::to_string(joined->join_frame.value) + " at the earliest)");
     apply(core.on_message(*joined, local.now()));
   }
 

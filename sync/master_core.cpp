@@ -484,7 +484,8 @@ MasterOutput MasterCore::on_joined(config::NodeId node, TimePoint now) {
   w.node_id = node;
   w.house_epoch_ns = s.house.epoch_ns;
   w.house_period_fs = s.house.period_fs;
-  w.join_frame = FrameNumber{s.next_frame + 1};
+  // The earliest frame it can be in: the next boundary (frame 0 before the start).
+  w.join_frame = FrameNumber{s.started && s.barrier.is_open() ? s.next_frame + 1 : s.next_frame};
   out.send.push_back({node, w});
   s.set_wake(out, now);
   return out;

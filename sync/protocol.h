@@ -86,7 +86,7 @@ struct Welcome {
   config::NodeId node_id;
   std::int64_t house_epoch_ns = 0;   // master time of house retrace 0
   std::int64_t house_period_fs = 0;  // house sync period in femtoseconds
-  FrameNumber join_frame;            // first frame the node takes part in
+  FrameNumber join_frame;            // earliest frame the node can take part in
   friend bool operator==(const Welcome&, const Welcome&) = default;
 };
 // master -> node: join refused; the node prints reason and exits.

@@ -244,6 +244,18 @@ TEST(MasterCoreRecordsTest, AFrameEveryNodeWasLateForHasARowOnceTheyPresentItLat
   EXPECT_EQ(out.cluster[0].late_nodes, (std::vector<NodeId>{kA, kB}));
 }
 
+TEST(MasterCoreRecordsTest, WelcomeNamesTheEarliestFrameTheNodeCanBeIn) {
+  MasterCore m(make_config(2, 60.0, 1.0), {});
+  const auto first = sent<msg::Welcome>(m.on_joined(kA, at_us(0)));
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_EQ(first[0].second.join_frame, FrameNumber{0});  // before the start: frame 0
+  auto started = started_pair(make_config(2, 60.0, 1.0));
+  started.on_disconnected(kB, at_us(1000));
+  const auto again = sent<msg::Welcome>(started.on_joined(kB, at_us(2000)));
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_EQ(again[0].second.join_frame, FrameNumber{1});  // frame 0 is open: the next boundary
+}
+
 TEST(MasterCoreRecordsTest, TheStopPolicysStoppedEventNamesTheOneLateNode) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.late_policy = config::LatePolicy::kStop;
