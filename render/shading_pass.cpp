@@ -46,17 +46,23 @@ void draw(const ShaderProgram& p, const GpuMesh& mesh, const glm::mat4& model) {
   glDrawElements(GL_TRIANGLES, mesh.index_count, GL_UNSIGNED_INT, nullptr);
 }
 
+// The surface program in use with this view's matrices and the scene's lights.
+const ShaderProgram& use_surface_program(const PassContext& ctx) {
+  const ShaderProgram& p = ctx.gpu.surface_program();
+  p.use();
+  p.set("u_view_projection", ctx.view.view_projection);
+  p.set("u_eye", ctx.view.setup.eye_m);
+  set_lights(p, *ctx.frame.scene);
+  return p;
+}
+
 // Mirrors as plain opaque surfaces: every visible one, or (`backs_only`) only
 // those the eye sees from behind, which reflect nothing.
 void draw_mirror_surfaces(const PassContext& ctx, bool backs_only) {
   set_base_state(ctx);
   glDisable(GL_CULL_FACE);  // a mirror's back is drawn too (plain surface)
   const Scene& scene = *ctx.frame.scene;
-  const ShaderProgram& p = ctx.gpu.surface_program();
-  p.use();
-  p.set("u_view_projection", ctx.view.view_projection);
-  p.set("u_eye", ctx.view.setup.eye_m);
-  set_lights(p, scene);
+  const ShaderProgram& p = use_surface_program(ctx);
   set_material(p, kMirrorMaterial);
   p.set("u_alpha_tested", 0);  // mirrors are solid
   for (std::size_t k = 0; k < scene.mirrors.size(); ++k) {
@@ -104,11 +110,7 @@ void run_clear_pass(const PassContext& ctx) {
 void run_surface_pass(const PassContext& ctx) {
   set_base_state(ctx);
   const Scene& scene = *ctx.frame.scene;
-  const ShaderProgram& p = ctx.gpu.surface_program();
-  p.use();
-  p.set("u_view_projection", ctx.view.view_projection);
-  p.set("u_eye", ctx.view.setup.eye_m);
-  set_lights(p, scene);
+  const ShaderProgram& p = use_surface_program(ctx);
   for (std::size_t i = 0; i < scene.instances.size(); ++i) {
     if (!ctx.view.instance_visible[i]) continue;
     const MeshInstance& inst = scene.instances[i];

@@ -257,9 +257,10 @@ struct MasterCore::Impl {
   }
 
   // Swaplock off: the run's end has come (a node was given its draining
-  // FrameStart, or a timed run's time is up).
-  bool free_end_reached(TimePoint now) {
-    if (end_reached(next_frame, now)) return true;
+  // FrameStart, the frame limit was started, or a timed run's time is up).
+  bool free_end_has_come(TimePoint now) const {
+    if (time_up || (options.frame_limit && next_frame >= *options.frame_limit)) return true;
+    if (options.run_duration && first_frame_at && now - *first_frame_at >= *options.run_duration) return true;
     for (const auto& s : slots)
       if (s.drain_frame) return true;
     return false;
@@ -439,9 +440,9 @@ struct MasterCore::Impl {
     if (!config.sync.swaplock && started) {
       // The end of a timed run, then the moment each node still running counts as silent.
       std::optional<TimePoint> end;
-      if (!time_up && options.run_duration && first_frame_at) end = *first_frame_at + *options.run_duration;
-      bool ending = time_up || (options.frame_limit && next_frame >= *options.frame_limit);
-      for (const auto& slot : slots) ending = ending || slot.drain_frame.has_value();
+      if (!time_up && options.run_duration && first_frame_at && *first_frame_at + *options.run_duration > now)
+        end = *first_frame_at + *options.run_duration;
+      const bool ending = free_end_has_come(now);
       for (std::uint32_t i = 0; i < slots.size() && ending; ++i)
         if (slots[i].state == MasterNodeState::kActive && !slots[i].done)
           if (const auto t = rows.silent_at(config::NodeId{i}); t && *t > now && (!end || *t < *end)) end = *t;
@@ -540,7 +541,9 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
   }
   if (s.stop_deadline && now >= *s.stop_deadline) s.end_run(now, s.end_reason, out);
   if (!s.finished) s.ended_by_last_records(now, out);
-  if (!s.finished && !s.config.sync.swaplock && s.started && s.free_end_reached(now) && s.free_run_over(now)) {
+  // end_reached() notes a timed run's end (time_up), so the wake for it is not asked again.
+  if (!s.finished && !s.config.sync.swaplock && s.started) s.end_reached(s.next_frame, now);
+  if (!s.finished && !s.config.sync.swaplock && s.started && s.free_end_has_come(now) && s.free_run_over(now)) {
     s.emit_complete(out, false, now);
     s.end_run(now, s.end_reason, out);
   }
