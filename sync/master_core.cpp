@@ -88,9 +88,11 @@ struct MasterCore::Impl {
     return m;
   }
 
-  msg::FrameStart frame_start(std::int64_t frame) const {
+  // drain: the run's last FrameStart, answered with records only.
+  msg::FrameStart frame_start(std::int64_t frame, bool drain) const {
     msg::FrameStart fs;
     fs.frame = FrameNumber{frame};
+    fs.drain = drain;
     // Scene time advances one nominal refresh per frame: animation stays smooth
     // whatever the presentation rate.
     fs.scene_time_ns = to_ns(house.time_of(frame) - house.time_of(0));
@@ -131,7 +133,7 @@ struct MasterCore::Impl {
     if (!drain_frame && end_reached(next_frame, now)) drain_frame = next_frame;
     barrier.open(FrameNumber{next_frame}, now);
     waited_for.clear();
-    const msg::FrameStart fs = frame_start(next_frame);
+    const msg::FrameStart fs = frame_start(next_frame, drain_frame && next_frame >= *drain_frame);
     for (const auto n : barrier.members()) out.send.push_back({n, fs});
   }
 
@@ -180,7 +182,7 @@ struct MasterCore::Impl {
       // brings its last records, and its Ready is answered with Quit.
       for (std::uint32_t i = 0; i < slots.size(); ++i)
         if (slots[i].state == MasterNodeState::kAdmitted && rows.owes_any(config::NodeId{i}))
-          out.send.push_back({config::NodeId{i}, frame_start(frame)});
+          out.send.push_back({config::NodeId{i}, frame_start(frame, true)});
       return;
     }
     if (!step.arrived.empty() || !step.late.empty()) {
@@ -225,7 +227,7 @@ struct MasterCore::Impl {
       rows.release_one(f, n);
       frames_released = std::max(frames_released, f + 1);
     }
-    out.send.push_back({n, frame_start(f)});
+    out.send.push_back({n, frame_start(f, s.drain_frame.has_value())});
     next_frame = std::max(next_frame, f + 1);
   }
 

@@ -34,9 +34,10 @@
 // late Ready gets that frame's Swap (it presents late) and is admitted again at
 // the next frame boundary.
 // End: after frame_limit frames, or run_duration after the first frame, one
-// more FrameStart drains the last records (its Ready is answered with Quit,
-// not Swap); stop() drains the same way from the open frame, at most
-// kStopDrainWait; finish() ends at once. A node outside the wall at the
+// more FrameStart, marked drain, brings the last records (the node answers
+// it at once without rendering; its Ready gets Quit, not Swap); stop()
+// drains the same way from the open frame (its FrameStart went out
+// unmarked), at most kStopDrainWait; finish() ends at once. A node outside the wall at the
 // drain that owes a record (dropped, or back from a late Swap: it gets the
 // drain's FrameStart) is waited for up to kDroppedRecordWait, so every
 // presented frame's record arrives. With swaplock off the end waits for a

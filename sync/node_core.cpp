@@ -137,6 +137,14 @@ struct NodeCore::Impl {
 
   void try_start_render(TimePoint now, NodeOutput& out) {
     if (current || queued.empty()) return;
+    if (queued.front().drain) {
+      // The run ends: the last records go now; nothing is drawn or shown.
+      out.send.emplace_back(msg::Ready{queued.front().frame, std::move(unsent)});
+      unsent.clear();
+      queued.pop_front();
+      queued_at.pop_front();
+      return try_start_render(now, out);
+    }
     if (last_present && now < *last_present) return;  // finish() sets the wake
     FrameWork w;
     w.start = queued.front();

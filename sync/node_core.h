@@ -29,6 +29,9 @@
 // the local retrace nearest clock_sync.to_local(house time of the target);
 // with genlock off, the first one at or after it. With swaplock off the core
 // presents on the first retrace after rendering without waiting for Swap.
+// A FrameStart marked drain (the run's end) is answered, once the frame
+// before it is presented, with a Ready carrying the last records at once:
+// nothing is rendered or presented for it.
 // The swap is handed over as early as it can be without flipping a retrace
 // early: a guard (kHandOverGuard plus what the genlock slew can move the
 // display in two periods) after the retrace before the target, or at once

@@ -228,12 +228,18 @@ void write_body(Writer& w, const msg::FrameStart& m) {
   w.i64(m.frame.value);
   w.i64(m.scene_time_ns);
   for (double d : m.head_offset_m) w.f64(d);
+  w.uint(static_cast<std::uint8_t>(m.drain ? 1 : 0));
 }
 bool read_body(Reader& r, msg::FrameStart& m) {
-  return r.frame(m.frame, "FrameStart.frame") && r.i64(m.scene_time_ns, "FrameStart.scene_time_ns") &&
-         r.f64(m.head_offset_m[0], "FrameStart.head_offset_m") &&
-         r.f64(m.head_offset_m[1], "FrameStart.head_offset_m") &&
-         r.f64(m.head_offset_m[2], "FrameStart.head_offset_m");
+  std::uint8_t drain = 0;
+  if (!(r.frame(m.frame, "FrameStart.frame") && r.i64(m.scene_time_ns, "FrameStart.scene_time_ns") &&
+        r.f64(m.head_offset_m[0], "FrameStart.head_offset_m") &&
+        r.f64(m.head_offset_m[1], "FrameStart.head_offset_m") &&
+        r.f64(m.head_offset_m[2], "FrameStart.head_offset_m") && r.uint(drain, "FrameStart.drain")))
+    return false;
+  if (drain > 1) return r.fail("FrameStart.drain", "is not 0 or 1");
+  m.drain = drain == 1;
+  return true;
 }
 
 void write_body(Writer& w, const msg::Ready& m) {

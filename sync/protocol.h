@@ -32,7 +32,7 @@
 namespace wallsync::sync {
 
 inline constexpr std::uint32_t kProtocolMagic = 0x4E595357u;  // "WSYN" read as LE u32
-inline constexpr std::uint16_t kProtocolVersion = 1;
+inline constexpr std::uint16_t kProtocolVersion = 2;  // 2: FrameStart.drain
 inline constexpr std::size_t kHeaderBytes = 12;
 inline constexpr std::size_t kMaxMessageBytes = 64 * 1024;  // header + body
 inline constexpr std::size_t kMaxBodyBytes = kMaxMessageBytes - kHeaderBytes;
@@ -98,6 +98,9 @@ struct FrameStart {
   FrameNumber frame;
   std::int64_t scene_time_ns = 0;
   std::array<double, 3> head_offset_m{};  // viewer head offset from the configured eye
+  // The run ends: answer at once with Ready (the last records); render and
+  // present nothing, for this frame would have no record.
+  bool drain = false;
   friend bool operator==(const FrameStart&, const FrameStart&) = default;
 };
 // node -> master: frame rendered; carries the records of f-1 and any not yet sent.

@@ -73,7 +73,8 @@ sync::Message random_message(std::mt19937_64& rng) {
     case 4: return msg::Refuse{random_string(rng, 80)};
     case 5:
       return msg::FrameStart{sync::FrameNumber{random_i64(rng)}, random_i64(rng),
-                             {random_double(rng), random_double(rng), random_double(rng)}};
+                             {random_double(rng), random_double(rng), random_double(rng)},
+                             rng() % 2 == 0};
     case 6: {
       msg::Ready r{sync::FrameNumber{random_i64(rng)}, {}};
       for (std::size_t i = rng() % 4; i > 0; --i) r.records.push_back(random_record(rng));

@@ -182,5 +182,29 @@ TEST(SlowNodeTest, ANodeDroppedEveryFrameHasARecordOfEveryFrameItPresented) {
   }
 }
 
+// Swaplock off: each node runs at its own pace to the end; the drain
+// FrameStart is answered with the last records and never presented, so the
+// node's own count, frames.csv and summary.json agree for a fast and a slow node.
+TEST(SlowNodeTest, WithSwaplockOffEveryFrameANodePresentedHasARecord) {
+  TempDir dir("wallsync-free-run");
+  ClusterSpec spec;
+  spec.swaplock = false;
+  spec.nodes = default_nodes(2);
+  spec.nodes[1].render_ms = 25.0;  // 30 Hz beside a 60 Hz node
+  spec.nodes[1].render_jitter_ms = 0.0;
+  const std::string out = dir.str("out");
+  ChildProcess launch({wallsync_exe(), "launch", write_config(dir, spec), "--out", out, "--frames", "60"},
+                      dir.str("launch.log"));
+  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
+  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+  const RunReport r = read_report(out);
+  for (const auto& n : spec.nodes) {
+    EXPECT_GT(r.presented.at(n.name).size(), 0u) << n.name;
+    EXPECT_EQ(frames_presented_in_log(out, n.name), r.presented.at(n.name).size())
+        << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
+    EXPECT_EQ(r.summary["nodes"][n.name]["frames_presented"], r.presented.at(n.name).size()) << n.name;
+  }
+}
+
 }  // namespace
 }  // namespace wallsync::integration

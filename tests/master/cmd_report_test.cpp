@@ -181,7 +181,12 @@ TEST_F(ReportCommandTest, RunWithoutGenlockReportsItsSplitSwapsAndTheDroppedNode
   ASSERT_GT(splits, 0u);
   const std::string html = slurp(dir / "report.html");
   EXPECT_NE(html.find(", " + std::to_string(splits) + " split swaps,"), std::string::npos);
-  EXPECT_NE(html.find("<tr><td>n3</td><td><span class=\"bad\">"), std::string::npos);
+  // n3 ends in the wall (the drain needs no render), with fewer frames than the others.
+  EXPECT_NE(html.find("<tr><td>n0</td><td>ok</td><td class=\"num\">120<"), std::string::npos);
+  const std::size_t n3 = html.find("<tr><td>n3</td><td>ok</td><td class=\"num\">");
+  ASSERT_NE(n3, std::string::npos);
+  const std::string n3_frames = html.substr(n3 + 42, html.find('<', n3 + 42) - (n3 + 42));
+  EXPECT_LT(std::stoi(n3_frames), 120) << n3_frames;
   EXPECT_NE(html.find("<td>late policy drop</td>"), std::string::npos);
   EXPECT_GT(embedded_png_chars(html, "swap_skew"), 1000u);
 }

@@ -26,6 +26,23 @@ MasterCore two_frame_pair() {
   return m;
 }
 
+TEST(MasterCoreEndTest, OnlyTheDrainFrameStartIsMarkedDrain) {
+  auto c = make_config(2, 60.0, 1.0);
+  MasterOptions o;
+  o.frame_limit = 2;
+  auto m = started_pair(c, o);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  const auto one = sent<msg::FrameStart>(m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100)));
+  ASSERT_EQ(one.size(), 2u);
+  EXPECT_FALSE(one[0].second.drain);
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  const auto two = sent<msg::FrameStart>(m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'100)));
+  ASSERT_EQ(two.size(), 2u);
+  EXPECT_EQ(two[0].second.frame, FrameNumber{2});
+  EXPECT_TRUE(two[0].second.drain);
+  EXPECT_TRUE(two[1].second.drain);
+}
+
 TEST(MasterCoreEndTest, StopEndsAtTheOpenFramesReadyWithTheLastPresentedFramesRecords) {
   auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
   const auto asked = m.stop(at_us(5000), "master stopped by SIGINT");
@@ -79,6 +96,7 @@ TEST(MasterCoreEndTest, WithSwaplockOffStopDrainsEachNodesLastRecord) {
   EXPECT_FALSE(m.stop(at_us(12'000), "master stopped by SIGINT").finished);
   const auto drain = m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(27'000));
   ASSERT_EQ(sent<msg::FrameStart>(drain).size(), 1u);  // the draining FrameStart 2
+  EXPECT_TRUE(sent<msg::FrameStart>(drain)[0].second.drain);
   const auto out = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(44'000));
   EXPECT_TRUE(out.finished);
   ASSERT_EQ(out.frames.size(), 1u);
@@ -131,6 +149,7 @@ TEST(MasterCoreEndTest, ANodeBackFromALateSwapAtTheEndGetsTheDrainFrameForItsLas
   ASSERT_EQ(starts.size(), 1u);
   EXPECT_EQ(starts[0].first, kB);
   EXPECT_EQ(starts[0].second.frame, FrameNumber{2});
+  EXPECT_TRUE(starts[0].second.drain);
   const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 133'333'333)}}, at_us(160'000));
   EXPECT_TRUE(out.finished);
   ASSERT_EQ(out.frames.size(), 1u);

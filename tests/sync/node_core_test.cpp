@@ -298,6 +298,65 @@ TEST(NodeCoreTest, ALongClockSyncIntervalStillAsksTheMasterEvery250Ms) {
   EXPECT_EQ(sent<msg::TimeRequest>(core.on_wake(at_us(250'000))).size(), 1u);
 }
 
+msg::FrameStart drain_start(std::int64_t frame) {
+  msg::FrameStart fs{FrameNumber{frame}, 0, {}};
+  fs.drain = true;
+  return fs;
+}
+
+TEST(NodeCoreTest, ADrainFrameStartIsAnsweredAtOnceWithTheLastRecordAndNothingIsShown) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  const TimePoint t = join(core, at_us(0));
+  const PresentRequest p = swap_frame_zero(core, t);
+  core.on_presented(FrameNumber{0}, p.submit_local, p.at_local);
+  const auto out = core.on_message(drain_start(1), p.at_local + std::chrono::microseconds(10));
+  EXPECT_FALSE(out.render.has_value());
+  EXPECT_FALSE(out.present.has_value());
+  const auto ready = sent<msg::Ready>(out);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].frame, FrameNumber{1});
+  ASSERT_EQ(ready[0].records.size(), 1u);
+  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+  EXPECT_EQ(core.frames_presented(), 1);
+}
+
+TEST(NodeCoreTest, ADrainThatComesBeforeThePresentWaitsForItsRecord) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  const TimePoint t = join(core, at_us(0));
+  const PresentRequest p = swap_frame_zero(core, t);
+  const auto early = core.on_message(drain_start(1), t + std::chrono::milliseconds(6));
+  EXPECT_TRUE(sent<msg::Ready>(early).empty());
+  EXPECT_FALSE(early.render.has_value());
+  const auto after = core.on_presented(FrameNumber{0}, p.submit_local, p.at_local);
+  EXPECT_FALSE(after.render.has_value());
+  const auto ready = sent<msg::Ready>(after);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].frame, FrameNumber{1});
+  ASSERT_EQ(ready[0].records.size(), 1u);
+  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+}
+
+TEST(NodeCoreTest, WithSwaplockOffADrainIsNotPresentedSoEveryPresentHasARecord) {
+  Flow f;
+  f.config.sync.swaplock = false;
+  NodeCore core(f.config, kSelf);
+  TimePoint t = join(core, at_us(0));
+  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  const auto out = core.on_rendered(FrameNumber{0}, t + std::chrono::milliseconds(5), 0.0);
+  ASSERT_TRUE(out.present.has_value());
+  core.on_presented(FrameNumber{0}, out.present->submit_local, out.present->at_local);
+  const auto drained = core.on_message(drain_start(1), out.present->at_local);
+  EXPECT_FALSE(drained.render.has_value());
+  EXPECT_FALSE(drained.present.has_value());
+  const auto ready = sent<msg::Ready>(drained);
+  ASSERT_EQ(ready.size(), 1u);
+  ASSERT_EQ(ready[0].records.size(), 1u);
+  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+  EXPECT_EQ(core.frames_presented(), 1);
+}
+
 TEST(NodeCoreTest, QuitAndRefuseEndTheNodeWithTheReason) {
   const auto c = make_config(1, 60.0, 1.0);
   NodeCore a(c, kSelf);

@@ -47,6 +47,7 @@ std::vector<Message> sample_messages() {
       msg::Welcome{config::NodeId{3}, kMin, 16'666'666'666'667, FrameNumber{42}},
       msg::Refuse{"unknown node \"x\""},
       msg::FrameStart{FrameNumber{7}, 123'456'789, {0.1, -0.25, 1e-300}},
+      msg::FrameStart{FrameNumber{8}, -1, {}, true},
       msg::Ready{FrameNumber{9}, {sample_record(0, 8), sample_record(0, 7)}},
       msg::Swap{FrameNumber{9}, kMax, -1},
       msg::TimeRequest{kMin},
@@ -226,7 +227,7 @@ TEST(ProtocolTest, CorruptedMagicIsRejectedAsSoonAsItShows) {
 }
 
 TEST(ProtocolTest, OtherProtocolVersionsAreRejectedByName) {
-  for (int v : {0, 2, 0x0100, 0xFFFF}) {
+  for (int v : {0, 1, 3, 0x0100, 0xFFFF}) {
     auto bytes = encode(msg::Quit{"bye"});
     bytes[4] = static_cast<std::uint8_t>(v);
     bytes[5] = static_cast<std::uint8_t>(v >> 8);
@@ -286,6 +287,15 @@ TEST(ProtocolTest, NonFiniteHeadOffsetIsRejected) {
     ASSERT_FALSE(d.ok());
     EXPECT_NE(d.error().message.find("head_offset_m"), std::string::npos);
   }
+}
+
+TEST(ProtocolTest, AFrameStartDrainFlagOtherThanZeroOrOneIsRejected) {
+  auto bytes = encode(msg::FrameStart{FrameNumber{1}, 0, {}, true});
+  ASSERT_EQ(bytes.back(), 1);
+  bytes.back() = 2;
+  auto d = decode(bytes);
+  ASSERT_FALSE(d.ok());
+  EXPECT_NE(d.error().message.find("FrameStart.drain"), std::string::npos) << d.error().message;
 }
 
 TEST(ProtocolTest, InfiniteRecordMetricIsRejected) {
