@@ -3,6 +3,8 @@
 #include <iostream>
 
 #include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 
 #include "node/commands.h"
 
@@ -14,6 +16,9 @@ void add_run_command(CLI::App& app, int& exit_code);
 int main(int argc, char** argv) {
   CLI::App app{"wallsync-node: render the tiles of one node of a display wall", "wallsync-node"};
   app.require_subcommand(0, 1);  // no subcommand: the run mode
+  // Log lines (the GL context, warnings) go to stderr: stdout carries only
+  // what a command made, so scripts can read it.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("wallsync-node"));
   int exit_code = 0;
   wallsync::node::add_render_command(app, exit_code);
   wallsync::node::add_stitch_command(app, exit_code);

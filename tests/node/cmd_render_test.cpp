@@ -19,25 +19,40 @@ namespace {
 
 struct CliRun {
   int status = -1;
+  std::string out;  // stdout
   std::string err;  // stderr
 };
 
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
 CliRun run_cli(const std::string& args, const std::string& dir) {
+  const std::string out_path = dir + "/stdout.txt";
   const std::string err_path = dir + "/stderr.txt";
-  const std::string cmd = std::string(WALLSYNC_NODE_EXE) + " " + args + " >/dev/null 2>" + err_path;
+  const std::string cmd = std::string(WALLSYNC_NODE_EXE) + " " + args + " >" + out_path + " 2>" + err_path;
   const int rc = std::system(cmd.c_str());
   CliRun out;
   out.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
-  std::ifstream in(err_path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  out.err = ss.str();
+  out.out = slurp(out_path);
+  out.err = slurp(err_path);
   return out;
 }
 
 std::string temp_dir() { return testing::temp_dir("wallsync-cli"); }
 
 const std::string kExamples = std::string(WALLSYNC_SOURCE_DIR) + "/config/examples/";
+
+TEST(GlNodeCli, RenderPrintsOnlyWhatItWroteOnStdoutAndItsLogOnStderr) {
+  const std::string dir = temp_dir();
+  const CliRun r = run_cli("render " + kExamples + "local-2x2.toml --tile r0c0 --out " + dir + "/t.png", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.out, "wrote " + dir + "/t.png (480x270)\n");
+  EXPECT_NE(r.err.find("GL context"), std::string::npos) << r.err;
+}
 
 TEST(GlNodeCli, RenderedTilesStitchIntoTheFullWallImage) {
   const std::string dir = temp_dir();
