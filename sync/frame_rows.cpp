@@ -40,9 +40,22 @@ void FrameRows::owe(config::NodeId node, std::int64_t frame) {
   if (owed.size() > kMaxOwed) owed.pop_front();
 }
 
-void FrameRows::heard(config::NodeId node, TimePoint now) { nodes_[node.value].last_heard = now; }
+void FrameRows::heard(config::NodeId node, TimePoint now, bool progress) {
+  nodes_[node.value].last_heard = now;
+  if (progress) nodes_[node.value].last_progress = now;
+}
+
+std::optional<TimePoint> FrameRows::silent_at(config::NodeId node) const {
+  const NodeRows& n = nodes_[node.value];
+  if (!n.last_heard) return std::nullopt;
+  const TimePoint silent = *n.last_heard + options_.silent_wait;
+  return n.last_progress ? std::min(silent, *n.last_progress + options_.stall_wait) : silent;
+}
 void FrameRows::dropped(config::NodeId node, TimePoint now) { nodes_[node.value].dropped_at = now; }
-void FrameRows::readmitted(config::NodeId node) { nodes_[node.value].dropped_at.reset(); }
+void FrameRows::admitted(config::NodeId node, TimePoint now) {
+  nodes_[node.value].dropped_at.reset();
+  nodes_[node.value].last_progress = now;  // its frames start now
+}
 void FrameRows::left(config::NodeId node) { nodes_[node.value] = NodeRows{}; }
 void FrameRows::done(config::NodeId node) { nodes_[node.value].running = false; }
 
@@ -90,7 +103,7 @@ bool FrameRows::waits_for(config::NodeId id, std::int64_t frame, TimePoint now) 
   if (n.dropped_at) return now < *n.dropped_at + options_.dropped_wait;
   // A reconnected process owes nothing.
   if (!owes(n, frame) && !will_present(n, frame)) return false;
-  if (!options_.swaplock && n.last_heard && now >= *n.last_heard + options_.silent_wait) return false;
+  if (const auto silent = silent_at(id); !options_.swaplock && silent && now >= *silent) return false;
   return true;
 }
 
@@ -113,11 +126,12 @@ std::optional<TimePoint> FrameRows::wait_ends(TimePoint now) const {
   auto consider = [&](TimePoint t) {
     if (t > now && (!at || t < *at)) at = t;
   };
-  for (const auto& n : nodes_) {
+  for (std::uint32_t i = 0; i < nodes_.size(); ++i) {
+    const NodeRows& n = nodes_[i];
     if (n.dropped_at) {
       consider(*n.dropped_at + options_.dropped_wait);
     } else if (!options_.swaplock && (!n.owed.empty() || n.running) && n.last_heard) {
-      consider(*n.last_heard + options_.silent_wait);
+      consider(*silent_at(config::NodeId{i}));
     }
   }
   return at;

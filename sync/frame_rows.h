@@ -11,7 +11,9 @@
 // - a node the late policy dropped (it often presents the frame late, so the
 //   split shows): waited for up to `dropped_wait` after it was dropped;
 // - swaplock off, where no barrier drops anyone: a node silent (no message at
-//   all) for `silent_wait`; a hung node must not hold every later row.
+//   all) for `silent_wait`, or with no Ready for `stall_wait` (a hung
+//   renderer beside a live network thread); a hung node must not hold every
+//   later row.
 // - any node, once kMaxPendingRows rows wait (swaplock off, a node that
 //   keeps talking but runs slower falls ever further behind): memory and
 //   cluster.csv's delay stay bounded.
@@ -37,6 +39,7 @@ struct FrameRowsOptions {
   bool swaplock = true;
   Duration dropped_wait{};
   Duration silent_wait{};
+  Duration stall_wait{};
 };
 
 class FrameRows {
@@ -59,17 +62,16 @@ class FrameRows {
   // Swap): it owes the record; the frame's row already counts it.
   void owe(config::NodeId node, std::int64_t frame);
 
-  void heard(config::NodeId node, TimePoint now);     // any message from it
+  // Any message from it; `progress`: a Ready.
+  void heard(config::NodeId node, TimePoint now, bool progress);
   void dropped(config::NodeId node, TimePoint now);   // by the late policy
-  void readmitted(config::NodeId node);               // after being dropped
+  void admitted(config::NodeId node, TimePoint now);  // to the wall, again after a drop
   void left(config::NodeId node);                     // disconnected: owes nothing now
   void done(config::NodeId node);                     // swaplock off: given its last frame
   bool owes_any(config::NodeId node) const { return !nodes_[node.value].owed.empty(); }
-  // Swaplock off: when the node, heard last at T, counts as silent (T + silent_wait).
-  std::optional<TimePoint> silent_at(config::NodeId node) const {
-    const auto& heard = nodes_[node.value].last_heard;
-    return heard ? std::optional(*heard + options_.silent_wait) : std::nullopt;
-  }
+  // Swaplock off: when the node counts as silent (no message for silent_wait
+  // or no Ready for stall_wait); empty: never heard from.
+  std::optional<TimePoint> silent_at(config::NodeId node) const;
 
   // Keeps the records `from` owes (into `frames`); the first other one gives
   // one "bad_record" event per connection.
@@ -88,6 +90,7 @@ class FrameRows {
     bool bad_record_reported = false;
     std::optional<TimePoint> dropped_at;
     std::optional<TimePoint> last_heard;
+    std::optional<TimePoint> last_progress;
     // Swaplock off: it runs free (frames after released_through come to it).
     bool running = false;
     std::optional<std::int64_t> released_through;

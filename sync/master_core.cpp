@@ -50,7 +50,8 @@ struct MasterCore::Impl {
         house(HouseSync::from_refresh(cfg.display.refresh_hz, options.run_start)),
         barrier(cfg.sync.late_policy, std::chrono::milliseconds(std::max<std::int64_t>(1, cfg.sync.barrier_timeout_ms))),
         slots(cfg.nodes.size()),
-        rows(FrameRowsOptions{cfg.nodes.size(), cfg.sync.swaplock, kDroppedRecordWait, kSilentRecordWait}) {}
+        rows(FrameRowsOptions{cfg.nodes.size(), cfg.sync.swaplock, kDroppedRecordWait, kSilentRecordWait,
+                              std::max<Duration>(kSilentRecordWait, std::chrono::milliseconds(cfg.sync.barrier_timeout_ms))}) {}
 
   const config::Config config;  // a copy: the core outlives no one's config
   MasterOptions options;
@@ -284,7 +285,7 @@ struct MasterCore::Impl {
 
   void admit(config::NodeId n, TimePoint now, MasterOutput& out) {
     slots[n.value].state = MasterNodeState::kAdmitted;
-    rows.readmitted(n);
+    rows.admitted(n, now);
     barrier.admit(n);
     if (!started) {
       if (all_admitted()) start(now, out);
@@ -482,7 +483,7 @@ MasterOutput MasterCore::on_joined(config::NodeId node, TimePoint now) {
   s.slots[node.value].state = MasterNodeState::kJoining;
   s.slots[node.value].ever_joined = true;
   if (!s.first_join) s.first_join = now;
-  s.rows.heard(node, now);
+  s.rows.heard(node, now, false);
   msg::Welcome w;
   w.node_id = node;
   w.house_epoch_ns = s.house.epoch_ns;
@@ -498,7 +499,7 @@ MasterOutput MasterCore::on_message(config::NodeId from, const Message& message,
   Impl& s = *impl_;
   MasterOutput out;
   if (s.finished || from.value >= s.slots.size() || !s.connected(from)) return out;
-  s.rows.heard(from, now);
+  s.rows.heard(from, now, std::holds_alternative<msg::Ready>(message));
   if (const auto* r = std::get_if<msg::Ready>(&message)) {
     s.on_ready(from, *r, now, out);
   } else if (const auto* t = std::get_if<msg::TimeRequest>(&message)) {
@@ -546,6 +547,9 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
   // end_reached() notes a timed run's end (time_up), so the wake for it is not asked again.
   if (!s.finished && !s.config.sync.swaplock && s.started) s.end_reached(s.next_frame, now);
   if (!s.finished && !s.config.sync.swaplock && s.started && s.free_end_has_come(now) && s.free_run_over(now)) {
+    for (std::uint32_t i = 0; i < s.slots.size(); ++i)  // silent or stalled: not waited for
+      if (s.slots[i].state == MasterNodeState::kActive && !s.slots[i].done)
+        out.events.push_back(s.event(config::NodeId{i}, "late", "silent or without a Ready at the end of the run: not waited for"));
     s.emit_complete(out, false, now);
     s.end_run(now, s.end_reason, out);
   }

@@ -41,7 +41,8 @@
 // drain that owes a record (dropped, or back from a late Swap: it gets the
 // drain's FrameStart) is waited for up to kDroppedRecordWait, so every
 // presented frame's record arrives. With swaplock off the end waits for a
-// node not yet drained only while it is heard from (kSilentRecordWait). The last MasterOutput has finished = true.
+// node not yet drained only while it is heard from (kSilentRecordWait) and
+// sends Readys (that, or the barrier timeout if longer; event "late"). The last MasterOutput has finished = true.
 // Records (sync/frame_rows.h): only one per frame released to the node
 // counts (event "bad_record" for the first other); a frame's cluster record
 // waits for every node it was released to, a dropped one up to
@@ -119,7 +120,8 @@ class MasterCore {
   // Swaplock off (no barrier, no late policy): how long a cluster record
   // waits for a node that owes its record but has sent nothing at all (nodes
   // send a clock-sync request at least every 250 ms), so a hung node does not
-  // hold cluster.csv.
+  // hold cluster.csv. A node that talks but sends no Ready (a hung renderer)
+  // is waited for this long or the barrier timeout, whichever is longer.
   static constexpr Duration kSilentRecordWait = std::chrono::seconds(1);
   // How long stop() waits for the open frame's Ready (a stalled node under the
   // wait policy must not hold a Ctrl-C).

@@ -10,6 +10,7 @@ namespace {
 using config::NodeId;
 constexpr NodeId kA{0}, kB{1};
 constexpr Duration kWait = std::chrono::seconds(1);
+constexpr Duration kStall = std::chrono::seconds(2);
 
 TimePoint at_ms(std::int64_t ms) { return from_ns(ms * 1'000'000); }
 
@@ -22,7 +23,7 @@ NodeFrameRecord record(std::int64_t frame) {
 }
 
 struct Rows {
-  explicit Rows(bool swaplock) : rows(FrameRowsOptions{2, swaplock, kWait, kWait}) {}
+  explicit Rows(bool swaplock) : rows(FrameRowsOptions{2, swaplock, kWait, kWait, kStall}) {}
   void take(NodeId from, std::int64_t frame) {
     std::vector<NodeFrameRecord> frames;
     rows.take({record(frame)}, from, frames, events);
@@ -85,7 +86,7 @@ TEST(FrameRowsTest, WithSwaplockOffARowWaitsForASlowerNodeToReachItsFrame) {
   r.take(kA, 0);
   r.rows.release_one(1, kA);
   r.take(kA, 1);
-  r.rows.heard(kB, at_ms(5));
+  r.rows.heard(kB, at_ms(5), true);
   r.take(kB, 0);
   const auto first = r.emit(at_ms(6));
   ASSERT_EQ(first.size(), 1u);  // frame 1 waits: B will present it
@@ -101,7 +102,7 @@ TEST(FrameRowsTest, WithSwaplockOffASilentNodeIsNotWaitedForAndItsLaterFramesGet
   Rows r(false);
   r.rows.release_one(0, kA);
   r.rows.release_one(0, kB);
-  r.rows.heard(kB, at_ms(0));
+  r.rows.heard(kB, at_ms(0), true);
   for (std::int64_t f = 0; f < 3; ++f) {
     r.take(kA, f);
     r.rows.release_one(f + 1, kA);
@@ -110,7 +111,7 @@ TEST(FrameRowsTest, WithSwaplockOffASilentNodeIsNotWaitedForAndItsLaterFramesGet
   const auto out = r.emit(at_ms(1000));
   ASSERT_EQ(out.size(), 3u);  // B hung: frames 0..2 from A alone
   // B wakes up and goes on: it owes its records, but no row comes twice.
-  r.rows.heard(kB, at_ms(1500));
+  r.rows.heard(kB, at_ms(1500), true);
   r.take(kB, 0);
   r.rows.release_one(1, kB);
   r.take(kB, 1);
@@ -122,13 +123,27 @@ TEST(FrameRowsTest, WithSwaplockOffANodeGivenItsLastFrameIsNotWaitedForPastIt) {
   Rows r(false);
   r.rows.release_one(0, kA);
   r.rows.release_one(0, kB);
-  r.rows.heard(kB, at_ms(0));
+  r.rows.heard(kB, at_ms(0), true);
   r.take(kB, 0);
   r.rows.done(kB);  // its next FrameStart drains it
   r.take(kA, 0);
   r.rows.release_one(1, kA);
   r.take(kA, 1);
   EXPECT_EQ(r.emit(at_ms(1)).size(), 2u);
+}
+
+TEST(FrameRowsTest, WithSwaplockOffANodeThatTalksButSendsNoReadyIsNotWaitedForPastTheStallWait) {
+  Rows r(false);
+  r.rows.release_one(0, kA);
+  r.rows.release_one(0, kB);
+  r.rows.admitted(kB, at_ms(0));
+  r.take(kA, 0);
+  for (std::int64_t ms = 250; ms <= 2000; ms += 250) r.rows.heard(kB, at_ms(ms), false);  // clock sync only
+  EXPECT_EQ(r.rows.silent_at(kB), at_ms(2000));
+  EXPECT_TRUE(r.emit(at_ms(1999)).empty());
+  EXPECT_EQ(r.emit(at_ms(2000)).size(), 1u);
+  r.rows.heard(kB, at_ms(2100), true);  // a Ready: waited for again
+  EXPECT_EQ(r.rows.silent_at(kB), at_ms(3100));
 }
 
 }  // namespace

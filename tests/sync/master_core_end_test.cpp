@@ -250,5 +250,47 @@ TEST(MasterCoreEndTest, WithSwaplockOffATimedRunEndsEvenWhenEveryNodeIsStopped) 
   EXPECT_TRUE(m.on_tick(at_us(200'000) + MasterCore::kSilentRecordWait).finished);
 }
 
+TEST(MasterCoreEndTest, WithSwaplockOffTheEndWaitsForANodeThatTalksButSendsNoReadyOnly1s) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swaplock = false;
+  c.sync.barrier_timeout_ms = 100;  // shorter than 1 s: the 1 s holds
+  MasterOptions o;
+  o.run_duration = std::chrono::milliseconds(100);
+  auto m = started_pair(c, o);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(10'100));  // B's renderer hangs after this
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(150'000));
+  EXPECT_FALSE(m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(170'000)).finished);
+  for (std::int64_t us = 260'000; us <= 1'010'000; us += 250'000)
+    EXPECT_FALSE(m.on_message(kB, msg::TimeRequest{us * 1000}, at_us(us)).finished);
+  const TimePoint stalled = at_us(10'100) + MasterCore::kSilentRecordWait;
+  EXPECT_FALSE(m.on_tick(stalled - std::chrono::microseconds(1)).finished);
+  const auto out = m.on_tick(stalled);
+  EXPECT_TRUE(out.finished);
+  EXPECT_TRUE(has_event(out, "late", kB));
+  EXPECT_FALSE(has_event(out, "late", kA));
+}
+
+TEST(MasterCoreEndTest, WithSwaplockOffALongBarrierTimeoutIsHowLongAFrameMayTakeAtTheEnd) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swaplock = false;
+  c.sync.barrier_timeout_ms = 3000;
+  MasterOptions o;
+  o.run_duration = std::chrono::milliseconds(100);
+  auto m = started_pair(c, o);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(10'100));  // B's next frame takes 2.5 s
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(150'000));
+  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(170'000));
+  for (std::int64_t us = 260'000; us <= 2'510'000; us += 250'000) m.on_message(kB, msg::TimeRequest{us * 1000}, at_us(us));
+  EXPECT_FALSE(m.on_tick(at_us(2'510'000)).finished);
+  const auto drain = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'676'666)}}, at_us(2'510'100));
+  ASSERT_EQ(sent<msg::FrameStart>(drain).size(), 1u);
+  EXPECT_TRUE(sent<msg::FrameStart>(drain)[0].second.drain);
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 2'516'666'666)}}, at_us(2'510'200));
+  EXPECT_TRUE(out.finished);
+  EXPECT_FALSE(has_event(out, "late", kB));
+}
+
 }  // namespace
 }  // namespace wallsync::sync

@@ -110,6 +110,7 @@ TEST(MasterCoreRecordsTest, WithSwaplockOffARepeatedReadyStartsNoFrameTwice) {
 TEST(MasterCoreRecordsTest, WithSwaplockOffRowsWaitForASlowNodeButNotForASilentOne) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.swaplock = false;
+  c.sync.barrier_timeout_ms = 2000;  // a frame may take 2 s before B counts as stalled
   auto m = started_pair(c);
   m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));
   // Both started on frame 0 (B used to be given frame 1, after A's start).
