@@ -70,9 +70,8 @@ struct MasterCore::Impl {
   std::optional<std::int64_t> drain_frame;  // its Ready ends the run
   std::string end_reason = "run complete";  // the Quit of a drained end
   std::optional<TimePoint> stop_deadline;   // stop(): finish() if the drain is not done by then
-  // The drain released, but a node the late policy dropped (or one back from
-  // its late Swap) still owes the record of a frame it presented: wait for
-  // its Ready until then.
+  // The drain released, but a node the late policy dropped (or back from its
+  // late Swap) owes the record of a frame it presented: its Ready's deadline.
   std::optional<TimePoint> last_records_deadline;
   std::vector<config::NodeId> waited_for;   // kWait: late in the open frame
 
@@ -81,6 +80,11 @@ struct MasterCore::Impl {
 
   Event event(std::optional<config::NodeId> node, std::string kind, std::string detail) const {
     return Event{FrameNumber{next_frame}, node, std::move(kind), std::move(detail)};
+  }
+
+  void late(config::NodeId n, std::string detail, MasterOutput& out) const {
+    out.status.emplace_back(n, "late");
+    out.events.push_back(event(n, "late", std::move(detail)));
   }
 
   Duration max_latency(const std::vector<config::NodeId>& nodes) const {
@@ -144,18 +148,14 @@ struct MasterCore::Impl {
         return;
       case BarrierStep::Kind::kLate:
         waited_for = step.late;
-        for (const auto n : step.late) out.status.emplace_back(n, "late");
-        for (const auto n : step.late)
-          out.events.push_back(event(n, "late", "missed the barrier timeout; waiting (late policy wait)"));
+        for (const auto n : step.late) late(n, "missed the barrier timeout; waiting (late policy wait)", out);
         return;
       case BarrierStep::Kind::kStopped: {
         std::string names;
         for (const auto n : step.late) names += (names.empty() ? "" : ", ") + name(n);
-        for (const auto n : step.late) out.events.push_back(event(n, "late", "missed the barrier timeout"));
+        for (const auto n : step.late) late(n, "missed the barrier timeout", out);
         const auto who = step.late.size() == 1 ? std::optional(step.late[0]) : std::nullopt;
-        out.events.push_back(event(who, "stopped",
-                                   "late policy stop: " + names + " missed the barrier timeout"));
-        for (const auto n : step.late) out.status.emplace_back(n, "late");
+        out.events.push_back(event(who, "stopped", "late policy stop: " + names + " missed the barrier timeout"));
         end_run(now, "stopped: a node missed the barrier timeout", out);
         return;
       }
@@ -549,7 +549,7 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
   if (!s.finished && !s.config.sync.swaplock && s.started && s.free_end_has_come(now) && s.free_run_over(now)) {
     for (std::uint32_t i = 0; i < s.slots.size(); ++i)  // silent or stalled: not waited for
       if (s.slots[i].state == MasterNodeState::kActive && !s.slots[i].done)
-        out.events.push_back(s.event(config::NodeId{i}, "late", "silent or without a Ready at the end of the run: not waited for"));
+        s.late(config::NodeId{i}, "silent or without a Ready at the end of the run: not waited for", out);
     s.emit_complete(out, false, now);
     s.end_run(now, s.end_reason, out);
   }

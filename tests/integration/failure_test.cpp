@@ -206,5 +206,26 @@ TEST(SlowNodeTest, WithSwaplockOffEveryFrameANodePresentedHasARecord) {
   }
 }
 
+// Swaplock off: a node whose frame never ends (its network thread still
+// talks) does not hold the end of the run; the end names it late.
+TEST(SlowNodeTest, WithSwaplockOffANodeStuckInItsFrameDoesNotHoldTheEnd) {
+  TempDir dir("wallsync-stuck-node");
+  ClusterSpec spec;
+  spec.swaplock = false;
+  spec.nodes = default_nodes(2);
+  spec.nodes[1].render_ms = 10000.0;
+  spec.nodes[1].render_jitter_ms = 0.0;
+  const std::string out = dir.str("out");
+  ChildProcess launch({wallsync_exe(), "launch", write_config(dir, spec), "--out", out, "--seconds", "1"},
+                      dir.str("launch.log"));
+  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
+  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+  const RunReport r = read_report(out);
+  EXPECT_FALSE(r.event_frames("late", "n1").empty()) << r.summary.dump(2);
+  EXPECT_EQ(r.summary["nodes"]["n1"]["frames_presented"], 0) << r.summary.dump(2);
+  EXPECT_EQ(r.summary["nodes"]["n1"]["status"], "late");
+  EXPECT_GT(r.summary["nodes"]["n0"]["frames_presented"].get<int>(), 0);
+}
+
 }  // namespace
 }  // namespace wallsync::integration

@@ -268,6 +268,7 @@ TEST(MasterCoreEndTest, WithSwaplockOffTheEndWaitsForANodeThatTalksButSendsNoRea
   const auto out = m.on_tick(stalled);
   EXPECT_TRUE(out.finished);
   EXPECT_TRUE(has_event(out, "late", kB));
+  EXPECT_EQ(status_of(out, kB), "late");
   EXPECT_FALSE(has_event(out, "late", kA));
 }
 
