@@ -1,9 +1,14 @@
 #include "master/report_writer.h"
 
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -61,9 +66,20 @@ void write_run(ReportWriter& w) {
   w.set_status(NodeId{1}, "dropped");
 }
 
+// A folder of this process's own, removed when the test program ends.
 fs::path fresh_dir(const std::string& name) {
-  fs::path dir = fs::path(testing::TempDir()) / ("wallsync_report_" + name);
+  static std::vector<fs::path> made;
+  static const bool once = [] {
+    std::atexit([] {
+      std::error_code ec;
+      for (const auto& d : made) fs::remove_all(d, ec);
+    });
+    return true;
+  }();
+  (void)once;
+  fs::path dir = fs::path(testing::TempDir()) / ("wallsync_report_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(dir);
+  made.push_back(dir);
   return dir;
 }
 
