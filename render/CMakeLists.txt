@@ -10,6 +10,7 @@ set(RENDER_GL_SOURCES
   scene.cpp
   builtin_scene.cpp
   obj_loader.cpp
+  obj_materials.cpp
   obj_text_check.cpp
   culling.cpp
   view_setup.cpp

@@ -14,6 +14,7 @@
 #include <glm/geometric.hpp>
 #include <tiny_obj_loader.h>
 
+#include "render/obj_materials.h"
 #include "render/obj_text_check.h"
 #include "render/polygon_triangulation.h"
 
@@ -127,17 +128,21 @@ class FaceSizes {
   std::size_t next_large_ = 0;
 };
 
-// The shape's faces as triangles. tinyobjloader's own triangulation splits a
-// concave face wrongly, so it parses untriangulated and we split here.
+// The shape's faces as triangles, with each triangle's tinyobjloader
+// material id (-1: none) in `materials`. tinyobjloader's own triangulation
+// splits a concave face wrongly, so it parses untriangulated and we split here.
 Result<std::vector<tinyobj::index_t>> triangles_of(const tinyobj::mesh_t& mesh, const tinyobj::attrib_t& attrib,
-                                                   FaceSizes& sizes, const std::string& path) {
+                                                   FaceSizes& sizes, const std::string& path,
+                                                   std::vector<int>& materials) {
   std::vector<tinyobj::index_t> out;
   out.reserve(3 * mesh.indices.size());
   std::vector<glm::dvec3> corners;
   std::size_t at = 0;
-  for (const unsigned char stored : mesh.num_face_vertices) {
+  for (std::size_t face = 0; face < mesh.num_face_vertices.size(); ++face) {
+    const unsigned char stored = mesh.num_face_vertices[face];
     const std::size_t n = sizes.next(stored);
     if (n < 3 || (n & 0xFF) != stored || n > mesh.indices.size() - at) break;
+    const std::size_t before = out.size();
     if (n == 3) {
       out.insert(out.end(), mesh.indices.begin() + std::ptrdiff_t(at), mesh.indices.begin() + std::ptrdiff_t(at + 3));
     } else {
@@ -148,6 +153,8 @@ Result<std::vector<tinyobj::index_t>> triangles_of(const tinyobj::mesh_t& mesh, 
       }
       for (const std::uint32_t k : triangulate_polygon(corners)) out.push_back(mesh.indices[at + k]);
     }
+    const int material = face < mesh.material_ids.size() ? mesh.material_ids[face] : -1;
+    materials.insert(materials.end(), (out.size() - before) / 3, material);
     at += n;
   }
   // Only a parse unlike the text check's could get here.
@@ -156,67 +163,94 @@ Result<std::vector<tinyobj::index_t>> triangles_of(const tinyobj::mesh_t& mesh, 
   return out;
 }
 
+// The triangles of one material as a mesh. Corners share a vertex when they
+// share the position and the file normal (or both lack one).
+Mesh mesh_of(const std::vector<tinyobj::index_t>& triangles, const std::vector<int>& material_of, int material,
+             const tinyobj::attrib_t& attrib) {
+  Mesh mesh;
+  std::vector<std::uint8_t> missing;  // per vertex: no usable file normal
+  std::map<std::tuple<int, int>, std::uint32_t> remap;  // (v, vn or -1 for none) → vertex
+  for (std::size_t i = 0; i < triangles.size(); ++i) {
+    if (material_of[i / 3] != material) continue;
+    const tinyobj::index_t& idx = triangles[i];
+    std::optional<glm::vec3> normal;
+    if (idx.normal_index >= 0) normal = unit_normal(attrib.normals, idx.normal_index);
+    // A zero normal counts as none: the corner shares the computed vertex.
+    const auto key = std::make_tuple(idx.vertex_index, normal ? idx.normal_index : -1);
+    auto it = remap.find(key);
+    if (it == remap.end()) {
+      const auto v = static_cast<std::size_t>(idx.vertex_index);
+      mesh.positions.emplace_back(attrib.vertices[3 * v], attrib.vertices[3 * v + 1], attrib.vertices[3 * v + 2]);
+      mesh.normals.push_back(normal.value_or(glm::vec3(0.0f)));
+      missing.push_back(normal ? 0 : 1);
+      it = remap.emplace(key, static_cast<std::uint32_t>(mesh.positions.size() - 1)).first;
+    }
+    mesh.indices.push_back(it->second);
+  }
+  if (std::find(missing.begin(), missing.end(), 1) != missing.end()) compute_normals(mesh, missing);
+  return mesh;
+}
+
 }  // namespace
 
-Result<std::vector<Mesh>> load_obj_meshes(const std::string& path) {
+Result<ObjModel> load_obj_model(const std::string& path) {
   Result<std::string> text = read_obj_text(path);
   if (!text) return text.error();
   LargeObjFaces large_faces;
   if (Status s = check_obj_text(*text, path, large_faces); !s) return s.error();
+  Result<ObjMaterials> library = load_obj_materials(*text, path);
+  if (!library) return library.error();
   tinyobj::ObjReaderConfig cfg;
   cfg.triangulate = false;  // see triangles_of
   cfg.vertex_color = false;
   tinyobj::ObjReader reader;
-  // From memory: the file is read once, checked; materials are not used, so
-  // no mtllib file is opened either.
-  if (!reader.ParseFromString(*text, "", cfg)) {
+  // From memory: the file is read once, checked; so are its libraries.
+  if (!reader.ParseFromString(*text, library->text, cfg)) {
     std::string why = reader.Error();
     while (!why.empty() && why.back() == '\n') why.pop_back();
     for (char& c : why) if (c == '\n') c = ' ';
     return make_error(ErrorCode::kInvalidInput, "malformed OBJ file: " + why, {path, 0, 0});
   }
   const tinyobj::attrib_t& attrib = reader.GetAttrib();
-  std::vector<Mesh> meshes;
+  const std::vector<tinyobj::material_t>& materials = reader.GetMaterials();
+  ObjModel model;
   FaceSizes sizes(large_faces);
   for (const tinyobj::shape_t& shape : reader.GetShapes()) {
-    Result<std::vector<tinyobj::index_t>> triangles = triangles_of(shape.mesh, attrib, sizes, path);
+    std::vector<int> material_of;
+    Result<std::vector<tinyobj::index_t>> triangles = triangles_of(shape.mesh, attrib, sizes, path, material_of);
     if (!triangles) return triangles.error();
-    if (triangles->empty()) continue;
-    Mesh mesh;
-    mesh.name = shape.name.empty() ? "obj" + std::to_string(meshes.size()) : shape.name;
-    std::vector<std::uint8_t> missing;  // per vertex: no usable file normal
-    std::map<std::tuple<int, int>, std::uint32_t> remap;  // (v, vn or -1 for none) → vertex
-    for (const tinyobj::index_t& idx : *triangles) {
-      std::optional<glm::vec3> normal;
-      if (idx.normal_index >= 0) normal = unit_normal(attrib.normals, idx.normal_index);
-      // A zero normal counts as none: the corner shares the computed vertex.
-      const auto key = std::make_tuple(idx.vertex_index, normal ? idx.normal_index : -1);
-      auto it = remap.find(key);
-      if (it == remap.end()) {
-        const auto v = static_cast<std::size_t>(idx.vertex_index);
-        mesh.positions.emplace_back(attrib.vertices[3 * v], attrib.vertices[3 * v + 1], attrib.vertices[3 * v + 2]);
-        mesh.normals.push_back(normal.value_or(glm::vec3(0.0f)));
-        missing.push_back(normal ? 0 : 1);
-        it = remap.emplace(key, static_cast<std::uint32_t>(mesh.positions.size() - 1)).first;
-      }
-      mesh.indices.push_back(it->second);
+    // One mesh per material the shape uses, in order of first use.
+    std::vector<int> used;
+    for (const int id : material_of)
+      if (std::find(used.begin(), used.end(), id) == used.end()) used.push_back(id);
+    for (const int id : used) {
+      const bool known = id >= 0 && static_cast<std::size_t>(id) < materials.size() && library->named_libraries;
+      Mesh mesh = mesh_of(*triangles, material_of, id, attrib);
+      mesh.name = shape.name.empty() ? "obj" + std::to_string(model.meshes.size()) : shape.name;
+      if (used.size() > 1 && known) mesh.name += "/" + materials[static_cast<std::size_t>(id)].name;
+      model.meshes.push_back(std::move(mesh));
+      const auto m = known ? library->by_name.find(materials[static_cast<std::size_t>(id)].name) : library->by_name.end();
+      model.materials.push_back(m != library->by_name.end() ? m->second : Material{});
     }
-    if (std::find(missing.begin(), missing.end(), 1) != missing.end())
-      compute_normals(mesh, missing);
-    meshes.push_back(std::move(mesh));
   }
-  if (meshes.empty()) return make_error(ErrorCode::kInvalidInput, "OBJ file has no faces", {path, 0, 0});
-  return meshes;
+  if (model.meshes.empty()) return make_error(ErrorCode::kInvalidInput, "OBJ file has no faces", {path, 0, 0});
+  return model;
+}
+
+Result<std::vector<Mesh>> load_obj_meshes(const std::string& path) {
+  Result<ObjModel> model = load_obj_model(path);
+  if (!model) return model.error();
+  return std::move(model->meshes);
 }
 
 Result<Scene> load_obj_scene(const std::string& path) {
-  Result<std::vector<Mesh>> meshes = load_obj_meshes(path);
-  if (!meshes) return meshes.error();
+  Result<ObjModel> model = load_obj_model(path);
+  if (!model) return model.error();
   Scene s;
   s.name = path;
-  for (Mesh& m : *meshes) {
-    s.meshes.push_back(std::move(m));
-    s.add_instance(static_cast<std::uint32_t>(s.meshes.size() - 1), glm::mat4(1.0f), Material{});
+  for (std::size_t i = 0; i < model->meshes.size(); ++i) {
+    s.meshes.push_back(std::move(model->meshes[i]));
+    s.add_instance(static_cast<std::uint32_t>(s.meshes.size() - 1), glm::mat4(1.0f), model->materials[i]);
   }
   s.lights.push_back(Light{});
   assign_primitive_ids(s);

@@ -1,4 +1,5 @@
-// Wavefront OBJ models (through tinyobjloader) as meshes and scenes.
+// Wavefront OBJ models (through tinyobjloader) as meshes and scenes, with
+// the Kd/Ks/Ns of their `mtllib` materials (render/obj_materials.h).
 //
 // The path must name a regular file of at most kMaxObjFileBytes (a directory,
 // FIFO or /dev/zero is refused before it is read). Before tinyobjloader parses
@@ -28,9 +29,16 @@ namespace wallsync::render {
 // Generous for a wall's model, yet it bounds the memory one config can ask for.
 inline constexpr std::uint64_t kMaxObjFileBytes = std::uint64_t{512} << 20;
 
-// One Mesh per OBJ object/group that has faces.
+// One Mesh per OBJ object/group that has faces, and per material it uses
+// (render/obj_materials.h), with that material.
+struct ObjModel {
+  std::vector<Mesh> meshes;
+  std::vector<Material> materials;  // one per mesh
+};
+Result<ObjModel> load_obj_model(const std::string& path);
 Result<std::vector<Mesh>> load_obj_meshes(const std::string& path);
-// The model at the origin (one instance per mesh) under one default point light.
+// The model at the origin (one instance per mesh, with its material) under
+// one default point light.
 Result<Scene> load_obj_scene(const std::string& path);
 
 }  // namespace wallsync::render

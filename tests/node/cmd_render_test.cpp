@@ -128,6 +128,29 @@ TEST(GlNodeCli, AnUnknownTileIsOneLineAndExitStatusTwo) {
   EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
 }
 
+// The model's mtllib colours reach the image: a wall-sized backdrop behind
+// the screen, red on the left and blue on the right.
+TEST(GlNodeCli, AModelIsDrawnInItsMaterialsColours) {
+  const std::string dir = temp_dir();
+  std::ofstream(dir + "/backdrop.mtl") << "newmtl red\nKd 1 0 0\nKs 0 0 0\nnewmtl blue\nKd 0 0 1\nKs 0 0 0\n";
+  std::ofstream(dir + "/backdrop.obj") << "mtllib backdrop.mtl\n"
+                                          "v -4 -1 -1\nv 0 -1 -1\nv 0 4 -1\nv -4 4 -1\nv 4 -1 -1\nv 4 4 -1\n"
+                                          "usemtl red\nf 1 2 3 4\nusemtl blue\nf 2 5 6 3\n";
+  std::ifstream base(kExamples + "local-2x2.toml");
+  std::stringstream text;
+  text << base.rdbuf() << "\n[scene]\nmodel = \"backdrop.obj\"\n";
+  std::ofstream(dir + "/wall.toml") << text.str();
+  const CliRun r = run_cli("render " + dir + "/wall.toml --full --out " + dir + "/full.png", dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  Result<render::Image> full = render::read_png(dir + "/full.png");
+  ASSERT_TRUE(full.ok());
+  const render::Rgba8 left = full->at(240, 270), right = full->at(720, 270);
+  EXPECT_GT(left.r, 60);
+  EXPECT_GT(left.r, 3 * left.b) << int(left.r) << " " << int(left.g) << " " << int(left.b);
+  EXPECT_GT(right.b, 60);
+  EXPECT_GT(right.b, 3 * right.r) << int(right.r) << " " << int(right.g) << " " << int(right.b);
+}
+
 TEST(GlNodeCli, AnObjWithABadIndexIsRefusedWithFileAndLine) {
   const std::string dir = temp_dir();
   std::ofstream(dir + "/bad.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n";
