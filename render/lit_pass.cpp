@@ -33,6 +33,21 @@ void main() {
 
 // One light per pass (u_light_on), or ambient only. The shadow map is looked
 // up at the un-reflected world position: maps are built in the real world.
+//
+// Map bias (normal offset): the point looked up is lifted off its surface
+// towards the light by 1.5 map texels at its distance. A texel holds the
+// surface where its centre ray meets it, up to half a texel diagonal (0.71
+// texel) off the ray looked up; on a plane at angle a to the light, that
+// sample is nearer the light by at most what a lift of 0.71 texel · sin(a)
+// gains, so a lit plane never shadows itself, even at grazing angles. A
+// margin of 1.5 texels along the ray stays on top for where that argument
+// fails: a receiver meeting another map caster (a wall's foot on an open
+// ground) lost its lowest pixel row without it. A contact shadow starts
+// about lift plus margin off its caster: a centimetre or two at 3 m from a
+// 1024-texel map.
+// The normal is the triangle's own, from the position's derivatives: vertex
+// normals may be smoothed (a box loaded without normals gets corner-averaged
+// ones), and a slope taken from them understates the real one.
 constexpr const char* kLitFragment = R"(
 in vec3 v_world;
 in vec3 v_normal;
@@ -57,24 +72,28 @@ uniform uint u_first_id;
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out uint o_id;
 
-float map_visibility(vec3 n_real) {
-  vec3 w = (u_unreflect * vec4(v_world, 1.0)).xyz;
+const float kLiftTexels = 1.5;
+const float kBiasTexels = 1.5;
+
+// w: real-world position; n_geo: unit normal of its triangle (either side).
+float map_visibility(vec3 w, vec3 n_geo) {
   if (u_map_kind == 1) {
-    vec3 d = w - u_map_light.xyz;
-    float dist = length(d);
-    float cos_t = abs(dot(n_real, -d / dist));
-    float tan_t = min(sqrt(max(1.0 - cos_t * cos_t, 0.0)) / max(cos_t, 1e-3), 8.0);
-    float bias = dist * u_texel * (1.5 + 1.5 * tan_t) + dist * 1e-4;
-    return dist - bias > texture(u_cube_map, d).r ? 0.0 : 1.0;
+    vec3 to_light = u_map_light.xyz - w;
+    float dist = length(to_light);
+    vec3 n = dot(n_geo, to_light) < 0.0 ? -n_geo : n_geo;
+    vec3 d = w + n * (kLiftTexels * dist * u_texel) - u_map_light.xyz;
+    float lifted = length(d);
+    float bias = kBiasTexels * dist * u_texel + dist * 1e-4;
+    return lifted - bias > texture(u_cube_map, d).r ? 0.0 : 1.0;
   }
-  vec4 c = u_map_matrix * vec4(w, 1.0);
+  vec3 dir = normalize(u_map_light.xyz);
+  vec3 n = dot(n_geo, dir) > 0.0 ? -n_geo : n_geo;
+  vec3 p = w + n * (kLiftTexels * u_texel);
+  vec4 c = u_map_matrix * vec4(p, 1.0);
   vec2 uv = c.xy / c.w * 0.5 + 0.5;
   if (any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) return 1.0;
-  vec3 dir = normalize(u_map_light.xyz);
-  float along = dot(w, dir);
-  float cos_t = abs(dot(n_real, dir));
-  float tan_t = min(sqrt(max(1.0 - cos_t * cos_t, 0.0)) / max(cos_t, 1e-3), 8.0);
-  float bias = u_texel * (1.5 + 1.5 * tan_t) + abs(along) * 1e-5;
+  float along = dot(p, dir);
+  float bias = kBiasTexels * u_texel + abs(along) * 1e-5;
   return along - bias > texture(u_flat_map, uv).r ? 0.0 : 1.0;
 }
 
@@ -82,6 +101,9 @@ void main() {
   if (u_alpha_tested != 0 && fence_hole(v_model)) discard;
   vec3 n = normalize(v_normal);
   if (!gl_FrontFacing) n = -n;
+  // Derivatives here, in uniform control flow (not inside the branches below).
+  vec3 w = (u_unreflect * vec4(v_world, 1.0)).xyz;
+  vec3 g = cross(dFdx(w), dFdy(w));
   vec3 c = u_ambient * u_diffuse;
   if (u_light_on != 0) {
     vec3 v = normalize(u_eye - v_world);
@@ -91,7 +113,10 @@ void main() {
     vec3 h = normalize(l + v);
     float s = ndl > 0.0 ? pow(max(dot(n, h), 0.0), u_shininess) : 0.0;
     float vis = 1.0;
-    if (u_map_kind != 0 && ndl > 0.0) vis = map_visibility(normalize(mat3(u_unreflect) * n));
+    if (u_map_kind != 0 && ndl > 0.0) {
+      vec3 n_geo = dot(g, g) > 1e-30 ? normalize(g) : normalize(mat3(u_unreflect) * n);
+      vis = map_visibility(w, n_geo);
+    }
     c = vis * u_light_color * (u_diffuse * ndl + u_specular * s);
   }
   o_color = vec4(min(c, vec3(1.0)), 1.0);

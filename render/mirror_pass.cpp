@@ -1,6 +1,7 @@
 #include "render/mirror_pass.h"
 
 #include <algorithm>
+#include <cmath>
 #include <utility>
 
 #include "render/scene_gpu.h"
@@ -42,6 +43,15 @@ glm::vec4 transform_plane(const glm::mat4& a, const glm::vec4& plane) {
 
 std::uint32_t level_bits(int level) {
   return static_cast<std::uint32_t>(level) << kMirrorLevelShift;
+}
+
+// A mirror in `reflector`'s plane (the reflector itself, a neighbouring panel)
+// lies on the reflection's clip plane, not beyond it: nothing of it shows there.
+bool in_plane_of(const Mirror& reflector, const Mirror& m) {
+  const glm::vec3 n = glm::normalize(reflector.normal);
+  const float scale = 1.0f + glm::length(reflector.center) + glm::length(m.center);
+  return std::abs(glm::dot(n, glm::normalize(m.normal))) > 1.0f - 1e-6f &&
+         std::abs(glm::dot(n, m.center - reflector.center)) <= 1e-5f * scale;
 }
 
 // Sets the count bits of every pixel in the current scissor (the lighting
@@ -156,10 +166,20 @@ void MirrorPass::draw_level(const PassContext& ctx, const Reflection& parent, in
     draw_scene(ctx, child);
     ++drawn_;
 
-    // 4. Mirrors inside the reflection.
+    // 4. Mirrors seen from behind in it: plain surfaces, as in the main view
+    // (before 5, so a back in front of a reflecting front hides it there too).
+    const StencilGate in_child{true, level_bits(level), kMirrorLevelMask};
+    for (std::size_t j = 0; j < scene.mirrors.size(); ++j) {
+      if (in_plane_of(mirror, scene.mirrors[j])) continue;
+      const glm::vec4 plane_j = transform_plane(child.matrix, mirror_plane(scene.mirrors[j]));
+      if (glm::dot(plane_j, glm::vec4(ctx.view.setup.eye_m, 1.0f)) > 0.0f) continue;
+      draw_reflected_mirror_surface(ctx, child, in_child, j);
+    }
+
+    // 5. Mirrors inside the reflection.
     if (levels_left > 1) draw_level(ctx, child, levels_left - 1, draw_scene, every_mirror);
 
-    // 5. The surface on top; level back to the parent's.
+    // 6. The surface on top; level back to the parent's.
     ctx.target.bind();
     glViewport(vp.x, vp.y, vp.z, vp.w);
     glEnable(GL_SCISSOR_TEST);

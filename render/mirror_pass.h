@@ -8,8 +8,11 @@
 //      in the mirror's plane (reflected lights and shadows included, drawn by
 //      the pipeline's callback), winding flipped with glFrontFace, and
 //      gl_ClipDistance[0] cutting away what lies behind the mirror;
-//   4. recurse into the mirrors seen in that reflection, to mirror_depth;
-//   5. blend the mirror surface on top, writing its depth and id, and put the
+//   4. draw the mirrors seen from behind in that reflection as the plain
+//      surfaces they are in the main view (shading_pass.h), at every
+//      level, the last too: a back reflects nothing, but hides what is beyond;
+//   5. recurse into the mirrors seen in that reflection, to mirror_depth;
+//   6. blend the mirror surface on top, writing its depth and id, and put the
 //      level bits back to L-1.
 // The low six stencil bits belong to the shadow counts; every stencil write
 // here is masked to the level bits, so the two never disturb each other.

@@ -15,6 +15,7 @@ layout(location = 1) in vec3 a_normal;
 uniform mat4 u_model;
 uniform mat4 u_normal_matrix;
 uniform mat4 u_view_projection;
+uniform vec4 u_clip_plane;  // used only with GL_CLIP_DISTANCE0 (mirror surfaces in reflections)
 out vec3 v_world;
 out vec3 v_normal;
 out vec3 v_model;  // fence cut-outs are defined in model space
@@ -23,6 +24,7 @@ void main() {
   vec4 world = u_model * vec4(a_position, 1.0);
   v_world = world.xyz;
   v_normal = mat3(u_normal_matrix) * a_normal;
+  gl_ClipDistance[0] = dot(u_clip_plane, world);
   gl_Position = u_view_projection * world;
 }
 )";

@@ -9,11 +9,11 @@ namespace wallsync::render {
 namespace {
 
 constexpr int kMaxLights = 8;
-const Material kMirrorMaterial{glm::vec3(0.35f, 0.4f, 0.45f), glm::vec3(0.9f), 128.0f};
 
 // Dark lights are left out: they add nothing, and would take one of the
-// shader's kMaxLights slots from a light that does.
-void set_lights(const ShaderProgram& p, const Scene& scene) {
+// shader's kMaxLights slots from a light that does. `reflect`: the lights of
+// a reflected world (a direction reflects without translation).
+void set_lights(const ShaderProgram& p, const Scene& scene, const glm::mat4* reflect = nullptr) {
   int n = 0;
   glm::vec4 positions[kMaxLights];
   glm::vec3 colors[kMaxLights];
@@ -22,6 +22,7 @@ void set_lights(const ShaderProgram& p, const Scene& scene) {
     if (light_is_dark(l)) continue;
     positions[n] = l.kind == config::LightKind::kDirectional ? glm::vec4(l.direction, 0.0f)
                                                               : glm::vec4(l.position, 1.0f);
+    if (reflect != nullptr) positions[n] = *reflect * positions[n];
     colors[n] = l.color * l.intensity;
     ++n;
   }
@@ -47,12 +48,13 @@ void draw(const ShaderProgram& p, const GpuMesh& mesh, const glm::mat4& model) {
 }
 
 // The surface program in use with this view's matrices and the scene's lights.
-const ShaderProgram& use_surface_program(const PassContext& ctx) {
+const ShaderProgram& use_surface_program(const PassContext& ctx,
+                                         const glm::mat4* reflect = nullptr) {
   const ShaderProgram& p = ctx.gpu.surface_program();
   p.use();
   p.set("u_view_projection", ctx.view.view_projection);
   p.set("u_eye", ctx.view.setup.eye_m);
-  set_lights(p, *ctx.frame.scene);
+  set_lights(p, *ctx.frame.scene, reflect);
   return p;
 }
 
@@ -63,7 +65,7 @@ void draw_mirror_surfaces(const PassContext& ctx, bool backs_only) {
   glDisable(GL_CULL_FACE);  // a mirror's back is drawn too (plain surface)
   const Scene& scene = *ctx.frame.scene;
   const ShaderProgram& p = use_surface_program(ctx);
-  set_material(p, kMirrorMaterial);
+  set_material(p, kMirrorSurfaceMaterial);
   p.set("u_alpha_tested", 0);  // mirrors are solid
   for (std::size_t k = 0; k < scene.mirrors.size(); ++k) {
     if (!ctx.view.mirror_visible[k]) continue;
@@ -91,6 +93,7 @@ void set_base_state(const PassContext& ctx) {
   glDisable(GL_BLEND);
   glDisable(GL_STENCIL_TEST);
   glDisable(GL_DEPTH_CLAMP);
+  glDisable(GL_CLIP_DISTANCE0);
   glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
   glStencilMask(0xFF);
 }
@@ -125,6 +128,32 @@ void run_surface_pass(const PassContext& ctx) {
 void run_mirror_surface_pass(const PassContext& ctx) { draw_mirror_surfaces(ctx, false); }
 
 void run_mirror_back_pass(const PassContext& ctx) { draw_mirror_surfaces(ctx, true); }
+
+void draw_reflected_mirror_surface(const PassContext& ctx, const Reflection& reflection,
+                                   const StencilGate& stencil, std::size_t k) {
+  set_base_state(ctx);
+  glDisable(GL_CULL_FACE);
+  // The reflection flips the winding; gl_FrontFacing must still mean the mirror's front.
+  glFrontFace(reflection.flip_winding ? GL_CW : GL_CCW);
+  if (reflection.clip_plane != glm::vec4(0.0f)) glEnable(GL_CLIP_DISTANCE0);
+  if (stencil.enabled) {
+    glEnable(GL_STENCIL_TEST);
+    glStencilFunc(GL_EQUAL, static_cast<GLint>(stencil.ref), stencil.mask);
+    glStencilOp(GL_KEEP, GL_KEEP, GL_KEEP);
+    glStencilMask(0);
+  }
+  const Scene& scene = *ctx.frame.scene;
+  const ShaderProgram& p = use_surface_program(ctx, &reflection.matrix);
+  glUniform4fv(glGetUniformLocation(p.id(), "u_clip_plane"), 1, &reflection.clip_plane.x);
+  set_material(p, kMirrorSurfaceMaterial);
+  p.set("u_alpha_tested", 0);
+  p.set("u_first_id", mirror_first_primitive_id(scene, k));
+  draw(p, ctx.gpu.mirror_quad(), reflection.matrix * mirror_model(scene.mirrors.at(k)));
+  glBindVertexArray(0);
+  glStencilMask(0xFF);
+  glDisable(GL_STENCIL_TEST);
+  glDisable(GL_CLIP_DISTANCE0);
+}
 
 glm::mat4 mirror_model(const Mirror& m) {
   const glm::vec3 n = glm::normalize(m.normal);

@@ -8,8 +8,8 @@
 // sphere. The map stores, per texel, the distance to the nearest fallback
 // caster (R32F: Euclidean distance from a point light, distance along the
 // direction for a directional one), so the lit pass compares distances
-// directly with a slope-scaled bias (lit_pass.cpp). Both faces of every
-// caster triangle are drawn: open meshes have no inside.
+// directly, at a point lifted off the surface along its normal (lit_pass.cpp).
+// Both faces of every caster triangle are drawn: open meshes have no inside.
 // Requires: a current GL context. Thread safety: none.
 #pragma once
 

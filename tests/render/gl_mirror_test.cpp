@@ -1,12 +1,15 @@
 // Stencil-masked planar mirrors: the reflection appears only inside the
 // mirror, shadows seen in the mirror are right, the stencil level bits and
-// the shadow counts stay apart, and recursion stops at mirror_depth.
+// the shadow counts stay apart, recursion stops at mirror_depth, and a mirror
+// seen from behind in a reflection is the plain surface it is in the main view.
 #include <algorithm>
 #include <cstdio>
 #include <initializer_list>
 
 #include <gtest/gtest.h>
 
+#include "render/primitives.h"
+#include "render/shading_pass.h"
 #include "render/view_setup.h"
 #include "tests/render/stencil_test_util.h"
 
@@ -177,6 +180,65 @@ TEST(GlMirror, FacingMirrorsRecurseToTheConfiguredDepth) {
     int deepest = 0;
     for (const StencilCapture& c : shot.captures) deepest = std::max(deepest, c.mirror_level);
     EXPECT_EQ(deepest, depth) << "mirror_depth " << depth;
+  }
+}
+
+// A second mirror behind the viewer with its back to the first: the first
+// mirror shows that back, which hides a box standing behind it.
+Mirror back_turned_mirror() {
+  return Mirror{{0.0f, 1.5f, 4.0f}, {0.0f, 0.0f, 1.0f}, {0.0f, 1.0f, 0.0f}, 6.0f, 3.0f};
+}
+
+// What the back of `m` must look like: a two-sided quad of the plain mirror
+// surface's material where `m` stands, casting nothing.
+void add_plain_stand_in(Scene& s, const Mirror& m) {
+  Mesh quad = make_quad("stand-in", 1.0f, 1.0f);
+  const auto n = static_cast<std::uint32_t>(quad.positions.size());
+  for (std::uint32_t v = 0; v < n; ++v) {
+    quad.positions.push_back(quad.positions[v]);
+    quad.normals.push_back(-quad.normals[v]);
+  }
+  const std::vector<std::uint32_t> front = quad.indices;
+  for (std::size_t t = 0; t + 2 < front.size(); t += 3)
+    quad.indices.insert(quad.indices.end(), {front[t] + n, front[t + 2] + n, front[t + 1] + n});
+  s.meshes.push_back(std::move(quad));
+  s.add_instance(static_cast<std::uint32_t>(s.meshes.size() - 1), mirror_model(m),
+                 kMirrorSurfaceMaterial);
+  s.instances.back().casts_shadows = false;
+  assign_primitive_ids(s);
+}
+
+long pixels_differing(const Image& a, const Image& b) {
+  long n = 0;
+  for (int y = 0; y < a.height; ++y)
+    for (int x = 0; x < a.width; ++x) n += channel_difference(a.at(x, y), b.at(x, y)) > 2;
+  return n;
+}
+
+TEST(GlMirror, AMirrorSeenFromBehindInAReflectionIsDrawnAsItsPlainSurface) {
+  for (int depth = 1; depth <= 2; ++depth) {
+    Scene open = mirror_scene(depth);
+    testing::add_box(open, {0.0f, 1.2f, 5.0f}, glm::vec3(1.0f));  // behind the second mirror
+    Scene with = open;
+    with.mirrors.push_back(back_turned_mirror());
+    assign_primitive_ids(with);
+    Scene plain = open;
+    add_plain_stand_in(plain, back_turned_mirror());
+    testing::StencilRig a = testing::make_rig(mirror_view(), std::move(with));
+    testing::StencilRig b = testing::make_rig(mirror_view(), std::move(plain));
+    testing::StencilRig c = testing::make_rig(mirror_view(), std::move(open));
+    ASSERT_TRUE(a.renderer && b.renderer && c.renderer);
+    const Shot mirrored = shoot(a), expected = shoot(b), uncovered = shoot(c);
+    ASSERT_EQ(mirrored.color.rgba.size(), expected.color.rgba.size());
+    const long covered = pixels_differing(uncovered.color, expected.color);
+    const long wrong = pixels_differing(mirrored.color, expected.color);
+    std::printf("mirror_depth %d: the back covers %ld pixels, %ld differ from the plain quad\n",
+                depth, covered, wrong);
+    // The back covers the box (and the sky) in the reflection ...
+    EXPECT_GT(covered, long(kW * kH) / 50) << "mirror_depth " << depth;
+    // ... and looks there as the plain surface does: one light pass more than
+    // the surface program's sum may round one step apart.
+    EXPECT_LE(wrong, long(kW * kH) / 1000) << "mirror_depth " << depth;
   }
 }
 

@@ -9,14 +9,18 @@
 // oracle edge band is widened to 2 px here and the bar is 99 %.
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <map>
 
 #include <gtest/gtest.h>
 #include <glm/gtc/matrix_transform.hpp>
 
+#include "render/obj_loader.h"
 #include "render/primitives.h"
 #include "render/raycast_shadows.h"
 #include "render/view_setup.h"
 #include "tests/render/stencil_test_util.h"
+#include "tests/render/test_configs.h"
 
 namespace wallsync::render {
 namespace {
@@ -181,6 +185,153 @@ TEST(GlShadowFallback, AMeshOfOnlyCollapsedTrianglesRendersWithoutShadowsOrError
   EXPECT_FALSE(rig.pipeline->mesh_problems().back().empty());
   Result<FrameTiming> t = rig.renderer->render(0.0);
   ASSERT_TRUE(t.ok()) << t.error().to_string();
+}
+
+// One OBJ object: a unit box standing on an 8 m floor, no normals. The
+// open floor makes the whole mesh a map caster; the box's shared corners get
+// averaged normals (obj_loader.h), which bend far from its flat faces.
+constexpr const char* kBoxOnFloorObj = R"(o merged
+v -0.5 0 -0.5
+v 0.5 0 -0.5
+v 0.5 0 0.5
+v -0.5 0 0.5
+v -0.5 1 -0.5
+v 0.5 1 -0.5
+v 0.5 1 0.5
+v -0.5 1 0.5
+v -4 0 -4
+v 4 0 -4
+v 4 0 4
+v -4 0 4
+f 1 2 3 4
+f 5 8 7 6
+f 4 3 7 8
+f 1 5 6 2
+f 2 6 7 3
+f 1 4 8 5
+f 9 12 11 10
+)";
+
+struct BoxOnFloor {
+  Image color;
+  std::vector<std::uint32_t> ids;
+};
+
+BoxOnFloor shoot_box_on_floor(const config::Config& c, Scene s, bool shadows) {
+  s.lights.at(0).casts_shadows = shadows;
+  testing::StencilRig rig = testing::make_rig(c, std::move(s));
+  EXPECT_TRUE(rig.renderer);
+  if (!rig.renderer) return {};
+  EXPECT_EQ(rig.pipeline->caster_path(0), CasterPath::kShadowMap);
+  EXPECT_TRUE(rig.renderer->render(0.0).ok());
+  rig.renderer->swap();
+  return {rig.renderer->read_front(0), rig.renderer->read_front_ids(0)};
+}
+
+// Where the segment from `p` to `light` runs through the unit box of
+// kBoxOnFloorObj grown by `grow` metres (negative: shrunk), if anywhere.
+bool crosses_box(glm::vec3 p, glm::vec3 light, float grow) {
+  const glm::vec3 lo = glm::vec3(-0.5f, 0.0f, -0.5f) - grow,
+                  hi = glm::vec3(0.5f, 1.0f, 0.5f) + grow;
+  float t0 = 0.0f, t1 = 1.0f;
+  for (int a = 0; a < 3; ++a) {
+    const float d = light[a] - p[a];
+    if (std::abs(d) < 1e-9f) {
+      if (p[a] < lo[a] || p[a] > hi[a]) return false;
+      continue;
+    }
+    float ta = (lo[a] - p[a]) / d, tb = (hi[a] - p[a]) / d;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  return t0 < t1;
+}
+
+// Without normals the box's corners get averaged normals, which tilt a face's
+// shading normal towards the light near its edges; a bias taken from them
+// was too small where the face itself meets the light at a grazing angle.
+TEST(GlShadowFallback, AMapCastersLitFacesHaveNoAcneAndItsShadowStillTouchesIt) {
+  const std::string path = testing::temp_dir() + "/box_on_floor.obj";
+  std::ofstream(path) << kBoxOnFloorObj;
+  Result<Scene> loaded = load_obj_scene(path);
+  ASSERT_TRUE(loaded.ok()) << loaded.error().to_string();
+  ASSERT_EQ(loaded->meshes.size(), 1u);
+  constexpr int kBigW = 320, kBigH = 180;
+  const config::Config c =
+      testing::look_at_config({-2.0, 3.0, 3.0}, {0, 0.2, -0.3}, 60, kBigW, kBigH);
+  const ViewSetup setup = tile_view_setup(c, config::TileId{0}, config::Eye::kCenter);
+  const Mesh& mesh = loaded->meshes[0];
+  const std::uint32_t first = loaded->instances[0].first_primitive_id;
+  // Per primitive id: which face of the box (0-5), or the floor (6).
+  std::map<std::uint32_t, int> face_of;
+  for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3)
+    face_of[first + std::uint32_t(t / 3)] = std::min(int(t / 6), 6);
+
+  for (const glm::vec3 light : {glm::vec3(4.0f, 1.2f, 3.0f), glm::vec3(-4.0f, 1.2f, -1.0f)}) {
+    Scene scene = *loaded;
+    scene.lights.at(0).position = light;
+    const BoxOnFloor lit = shoot_box_on_floor(c, scene, true);
+    const BoxOnFloor open = shoot_box_on_floor(c, scene, false);  // nothing blocks the light
+    ASSERT_EQ(lit.ids.size(), std::size_t(kBigW) * kBigH);
+    std::vector<bool> face_lit(7, false);  // by the face's own normal
+    for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
+      const glm::vec3 a = mesh.positions[mesh.indices[t]], b = mesh.positions[mesh.indices[t + 1]],
+                      d = mesh.positions[mesh.indices[t + 2]];
+      const glm::vec3 n = glm::cross(b - a, d - a);
+      face_lit[std::size_t(face_of[first + std::uint32_t(t / 3)])] =
+          glm::dot(n, light - (a + b + d) / 3.0f) > 0.0f;
+    }
+    const auto face_at = [&](int x, int y) {
+      const auto it = face_of.find(lit.ids[std::size_t(y) * kBigW + std::size_t(x)]);
+      return it == face_of.end() ? -1 : it->second;
+    };
+    const auto darker = [&](int x, int y) {
+      const Rgba8 p = lit.color.at(x, y), r = open.color.at(x, y);
+      return std::max({int(r.r) - p.r, int(r.g) - p.g, int(r.b) - p.b});
+    };
+    long face_pixels = 0, speckled = 0, floor_shadow = 0;
+    for (int y = 1; y + 1 < kBigH; ++y)
+      for (int x = 1; x + 1 < kBigW; ++x) {
+        const int face = face_at(x, y);
+        if (face == 6) floor_shadow += darker(x, y) > 30;
+        if (face < 0 || face == 6 || !face_lit[std::size_t(face)]) continue;
+        bool inner = true;  // away from the face's outline
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) inner = inner && face_at(x + dx, y + dy) == face;
+        if (!inner) continue;
+        ++face_pixels;
+        speckled += darker(x, y) > 6;
+      }
+    std::printf(
+        "light (%.1f, %.1f, %.1f): lit faces %ld pixels, %ld speckled; floor %ld in shadow\n",
+        light.x, light.y, light.z, face_pixels, speckled, floor_shadow);
+    EXPECT_GT(face_pixels, 3000);
+    EXPECT_LE(speckled, face_pixels / 200);
+    EXPECT_GT(floor_shadow, 2000);
+
+    // Floor points 4 cm out from the box's sides: dark where the box stands
+    // between them and the light (the shadow still touches it), lit where not.
+    int shadowed = 0, unshadowed = 0;
+    for (int side = 0; side < 4; ++side)
+      for (const float u : {-0.3f, -0.1f, 0.1f, 0.3f}) {
+        const float out = side % 2 == 0 ? -0.54f : 0.54f;
+        const glm::vec3 p = side < 2 ? glm::vec3(out, 0.0f, u) : glm::vec3(u, 0.0f, out);
+        const glm::vec4 clip = setup.projection * setup.view * glm::vec4(p, 1.0f);
+        const int x = int((clip.x / clip.w * 0.5f + 0.5f) * float(kBigW));
+        const int y = int((0.5f - clip.y / clip.w * 0.5f) * float(kBigH));
+        if (x < 0 || y < 0 || x >= kBigW || y >= kBigH || face_at(x, y) != 6) continue;  // hidden
+        if (crosses_box(p, light, -0.01f)) {
+          ++shadowed;
+          EXPECT_GT(darker(x, y), 30) << "floor at " << p.x << ", " << p.z;
+        } else if (!crosses_box(p, light, 0.01f)) {
+          ++unshadowed;
+          EXPECT_LE(darker(x, y), 6) << "floor at " << p.x << ", " << p.z;
+        }
+      }
+    EXPECT_GE(shadowed, 3);
+    EXPECT_GE(unshadowed, 3);
+  }
 }
 
 }  // namespace
