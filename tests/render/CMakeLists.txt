@@ -31,6 +31,7 @@ set(RENDER_CPU_TESTS
   fence_test.cpp
   builtin_scene_test.cpp
   obj_materials_test.cpp
+  test_temp_dir_test.cpp
 )
 add_executable(render_test ${RENDER_GL_TESTS} ${RENDER_CPU_TESTS})
 target_link_libraries(render_test PRIVATE wallsync_render GTest::gtest_main)

@@ -128,9 +128,40 @@ Result<StitchProof> compare_stitched_tiles(WallRenderer& r, const config::Config
   return proof;
 }
 
+namespace {
+
+// Owner access to every folder first: a test may leave one read-only
+// (image_test.cpp), and then its files could not be removed.
+void remove_tree(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec, ignored;
+  fs::permissions(dir, fs::perms::owner_all, fs::perm_options::add, ignored);
+  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
+    if (it->is_directory(ignored) && !it->is_symlink(ignored))
+      fs::permissions(it->path(), fs::perms::owner_all, fs::perm_options::add, ignored);
+  fs::remove_all(dir, ignored);
+}
+
+// Never destroyed: the atexit handler below may run after static destructors.
+std::vector<std::string>& made_dirs() {
+  static auto* made = new std::vector<std::string>;
+  return *made;
+}
+
+// At exit. Death tests' children leave with _exit, so they never run it and
+// never remove a folder their parent still uses.
+void remove_made_dirs() {
+  for (const std::string& d : made_dirs()) remove_tree(d);
+}
+
+}  // namespace
+
 std::string temp_dir() {
+  static const bool registered = std::atexit(remove_made_dirs) == 0;
+  (void)registered;
   std::string tmpl = (std::filesystem::temp_directory_path() / "wallsync-render-XXXXXX").string();
   if (mkdtemp(tmpl.data()) == nullptr) std::abort();
+  made_dirs().push_back(tmpl);
   return tmpl;
 }
 

@@ -48,6 +48,8 @@ struct StitchProof {
 Result<StitchProof> compare_stitched_tiles(WallRenderer& renderer, const config::Config& config,
                                            double scene_time_s, int eye, int tolerance);
 
+// A fresh folder under TMPDIR, removed with everything in it when the test
+// program exits (a failed test's too: its messages name the files it used).
 std::string temp_dir();
 
 }  // namespace wallsync::render::testing
