@@ -52,10 +52,8 @@ std::optional<TimePoint> FrameRows::silent_at(config::NodeId node) const {
   return n.last_progress ? std::min(silent, *n.last_progress + options_.stall_wait) : silent;
 }
 void FrameRows::dropped(config::NodeId node, TimePoint now) { nodes_[node.value].dropped_at = now; }
-void FrameRows::admitted(config::NodeId node, TimePoint now) {
-  nodes_[node.value].dropped_at.reset();
-  nodes_[node.value].last_progress = now;  // its frames start now
-}
+void FrameRows::readmitted(config::NodeId node) { nodes_[node.value].dropped_at.reset(); }
+void FrameRows::given_frame(config::NodeId node, TimePoint now) { nodes_[node.value].last_progress = now; }
 void FrameRows::left(config::NodeId node) { nodes_[node.value] = NodeRows{}; }
 void FrameRows::done(config::NodeId node) { nodes_[node.value].running = false; }
 

@@ -62,10 +62,14 @@ class FrameRows {
   // Swap): it owes the record; the frame's row already counts it.
   void owe(config::NodeId node, std::int64_t frame);
 
-  // Any message from it; `progress`: a Ready.
+  // Any message from it; `progress`: a Ready (stall_wait runs from the
+  // later of the last Ready and the last FrameStart given).
   void heard(config::NodeId node, TimePoint now, bool progress);
   void dropped(config::NodeId node, TimePoint now);   // by the late policy
-  void admitted(config::NodeId node, TimePoint now);  // to the wall, again after a drop
+  void readmitted(config::NodeId node);               // after being dropped
+  // Swaplock off: sent a FrameStart; its Ready is due from now (a node
+  // admitted long before the start must not count as stalled at once).
+  void given_frame(config::NodeId node, TimePoint now);
   void left(config::NodeId node);                     // disconnected: owes nothing now
   void done(config::NodeId node);                     // swaplock off: given its last frame
   bool owes_any(config::NodeId node) const { return !nodes_[node.value].owed.empty(); }

@@ -229,6 +229,7 @@ struct MasterCore::Impl {
       frames_released = std::max(frames_released, f + 1);
     }
     out.send.push_back({n, frame_start(f, s.drain_frame.has_value())});
+    rows.given_frame(n, now);
     next_frame = std::max(next_frame, f + 1);
   }
 
@@ -259,6 +260,18 @@ struct MasterCore::Impl {
     return true;
   }
 
+  // Swaplock off: ends the run once every node has drained, or once the end
+  // has come and the rest are silent or stalled (each gets "late").
+  bool ended_free_run(TimePoint now, MasterOutput& out) {
+    if (!free_run_over() && !(free_end_has_come(now) && free_run_over(now))) return false;
+    for (std::uint32_t i = 0; i < slots.size(); ++i)
+      if (slots[i].state == MasterNodeState::kActive && !slots[i].done)
+        late(config::NodeId{i}, "silent or without a Ready at the end of the run: not waited for", out);
+    emit_complete(out, false, now);
+    end_run(now, end_reason, out);
+    return true;
+  }
+
   // Swaplock off: the run's end has come (a node was given its draining
   // FrameStart, the frame limit was started, or a timed run's time is up).
   bool free_end_has_come(TimePoint now) const {
@@ -285,7 +298,7 @@ struct MasterCore::Impl {
 
   void admit(config::NodeId n, TimePoint now, MasterOutput& out) {
     slots[n.value].state = MasterNodeState::kAdmitted;
-    rows.admitted(n, now);
+    rows.readmitted(n);
     barrier.admit(n);
     if (!started) {
       if (all_admitted()) start(now, out);
@@ -358,11 +371,7 @@ struct MasterCore::Impl {
         s.next_frame = ready.frame.value + 1;
         start_free(n, now, out);
       }
-      if (free_run_over()) {
-        emit_complete(out, false, now);
-        end_run(now, end_reason, out);
-        return;
-      }
+      if (ended_free_run(now, out)) return;
     }
     emit_complete(out, false, now);
   }
@@ -425,11 +434,8 @@ struct MasterCore::Impl {
     if (config.sync.swaplock) {
       const BarrierStep step = barrier.remove(n, now);
       if (was_in) on_step(step, now, out);
-    } else if (started && free_run_over()) {
-      emit_complete(out, false, now);
-      end_run(now, end_reason, out);
-      return;
     }
+    if (!config.sync.swaplock && started && ended_free_run(now, out)) return;
     emit_complete(out, false, now);
   }
 
@@ -546,13 +552,7 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
   if (!s.finished) s.ended_by_last_records(now, out);
   // end_reached() notes a timed run's end (time_up), so the wake for it is not asked again.
   if (!s.finished && !s.config.sync.swaplock && s.started) s.end_reached(s.next_frame, now);
-  if (!s.finished && !s.config.sync.swaplock && s.started && s.free_end_has_come(now) && s.free_run_over(now)) {
-    for (std::uint32_t i = 0; i < s.slots.size(); ++i)  // silent or stalled: not waited for
-      if (s.slots[i].state == MasterNodeState::kActive && !s.slots[i].done)
-        s.late(config::NodeId{i}, "silent or without a Ready at the end of the run: not waited for", out);
-    s.emit_complete(out, false, now);
-    s.end_run(now, s.end_reason, out);
-  }
+  if (!s.finished && !s.config.sync.swaplock && s.started) s.ended_free_run(now, out);
   if (!s.finished && s.config.sync.swaplock && s.barrier.is_open()) s.on_step(s.barrier.poll(now), now, out);
   if (!s.finished) s.emit_complete(out, false, now);
   s.set_wake(out, now);

@@ -46,8 +46,8 @@
 // Records (sync/frame_rows.h): only one per frame released to the node
 // counts (event "bad_record" for the first other); a frame's cluster record
 // waits for every node it was released to, a dropped one up to
-// kDroppedRecordWait and, with swaplock off, a silent one up to
-// kSilentRecordWait; cluster records come out in frame order.
+// kDroppedRecordWait and, with swaplock off, a silent or stalled one as
+// long as the end waits for it; cluster records come out in frame order.
 // Status: "ok" once in the wall; at the end "absent" (never connected) or
 // "joining" (never in the wall).
 // Thread safety: none; one owner. Deterministic: no clocks, no randomness, no

@@ -136,7 +136,7 @@ TEST(FrameRowsTest, WithSwaplockOffANodeThatTalksButSendsNoReadyIsNotWaitedForPa
   Rows r(false);
   r.rows.release_one(0, kA);
   r.rows.release_one(0, kB);
-  r.rows.admitted(kB, at_ms(0));
+  r.rows.given_frame(kB, at_ms(0));
   r.take(kA, 0);
   for (std::int64_t ms = 250; ms <= 2000; ms += 250) r.rows.heard(kB, at_ms(ms), false);  // clock sync only
   EXPECT_EQ(r.rows.silent_at(kB), at_ms(2000));

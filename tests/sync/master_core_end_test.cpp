@@ -293,5 +293,62 @@ TEST(MasterCoreEndTest, WithSwaplockOffALongBarrierTimeoutIsHowLongAFrameMayTake
   EXPECT_FALSE(has_event(out, "late", kB));
 }
 
+// A node admitted long before the others (they lock seconds later) is not
+// stalled when frames begin: its Ready is due from its first FrameStart.
+TEST(MasterCoreEndTest, WithSwaplockOffANodeAdmittedLongBeforeTheStartIsWaitedForItsFirstFrame) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swaplock = false;
+  MasterCore m(c, {});
+  m.on_joined(kA, at_us(0));
+  m.on_joined(kB, at_us(0));
+  m.on_message(kA, locked_report(), at_us(100));
+  for (std::int64_t us = 250'000; us < 3'000'000; us += 250'000) m.on_message(kA, msg::TimeRequest{us * 1000}, at_us(us));
+  ASSERT_EQ(sent<msg::FrameStart>(m.on_message(kB, locked_report(), at_us(3'000'000))).size(), 2u);  // the start
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(3'005'000));
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 3'016'666'666)}}, at_us(3'020'000));
+  EXPECT_TRUE(out.cluster.empty());  // frame 0's row waits for A's record
+  EXPECT_TRUE(m.on_tick(at_us(3'500'000)).cluster.empty());
+}
+
+// Forced start (a node absent) of a one-frame run: the admitted nodes are
+// given frame 0 and waited for, not given up on at the same tick.
+TEST(MasterCoreEndTest, WithSwaplockOffAStartForcedByTheTimeoutDoesNotEndTheRunAtOnce) {
+  auto c = make_config(3, 60.0, 1.0);
+  c.sync.swaplock = false;
+  MasterOptions o;
+  o.frame_limit = 1;
+  MasterCore m(c, o);
+  m.on_joined(kA, at_us(0));
+  m.on_joined(kB, at_us(0));
+  m.on_message(kA, locked_report(), at_us(100));
+  m.on_message(kB, locked_report(), at_us(100));
+  for (std::int64_t us = 250'000; us < 10'000'000; us += 250'000) {  // both keep asking the time
+    m.on_message(kA, msg::TimeRequest{us * 1000}, at_us(us));
+    m.on_message(kB, msg::TimeRequest{us * 1000}, at_us(us));
+  }
+  const auto start = m.on_tick(at_us(10'000'000));
+  EXPECT_EQ(sent<msg::FrameStart>(start).size(), 2u);
+  EXPECT_FALSE(start.finished);
+  EXPECT_FALSE(has_event(start, "late", kA));
+}
+
+// The last drain past a stalled node's deadline ends the run in that same
+// step, naming the stalled node, without waiting for a tick.
+TEST(MasterCoreEndTest, WithSwaplockOffTheLastDrainEndsTheRunWhenTheRestHaveStalled) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swaplock = false;
+  c.sync.barrier_timeout_ms = 100;
+  MasterOptions o;
+  o.frame_limit = 2;
+  auto m = started_pair(c, o);
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));  // B's renderer hangs in frame 1
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1'200'000));
+  for (std::int64_t us = 250'000; us <= 1'500'000; us += 250'000) m.on_message(kB, msg::TimeRequest{us * 1000}, at_us(us));
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 1'216'666'666)}}, at_us(1'600'000));  // drain
+  const auto out = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 1'616'666'666)}}, at_us(1'700'000));
+  EXPECT_TRUE(out.finished);
+  EXPECT_TRUE(has_event(out, "late", kB));
+}
+
 }  // namespace
 }  // namespace wallsync::sync
