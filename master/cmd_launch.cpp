@@ -65,6 +65,23 @@ void stitch_wall(const config::Config& config, const std::string& node_exe,
   }
 }
 
+// The last line a node wrote to its log, without the "wallsync-node: node
+// 'NAME': " its lines start with: why it exited, as a rule.
+std::string last_log_line(const std::string& path, const std::string& node) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return "";
+  std::string tail(4096, '\0');
+  const bool big = std::fseek(f, -static_cast<long>(tail.size()), SEEK_END) == 0;
+  if (!big) std::rewind(f);
+  tail.resize(std::fread(tail.data(), 1, tail.size(), f));
+  std::fclose(f);
+  while (!tail.empty() && (tail.back() == '\n' || tail.back() == '\r')) tail.pop_back();
+  std::string line = tail.substr(tail.rfind('\n') == std::string::npos ? 0 : tail.rfind('\n') + 1);
+  const std::string prefix = "wallsync-node: node '" + node + "': ";
+  if (line.rfind(prefix, 0) == 0) line.erase(0, prefix.size());
+  return line;
+}
+
 int run_launch(const RunArgs& args) {
   const auto config = load_run_config(args);
   if (!config) return 2;
@@ -80,11 +97,17 @@ int run_launch(const RunArgs& args) {
   Launcher launcher(*config, lo);
 
   MasterProcess* master_ptr = nullptr;
+  std::size_t bad_input_exits = 0;  // nodes that exited with status 2
   options.on_poll = [&]() -> std::optional<std::string> {
     for (const ChildExit& e : launcher.reap()) {
-      std::fprintf(stderr, "launch: node '%s' (pid %d) %s; log: %s/%s.log\n",
-                   config->nodes[e.node.value].name.c_str(), static_cast<int>(e.pid),
-                   e.describe().c_str(), lo.log_dir.c_str(), config->nodes[e.node.value].name.c_str());
+      const std::string& name = config->nodes[e.node.value].name;
+      const std::string log = lo.log_dir + "/" + name + ".log";
+      // A node that exits with an error says why last; a killed one says nothing.
+      const bool failed = WIFEXITED(e.status) && WEXITSTATUS(e.status) != 0;
+      if (WIFEXITED(e.status) && WEXITSTATUS(e.status) == 2) ++bad_input_exits;
+      const std::string why = failed ? last_log_line(log, name) : "";
+      std::fprintf(stderr, "launch: node '%s' (pid %d) %s%s%s; log: %s\n", name.c_str(), static_cast<int>(e.pid),
+                   e.describe().c_str(), why.empty() ? "" : ": ", why.c_str(), log.c_str());
     }
     if (launcher.running_count() == 0 && master_ptr && master_ptr->connected_count() == 0) {
       return std::string("every node process has exited");
@@ -109,7 +132,8 @@ int run_launch(const RunArgs& args) {
   stitch_wall(*config, lo.node_exe, lo.config_path, options.out_dir);
   std::printf("report: %s\n", options.out_dir.c_str());
   std::fflush(stdout);
-  return rc;
+  // Every node refused its input (a bad model, say): the run's input is bad.
+  return bad_input_exits == config->nodes.size() ? 2 : rc;
 }
 
 }  // namespace

@@ -77,5 +77,30 @@ TEST(GlLaunchTest, AStereoWallAlsoEndsWithTheRightEyeStitched) {
   EXPECT_NE(launch.log().find("wall: " + out + "/wall.right.png"), std::string::npos) << launch.log();
 }
 
+// Every node refuses the model: the launcher says why, node by node, and
+// exits 2 as for any bad input.
+TEST(GlLaunchTest, ABadModelIsNamedWithFileAndLineForEachNodeAndTheLaunchExitsTwo) {
+  TempDir dir("wallsync-gl-bad-model");
+  ClusterSpec spec;
+  spec.nodes = default_nodes(2);
+  std::ofstream(dir.str("bad.obj")) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n";
+  const std::string config = dir.str("cluster.toml");
+  std::ofstream(config) << config_toml(spec) << "\n[scene]\nmodel = \"bad.obj\"\n[render]\nbackend = \"gl\"\n";
+  ChildProcess launch({wallsync_exe(), "launch", config, "--out", dir.str("out"), "--frames", "20", "--no-progress"},
+                      dir.str("launch.log"));
+  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
+  EXPECT_EQ(launch.exit_code(), 2) << launch.log();
+  for (const char* node : {"n0", "n1"}) {
+    const std::string said = "launch: node '" + std::string(node) + "' (pid ";
+    const std::size_t at = launch.log().find(said);
+    ASSERT_NE(at, std::string::npos) << launch.log();
+    const std::string line = launch.log().substr(at, launch.log().find('\n', at) - at);
+    EXPECT_NE(line.find("exited with status 2: cannot start the renderer: " + dir.str("bad.obj") +
+                        ":4: error: vertex index 9 is out of range"),
+              std::string::npos)
+        << line;
+  }
+}
+
 }  // namespace
 }  // namespace wallsync::integration
