@@ -166,13 +166,17 @@ void MirrorPass::draw_level(const PassContext& ctx, const Reflection& parent, in
     draw_scene(ctx, child);
     ++drawn_;
 
-    // 4. Mirrors seen from behind in it: plain surfaces, as in the main view
+    // 4. Plain surfaces, as in the main view, for the mirrors in it that
+    // reflect nothing: those seen from behind, and in the deepest reflection
+    // those seen from the front too, or what lies behind them would show
     // (before 5, so a back in front of a reflecting front hides it there too).
+    const bool deepest = levels_left == 1;
     const StencilGate in_child{true, level_bits(level), kMirrorLevelMask};
     for (std::size_t j = 0; j < scene.mirrors.size(); ++j) {
       if (in_plane_of(mirror, scene.mirrors[j])) continue;
       const glm::vec4 plane_j = transform_plane(child.matrix, mirror_plane(scene.mirrors[j]));
-      if (glm::dot(plane_j, glm::vec4(ctx.view.setup.eye_m, 1.0f)) > 0.0f) continue;
+      const bool front = glm::dot(plane_j, glm::vec4(ctx.view.setup.eye_m, 1.0f)) > 0.0f;
+      if (front && !deepest) continue;
       draw_reflected_mirror_surface(ctx, child, in_child, j);
     }
 

@@ -11,6 +11,9 @@
 //   4. draw the mirrors seen from behind in that reflection as the plain
 //      surfaces they are in the main view (shading_pass.h), at every
 //      level, the last too: a back reflects nothing, but hides what is beyond;
+//      in the last level, the mirrors seen from the front as well (no level
+//      is left to reflect in them: README's "a mirror seen in a mirror is
+//      plain" at mirror_depth 1);
 //   5. recurse into the mirrors seen in that reflection, to mirror_depth;
 //   6. blend the mirror surface on top, writing its depth and id, and put the
 //      level bits back to L-1.

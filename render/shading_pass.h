@@ -37,9 +37,9 @@ void run_mirror_surface_pass(const PassContext& ctx);
 // fronts but must still draw the backs, which reflect nothing.
 void run_mirror_back_pass(const PassContext& ctx);
 // Mirror k drawn as that plain surface inside `reflection` (mirror_pass.h
-// draws backs seen in a reflection so): mirror, lights and normals in the
-// reflected world, clipped at its plane, where `stencil` passes. Depth test
-// LESS with writes, colour and ids written.
+// draws backs seen in a reflection so, and fronts in the deepest one):
+// mirror, lights and normals in the reflected world, clipped at its plane,
+// where `stencil` passes. Depth test LESS with writes, colour and ids written.
 void draw_reflected_mirror_surface(const PassContext& ctx, const Reflection& reflection,
                                    const StencilGate& stencil, std::size_t k);
 

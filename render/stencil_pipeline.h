@@ -11,7 +11,8 @@
 //   mirror_backs     needed: mirror_depth > 0 and a mirror in the frustum is seen from
 //                    behind; draws those backs as plain surfaces (run_mirror_back_pass),
 //                    as the mirrors pass does for every mirror when mirror_depth is 0
-//                    (and, inside reflections, for the backs seen there: mirror_pass.h)
+//                    (and, inside reflections, for the backs seen there and, in the
+//                    deepest, the fronts: mirror_pass.h)
 //   mirrors          needed: a mirror is in the view's frustum and either mirror_depth
 //                    is 0 (plain surfaces, backs too) or one of them faces the eye
 //

@@ -43,6 +43,8 @@ struct WallRendererOptions {
   bool with_ids = false;          // add the primitive-ID attachment to every buffer
   bool capture_windows = false;   // window mode: keep a read-back of each presented window
   bool serialize_passes = false;  // glFinish around each pass: exact per-pass GPU times (gpu_timer.h)
+  // Without it, the default graph has no shadows and no reflections: mirrors
+  // are plain surfaces whatever mirror_depth says.
   bool stencil_passes = false;    // draw with the stencil pipeline (stencil_pipeline.h) as the pass graph
 };
 

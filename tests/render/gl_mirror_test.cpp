@@ -1,10 +1,12 @@
 // Stencil-masked planar mirrors: the reflection appears only inside the
 // mirror, shadows seen in the mirror are right, the stencil level bits and
 // the shadow counts stay apart, recursion stops at mirror_depth, and a mirror
-// seen from behind in a reflection is the plain surface it is in the main view.
+// seen in a reflection from behind, or from the front in the deepest one, is
+// the plain surface it is in the main view.
 #include <algorithm>
 #include <cstdio>
 #include <initializer_list>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -215,30 +217,87 @@ long pixels_differing(const Image& a, const Image& b) {
   return n;
 }
 
+struct StandInComparison {
+  long covered = 0;  // pixels the stand-in changes against a scene without `m`
+  long wrong = 0;    // pixels where the scene with mirror `m` differs from the stand-in's
+};
+
+// `open` rendered with mirror `m` added, with a plain stand-in for it
+// instead, and with neither.
+StandInComparison compare_with_plain_stand_in(const Scene& open, const Mirror& m) {
+  Scene with = open;
+  with.mirrors.push_back(m);
+  assign_primitive_ids(with);
+  Scene plain = open;
+  add_plain_stand_in(plain, m);
+  testing::StencilRig a = testing::make_rig(mirror_view(), std::move(with));
+  testing::StencilRig b = testing::make_rig(mirror_view(), std::move(plain));
+  testing::StencilRig c = testing::make_rig(mirror_view(), open);
+  if (!a.renderer || !b.renderer || !c.renderer) {
+    ADD_FAILURE() << "no renderer";
+    return {};
+  }
+  const Shot mirrored = shoot(a), expected = shoot(b), uncovered = shoot(c);
+  if (mirrored.color.rgba.size() != expected.color.rgba.size()) {
+    ADD_FAILURE() << "image sizes differ";
+    return {};
+  }
+  return {pixels_differing(uncovered.color, expected.color),
+          pixels_differing(mirrored.color, expected.color)};
+}
+
 TEST(GlMirror, AMirrorSeenFromBehindInAReflectionIsDrawnAsItsPlainSurface) {
   for (int depth = 1; depth <= 2; ++depth) {
     Scene open = mirror_scene(depth);
     testing::add_box(open, {0.0f, 1.2f, 5.0f}, glm::vec3(1.0f));  // behind the second mirror
-    Scene with = open;
-    with.mirrors.push_back(back_turned_mirror());
-    assign_primitive_ids(with);
-    Scene plain = open;
-    add_plain_stand_in(plain, back_turned_mirror());
-    testing::StencilRig a = testing::make_rig(mirror_view(), std::move(with));
-    testing::StencilRig b = testing::make_rig(mirror_view(), std::move(plain));
-    testing::StencilRig c = testing::make_rig(mirror_view(), std::move(open));
-    ASSERT_TRUE(a.renderer && b.renderer && c.renderer);
-    const Shot mirrored = shoot(a), expected = shoot(b), uncovered = shoot(c);
-    ASSERT_EQ(mirrored.color.rgba.size(), expected.color.rgba.size());
-    const long covered = pixels_differing(uncovered.color, expected.color);
-    const long wrong = pixels_differing(mirrored.color, expected.color);
+    const StandInComparison r = compare_with_plain_stand_in(open, back_turned_mirror());
     std::printf("mirror_depth %d: the back covers %ld pixels, %ld differ from the plain quad\n",
-                depth, covered, wrong);
+                depth, r.covered, r.wrong);
     // The back covers the box (and the sky) in the reflection ...
-    EXPECT_GT(covered, long(kW * kH) / 50) << "mirror_depth " << depth;
+    EXPECT_GT(r.covered, long(kW * kH) / 50) << "mirror_depth " << depth;
     // ... and looks there as the plain surface does: one light pass more than
     // the surface program's sum may round one step apart.
-    EXPECT_LE(wrong, long(kW * kH) / 1000) << "mirror_depth " << depth;
+    EXPECT_LE(r.wrong, long(kW * kH) / 1000) << "mirror_depth " << depth;
+  }
+}
+
+// The second mirror turned to face the first: mirror_depth 1 shows it in the
+// first, a reflection with no level left to reflect in it.
+Mirror facing_mirror() {
+  return Mirror{{0.0f, 1.5f, 4.0f}, {0.0f, 0.0f, -1.0f}, {0.0f, 1.0f, 0.0f}, 6.0f, 3.0f};
+}
+
+// A periscope for mirror_depth 2: the first mirror shows one behind the
+// viewer, turned 45 degrees towards +x, which shows a third one off to the
+// side (`side_mirror`) that neither the viewer nor the first mirror sees.
+Mirror periscope_mirror() {
+  return Mirror{{0.0f, 1.2f, 4.0f}, {1.0f, 0.0f, -1.0f}, {0.0f, 1.0f, 0.0f}, 4.0f, 3.0f};
+}
+Mirror side_mirror() {
+  return Mirror{{5.0f, 1.5f, 4.0f}, {-1.0f, 0.0f, 0.0f}, {0.0f, 1.0f, 0.0f}, 3.0f, 3.0f};
+}
+
+TEST(GlMirror, AMirrorFacingTheEyeInTheDeepestReflectionIsDrawnAsItsPlainSurface) {
+  struct Case {
+    int depth;
+    std::vector<Mirror> between;  // mirrors the deepest reflection is seen through, after the first
+    Mirror deepest;               // the mirror that reflection shows from its front
+    glm::vec3 behind;             // a box behind it, which must not show through
+  };
+  const Case cases[] = {
+      {1, {}, facing_mirror(), {0.0f, 1.2f, 5.0f}},
+      {2, {periscope_mirror()}, side_mirror(), {6.5f, 1.2f, 4.0f}},
+  };
+  for (const Case& c : cases) {
+    Scene open = mirror_scene(c.depth);
+    testing::add_box(open, c.behind, glm::vec3(1.0f));
+    for (const Mirror& m : c.between) open.mirrors.push_back(m);
+    assign_primitive_ids(open);
+    const StandInComparison r = compare_with_plain_stand_in(open, c.deepest);
+    std::printf("mirror_depth %d: the front covers %ld pixels, %ld differ from the plain quad\n",
+                c.depth, r.covered, r.wrong);
+    EXPECT_GT(r.covered, long(kW * kH) / 100) << "mirror_depth " << c.depth;
+    EXPECT_LE(r.wrong, long(kW * kH) / 1000) << "mirror_depth " << c.depth;
   }
 }
 
