@@ -1,6 +1,7 @@
 #include "sync/frame_record.h"
 
 #include <algorithm>
+#include <limits>
 
 namespace wallsync::sync {
 namespace {
@@ -15,6 +16,25 @@ double difference_us(std::int64_t a, std::int64_t b) {
 }
 
 }  // namespace
+
+TimingRecord timing_record(config::NodeId node, std::int64_t t_local_ns, std::int64_t offset_estimate_ns,
+                           GenlockState state, std::optional<TimePoint> t_true, TimePoint received,
+                           const HouseSync& house) {
+  TimingRecord t;
+  t.node = node;
+  t.genlock_state = state;
+  const TimePoint run_start = house.time_of(0);  // house retrace 0 is run time 0
+  if (t_true) {
+    t.t_s = static_cast<double>(to_ns(*t_true - run_start)) * 1e-9;
+    t.clock_offset_error_us = static_cast<double>(t_local_ns + offset_estimate_ns - to_ns(*t_true)) * 1e-3;
+    t.genlock_phase_error_us = to_us(house.phase_of(*t_true));
+  } else {
+    t.t_s = static_cast<double>(to_ns(received - run_start)) * 1e-9;
+    t.clock_offset_error_us = std::numeric_limits<double>::quiet_NaN();
+    t.genlock_phase_error_us = std::numeric_limits<double>::quiet_NaN();
+  }
+  return t;
+}
 
 ClusterFrameRecord compute_cluster_record(FrameNumber frame,
                                           std::span<const NodeFrameRecord> records,

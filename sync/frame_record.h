@@ -19,6 +19,7 @@
 
 #include "config/config.h"
 #include "sync/genlock_state.h"
+#include "sync/house_sync.h"
 #include "sync/time.h"
 
 namespace wallsync::sync {
@@ -75,6 +76,13 @@ struct TimingRecord {
 
   friend bool operator==(const TimingRecord&, const TimingRecord&) = default;
 };
+
+// The timing.csv row of a GenlockReport (sync/protocol.h) received at master
+// time `received`. With `t_true`, the report's retrace on the node's known
+// clock, its errors are the true ones; without, NaN and t_s is the receive time.
+TimingRecord timing_record(config::NodeId node, std::int64_t t_local_ns, std::int64_t offset_estimate_ns,
+                           GenlockState state, std::optional<TimePoint> t_true, TimePoint received,
+                           const HouseSync& house);
 
 // Something that happened to a node or to the run: kind is one of
 // "dropped", "rejoined", "late", "stopped", "crashed", "restarted", "clock_step", ...

@@ -46,11 +46,17 @@ void FrameRows::heard(config::NodeId node, TimePoint now, bool progress) {
 }
 
 std::optional<TimePoint> FrameRows::silent_at(config::NodeId node) const {
-  const NodeRows& n = nodes_[node.value];
-  if (!n.last_heard) return std::nullopt;
-  const TimePoint silent = *n.last_heard + options_.silent_wait;
-  return n.last_progress ? std::min(silent, *n.last_progress + options_.stall_wait) : silent;
+  const auto& heard = nodes_[node.value].last_heard;
+  return heard ? std::optional(*heard + options_.silent_wait) : std::nullopt;
 }
+
+std::optional<TimePoint> FrameRows::quiet_at(config::NodeId node) const {
+  const auto silent = silent_at(node);
+  const auto& progress = nodes_[node.value].last_progress;
+  return silent && progress ? std::min(*silent, *progress + options_.stall_wait) : silent;
+}
+
+void FrameRows::abandoned(config::NodeId node, std::int64_t frame) { nodes_[node.value].abandoned_from = frame; }
 void FrameRows::dropped(config::NodeId node, TimePoint now) { nodes_[node.value].dropped_at = now; }
 void FrameRows::readmitted(config::NodeId node) { nodes_[node.value].dropped_at.reset(); }
 void FrameRows::given_frame(config::NodeId node, TimePoint now) { nodes_[node.value].last_progress = now; }
@@ -101,7 +107,8 @@ bool FrameRows::waits_for(config::NodeId id, std::int64_t frame, TimePoint now) 
   if (n.dropped_at) return now < *n.dropped_at + options_.dropped_wait;
   // A reconnected process owes nothing.
   if (!owes(n, frame) && !will_present(n, frame)) return false;
-  if (const auto silent = silent_at(id); !options_.swaplock && silent && now >= *silent) return false;
+  if (n.abandoned_from && frame >= *n.abandoned_from) return false;
+  if (const auto quiet = quiet_at(id); !options_.swaplock && quiet && now >= *quiet) return false;
   return true;
 }
 
@@ -129,7 +136,7 @@ std::optional<TimePoint> FrameRows::wait_ends(TimePoint now) const {
     if (n.dropped_at) {
       consider(*n.dropped_at + options_.dropped_wait);
     } else if (!options_.swaplock && (!n.owed.empty() || n.running) && n.last_heard) {
-      consider(*silent_at(config::NodeId{i}));
+      consider(*quiet_at(config::NodeId{i}));
     }
   }
   return at;

@@ -73,9 +73,15 @@ class FrameRows {
   void left(config::NodeId node);                     // disconnected: owes nothing now
   void done(config::NodeId node);                     // swaplock off: given its last frame
   bool owes_any(config::NodeId node) const { return !nodes_[node.value].owed.empty(); }
-  // Swaplock off: when the node counts as silent (no message for silent_wait
-  // or no Ready for stall_wait); empty: never heard from.
+  // Swaplock off: the node may not present `frame` and later ones (told to
+  // drain while that frame was in flight): a record of one still counts,
+  // but no row waits for it.
+  void abandoned(config::NodeId node, std::int64_t frame);
+  // Swaplock off: when the node counts as silent (no message for
+  // silent_wait), and when as quiet (silent, or no Ready for stall_wait:
+  // rows stop waiting for it); empty: never heard from.
   std::optional<TimePoint> silent_at(config::NodeId node) const;
+  std::optional<TimePoint> quiet_at(config::NodeId node) const;
 
   // Keeps the records `from` owes (into `frames`); the first other one gives
   // one "bad_record" event per connection.
@@ -95,6 +101,7 @@ class FrameRows {
     std::optional<TimePoint> dropped_at;
     std::optional<TimePoint> last_heard;
     std::optional<TimePoint> last_progress;
+    std::optional<std::int64_t> abandoned_from;
     // Swaplock off: it runs free (frames after released_through come to it).
     bool running = false;
     std::optional<std::int64_t> released_through;

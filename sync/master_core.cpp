@@ -1,16 +1,14 @@
 #include "sync/master_core.h"
 
 #include <algorithm>
-#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <deque>
-#include <limits>
 #include <set>
 
 #include "sync/frame_rows.h"
 #include "sync/genlock_state.h"
 #include "sync/hello_rules.h"
+#include "sync/latency_estimate.h"
 #include "sync/swap_barrier.h"
 
 namespace wallsync::sync {
@@ -23,21 +21,20 @@ void require(bool cond, const char* what) {
   }
 }
 
-constexpr std::size_t kLatencySamples = 8;
 // Frames without a Swap yet whose late Swap would still count (a dropped node
 // presents at most the frame it is late for, so a few in practice).
 constexpr std::size_t kMaxUncounted = 64;
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 struct NodeSlot {
   MasterNodeState state = MasterNodeState::kAbsent;
   bool ever_active = false;
   bool ever_joined = false;
   std::optional<std::int64_t> offset_estimate_ns;  // master − local, from its reports
-  std::deque<Duration> latency_samples;
+  LatencyEstimate latency_estimate;
   Duration latency = MasterCore::kDefaultLatency;
   std::int64_t next_frame = 0;  // swaplock off: the frame it renders next
   std::optional<std::int64_t> drain_frame;  // swaplock off: its last FrameStart
+  std::optional<TimePoint> drain_by;        // swaplock off: drained mid-frame; answer due
   bool done = false;            // swaplock off: drained
 };
 
@@ -247,26 +244,49 @@ struct MasterCore::Impl {
     }
   }
 
-  // Every node in the run has drained; past the end (`now` given), a node
-  // silent for kSilentRecordWait (stopped, hung) no longer counts: there is
-  // no late policy to drop it.
+  // Its frame in flight is not waited for: a drain FrameStart for the one after it has the node
+  // send its last records at once, presenting no more (a present under way brings its record).
+  void drain_now(config::NodeId n, TimePoint now, TimePoint answer_by, MasterOutput& out) {
+    auto& s = slots[n.value];
+    if (s.state != MasterNodeState::kActive || s.done || s.drain_frame) return;
+    rows.abandoned(n, s.next_frame);
+    rows.done(n);
+    s.drain_frame = s.next_frame + 1;
+    s.drain_by = answer_by;
+    out.send.push_back({n, frame_start(*s.drain_frame, true)});
+    rows.given_frame(n, now);
+    next_frame = std::max(next_frame, *s.drain_frame + 1);
+  }
+
+  // Every node in the run has drained; past the end (`now` given), one silent for kSilentRecordWait
+  // (stopped, hung) or past its drain_by no longer counts: there is no late policy to drop it.
   bool free_run_over(std::optional<TimePoint> now = std::nullopt) const {
     for (std::uint32_t i = 0; i < slots.size(); ++i) {
       const auto& s = slots[i];
       if (s.state != MasterNodeState::kActive || s.done) continue;
       const auto silent = rows.silent_at(config::NodeId{i});
-      if (!now || !silent || *now < *silent) return false;
+      if (!now || !((silent && *now >= *silent) || (s.drain_by && *now >= *s.drain_by))) return false;
     }
     return true;
   }
 
-  // Swaplock off: ends the run once every node has drained, or once the end
-  // has come and the rest are silent or stalled (each gets "late").
+  // Swaplock off: ends the run once every node has drained, or once the end has come and the rest
+  // are silent or gave no answer to a drain ("late"). One that talks but is stuck in its frame is drained now.
   bool ended_free_run(TimePoint now, MasterOutput& out) {
-    if (!free_run_over() && !(free_end_has_come(now) && free_run_over(now))) return false;
+    const bool ending = free_end_has_come(now);
+    for (std::uint32_t i = 0; ending && i < slots.size(); ++i) {
+      auto& s = slots[i];
+      const auto quiet = rows.quiet_at(config::NodeId{i}), silent = rows.silent_at(config::NodeId{i});
+      if (s.state != MasterNodeState::kActive || s.done || s.drain_by || !quiet || now < *quiet || now >= *silent)
+        continue;
+      late(config::NodeId{i}, "no Ready in time at the end of the run: drained in its frame", out);
+      if (s.drain_frame) s.drain_by = now + kStopDrainWait;  // its drain is out: a last chance to answer
+      drain_now(config::NodeId{i}, now, now + kStopDrainWait, out);
+    }
+    if (!free_run_over() && !(ending && free_run_over(now))) return false;
     for (std::uint32_t i = 0; i < slots.size(); ++i)
-      if (slots[i].state == MasterNodeState::kActive && !slots[i].done)
-        late(config::NodeId{i}, "silent or without a Ready at the end of the run: not waited for", out);
+      if (slots[i].state == MasterNodeState::kActive && !slots[i].done && !slots[i].drain_by)
+        late(config::NodeId{i}, "silent at the end of the run: not waited for", out);
     emit_complete(out, false, now);
     end_run(now, end_reason, out);
     return true;
@@ -379,22 +399,10 @@ struct MasterCore::Impl {
   void on_report(config::NodeId n, const msg::GenlockReport& r, TimePoint now, MasterOutput& out) {
     auto& s = slots[n.value];
     s.offset_estimate_ns = r.clock_offset_estimate_ns;
-    TimingRecord t;
-    t.node = n;
     const auto state = genlock_state_from_wire(r.state).value_or(GenlockState::kUnlocked);
-    t.genlock_state = state;
-    if (options.local_to_true) {
-      const TimePoint t_true = options.local_to_true(n, from_ns(r.t_local_ns));
-      t.t_s = static_cast<double>(to_ns(t_true - options.run_start)) * 1e-9;
-      t.clock_offset_error_us =
-          static_cast<double>(r.t_local_ns + r.clock_offset_estimate_ns - to_ns(t_true)) * 1e-3;
-      t.genlock_phase_error_us = to_us(house.phase_of(t_true));
-    } else {
-      t.t_s = static_cast<double>(to_ns(now - options.run_start)) * 1e-9;
-      t.clock_offset_error_us = kNaN;
-      t.genlock_phase_error_us = kNaN;
-    }
-    out.timing.push_back(std::move(t));
+    std::optional<TimePoint> t_true;
+    if (options.local_to_true) t_true = options.local_to_true(n, from_ns(r.t_local_ns));
+    out.timing.push_back(timing_record(n, r.t_local_ns, r.clock_offset_estimate_ns, state, t_true, now, house));
     if (s.state == MasterNodeState::kJoining && (!config.sync.genlock || state == GenlockState::kLocked))
       admit(n, now, out);
   }
@@ -405,15 +413,7 @@ struct MasterCore::Impl {
     if (!s.offset_estimate_ns) return;
     // One-way delay node → master as seen through the node's offset estimate.
     const Duration sample(to_ns(now) - (r.t1_ns + *s.offset_estimate_ns));
-    s.latency_samples.push_back(sample);
-    if (s.latency_samples.size() > kLatencySamples) s.latency_samples.pop_front();
-    // From three samples on, the second largest: one exchange delayed by a
-    // stalled machine must not push every target a retrace later until it
-    // leaves the window (two seconds at the default interval).
-    std::vector<Duration> v(s.latency_samples.begin(), s.latency_samples.end());
-    std::sort(v.begin(), v.end(), std::greater<>());
-    const Duration m = v.size() >= 3 ? v[1] : v[0];
-    s.latency = std::clamp(m, kMinLatency, kMaxLatency);
+    s.latency = s.latency_estimate.add(sample, kMinLatency, kMaxLatency);
   }
 
   void remove(config::NodeId n, TimePoint now, const std::string& why, MasterOutput& out) {
@@ -452,9 +452,11 @@ struct MasterCore::Impl {
       if (!time_up && options.run_duration && first_frame_at && *first_frame_at + *options.run_duration > now)
         end = *first_frame_at + *options.run_duration;
       const bool ending = free_end_has_come(now);
-      for (std::uint32_t i = 0; i < slots.size() && ending; ++i)
-        if (slots[i].state == MasterNodeState::kActive && !slots[i].done)
-          if (const auto t = rows.silent_at(config::NodeId{i}); t && *t > now && (!end || *t < *end)) end = *t;
+      for (std::uint32_t i = 0; i < slots.size() && ending; ++i) {
+        if (slots[i].state != MasterNodeState::kActive || slots[i].done) continue;
+        const auto t = slots[i].drain_by ? slots[i].drain_by : rows.quiet_at(config::NodeId{i});
+        if (t && *t > now && (!end || *t < *end)) end = *t;
+      }
       if (end && (!wake || *end < *wake)) wake = *end;
     }
     if (!started && first_join) {
@@ -472,8 +474,7 @@ MasterCore::MasterCore(MasterCore&&) noexcept = default;
 MasterCore& MasterCore::operator=(MasterCore&&) noexcept = default;
 
 Result<config::NodeId> MasterCore::check_hello(const msg::Hello& hello) const {
-  return check_hello_rules(impl_->config, hello,
-                           [this](config::NodeId n) { return impl_->connected(n); });
+  return check_hello_rules(impl_->config, hello, [this](config::NodeId n) { return impl_->connected(n); });
 }
 
 Result<config::NodeId> MasterCore::check_hello_ignoring_connected(const config::Config& config,
@@ -490,12 +491,9 @@ MasterOutput MasterCore::on_joined(config::NodeId node, TimePoint now) {
   s.slots[node.value].ever_joined = true;
   if (!s.first_join) s.first_join = now;
   s.rows.heard(node, now, false);
-  msg::Welcome w;
-  w.node_id = node;
-  w.house_epoch_ns = s.house.epoch_ns;
-  w.house_period_fs = s.house.period_fs;
   // The earliest frame it can be in: the next boundary (frame 0 before the start).
-  w.join_frame = FrameNumber{s.started && s.barrier.is_open() ? s.next_frame + 1 : s.next_frame};
+  const msg::Welcome w{node, s.house.epoch_ns, s.house.period_fs,
+                       FrameNumber{s.started && s.barrier.is_open() ? s.next_frame + 1 : s.next_frame}};
   out.send.push_back({node, w});
   s.set_wake(out, now);
   return out;
@@ -537,13 +535,12 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
     for (const auto& slot : s.slots) any = any || slot.state == MasterNodeState::kAdmitted;
     if (any) {
       for (std::uint32_t i = 0; i < s.slots.size(); ++i) {
+        const config::NodeId n{i};
         if (s.slots[i].state == MasterNodeState::kJoining)
-          out.events.push_back(s.event(config::NodeId{i}, "not_ready",
-                                       "clock sync or genlock had not converged at the start timeout; "
-                                       "it joins once it has"));
+          out.events.push_back(s.event(n, "not_ready", "clock sync or genlock had not converged at the "
+                                                       "start timeout; it joins once it has"));
         if (s.slots[i].state == MasterNodeState::kAbsent)
-          out.events.push_back(s.event(config::NodeId{i}, "absent",
-                                       "not connected at the start timeout; it joins once it connects"));
+          out.events.push_back(s.event(n, "absent", "not connected at the start timeout; it joins once it connects"));
       }
       s.start(now, out);
     }
@@ -573,7 +570,8 @@ MasterOutput MasterCore::stop(TimePoint now, const std::string& reason) {
   s.end_reason = reason;
   s.stop_deadline = now + kStopDrainWait;
   if (!s.config.sync.swaplock) {
-    s.time_up = true;  // each node's next Ready gets its draining FrameStart
+    s.time_up = true;  // a node that joins now is drained at once
+    for (std::uint32_t i = 0; i < s.slots.size(); ++i) s.drain_now(config::NodeId{i}, now, *s.stop_deadline, out);
     if (s.free_run_over()) s.end_run(now, reason, out);
   } else if (s.barrier.is_open()) {
     // The open frame's Ready brings the last records and gets Quit, not Swap.

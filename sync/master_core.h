@@ -42,7 +42,10 @@
 // drain's FrameStart) is waited for up to kDroppedRecordWait, so every
 // presented frame's record arrives. With swaplock off the end waits for a
 // node not yet drained only while it is heard from (kSilentRecordWait) and
-// sends Readys (that, or the barrier timeout if longer; event "late"). The last MasterOutput has finished = true.
+// sends Readys (that, or the barrier timeout if longer); one that talks but
+// is stuck in its frame, and every node at a stop(), is drained in its frame
+// (a drain FrameStart for the frame after it; kStopDrainWait to answer).
+// Nodes not waited for get the event "late". The last MasterOutput has finished = true.
 // Records (sync/frame_rows.h): only one per frame released to the node
 // counts (event "bad_record" for the first other); a frame's cluster record
 // waits for every node it was released to, a dropped one up to

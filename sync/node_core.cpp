@@ -86,6 +86,7 @@ struct NodeCore::Impl {
   std::optional<std::int64_t> last_index;  // the display retrace of the last present
   std::vector<NodeFrameRecord> unsent;
   std::int64_t presented = 0;
+  bool abandoned = false;  // the frame being rendered was drained: never shown
 
   TimePoint to_true(TimePoint local) const {
     return options.local_to_true ? options.local_to_true(local) : clock.to_master(local);
@@ -186,6 +187,12 @@ struct NodeCore::Impl {
                    std::optional<double> ms_render, NodeOutput& out) {
     require(current && current->start.frame == frame && !current->t_render_done,
             "on_rendered() for a frame that is not being rendered");
+    if (abandoned) {
+      abandoned = false;
+      current.reset();
+      try_start_render(now, out);
+      return;
+    }
     current->t_render_done = now;
     current->ms_gpu = ms_gpu;
     current->ms_render = ms_render;
@@ -276,7 +283,15 @@ NodeOutput NodeCore::on_message(const Message& message, TimePoint now_local) {
     out.quit = "the master ended the run: " + q->reason;
     return out;
   } else if (const auto* fs = std::get_if<msg::FrameStart>(&message)) {
-    if (s.phase == NodePhase::kRunning) {
+    if (s.phase == NodePhase::kRunning && !s.swaplock && fs->drain && s.current && !s.current->present) {
+      // Swaplock off, drained while rendering: that frame is never shown (on_rendered drops it).
+      // (With swaplock on a drain can overtake the Swap of the frame before it: that one waits.)
+      s.abandoned = true;
+      s.queued.clear();
+      s.queued_at.clear();
+      out.send.emplace_back(msg::Ready{fs->frame, std::move(s.unsent)});
+      s.unsent.clear();
+    } else if (s.phase == NodePhase::kRunning) {
       s.queued.push_back(*fs);
       s.queued_at.push_back(now_local);
       s.try_start_render(now_local, out);

@@ -227,5 +227,28 @@ TEST(SlowNodeTest, WithSwaplockOffANodeStuckInItsFrameDoesNotHoldTheEnd) {
   EXPECT_GT(r.summary["nodes"]["n0"]["frames_presented"].get<int>(), 0);
 }
 
+// Swaplock off: a node whose frames take 1.5 s (over the 1 s it may take at
+// the end) is drained in its frame: the record of the frame it presented
+// before still arrives, so its own count and the reports agree.
+TEST(SlowNodeTest, WithSwaplockOffANodeDrainedInItsFrameKeepsTheRecordOfItsLastPresent) {
+  TempDir dir("wallsync-drained-node");
+  ClusterSpec spec;
+  spec.swaplock = false;
+  spec.nodes = default_nodes(2);
+  spec.nodes[1].render_ms = 1500.0;
+  spec.nodes[1].render_jitter_ms = 0.0;
+  const std::string out = dir.str("out");
+  ChildProcess launch({wallsync_exe(), "launch", write_config(dir, spec), "--out", out, "--seconds", "2"},
+                      dir.str("launch.log"));
+  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
+  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+  const RunReport r = read_report(out);
+  EXPECT_FALSE(r.event_frames("late", "n1").empty()) << r.summary.dump(2);
+  EXPECT_GE(r.presented.at("n1").size(), 1u);
+  for (const auto& n : spec.nodes)
+    EXPECT_EQ(frames_presented_in_log(out, n.name), r.presented.at(n.name).size())
+        << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
+}
+
 }  // namespace
 }  // namespace wallsync::integration

@@ -139,11 +139,12 @@ TEST(FrameRowsTest, WithSwaplockOffANodeThatTalksButSendsNoReadyIsNotWaitedForPa
   r.rows.given_frame(kB, at_ms(0));
   r.take(kA, 0);
   for (std::int64_t ms = 250; ms <= 2000; ms += 250) r.rows.heard(kB, at_ms(ms), false);  // clock sync only
-  EXPECT_EQ(r.rows.silent_at(kB), at_ms(2000));
+  EXPECT_EQ(r.rows.quiet_at(kB), at_ms(2000));
+  EXPECT_EQ(r.rows.silent_at(kB), at_ms(3000));
   EXPECT_TRUE(r.emit(at_ms(1999)).empty());
   EXPECT_EQ(r.emit(at_ms(2000)).size(), 1u);
   r.rows.heard(kB, at_ms(2100), true);  // a Ready: waited for again
-  EXPECT_EQ(r.rows.silent_at(kB), at_ms(3100));
+  EXPECT_EQ(r.rows.quiet_at(kB), at_ms(3100));
 }
 
 }  // namespace

@@ -90,19 +90,39 @@ TEST(MasterCoreEndTest, StopAgainOrBeforeTheFirstFrameEndsAtOnce) {
   EXPECT_TRUE(idle.stop(at_us(0), "early").finished);
 }
 
-TEST(MasterCoreEndTest, WithSwaplockOffStopDrainsEachNodesLastRecord) {
+// A stop drains at once: the frame in flight is not waited for, and the
+// answer brings the record of the frame presented before it.
+TEST(MasterCoreEndTest, WithSwaplockOffStopDrainsEachNodeAtOnce) {
   MasterCore m = free_running_node();
   m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));  // FrameStart 1
-  EXPECT_FALSE(m.stop(at_us(12'000), "master stopped by SIGINT").finished);
-  const auto drain = m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(27'000));
-  ASSERT_EQ(sent<msg::FrameStart>(drain).size(), 1u);  // the draining FrameStart 2
-  EXPECT_TRUE(sent<msg::FrameStart>(drain)[0].second.drain);
-  const auto out = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(44'000));
+  const auto stopped = m.stop(at_us(12'000), "master stopped by SIGINT");
+  EXPECT_FALSE(stopped.finished);
+  const auto starts = sent<msg::FrameStart>(stopped);
+  ASSERT_EQ(starts.size(), 1u);
+  EXPECT_EQ(starts[0].second.frame, FrameNumber{2});
+  EXPECT_TRUE(starts[0].second.drain);
+  const auto out = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(0, 16'666'666)}}, at_us(13'000));
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.frames.size(), 1u);
+  EXPECT_EQ(out.frames[0].frame, FrameNumber{0});
+  ASSERT_EQ(sent<msg::Quit>(out).size(), 1u);
+  EXPECT_EQ(sent<msg::Quit>(out)[0].second.reason, "master stopped by SIGINT");
+}
+
+// The node's Ready of its frame in flight crossed the drain: it only brings
+// records; the drain's answer then brings the frame's own.
+TEST(MasterCoreEndTest, WithSwaplockOffAReadyThatCrossedTheStopsDrainStillCounts) {
+  MasterCore m = free_running_node();
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));
+  m.stop(at_us(12'000), "master stopped by SIGINT");
+  const auto crossed = m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(13'000));
+  EXPECT_FALSE(crossed.finished);
+  EXPECT_TRUE(sent<msg::FrameStart>(crossed).empty());
+  EXPECT_EQ(crossed.frames.size(), 1u);
+  const auto out = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(30'000));
   EXPECT_TRUE(out.finished);
   ASSERT_EQ(out.frames.size(), 1u);
   EXPECT_EQ(out.frames[0].frame, FrameNumber{1});
-  ASSERT_EQ(sent<msg::Quit>(out).size(), 1u);
-  EXPECT_EQ(sent<msg::Quit>(out)[0].second.reason, "master stopped by SIGINT");
 }
 
 TEST(MasterCoreEndTest, ANodeWaitedForThatArrivesForTheDrainFrameIsOkAgain) {
@@ -250,26 +270,47 @@ TEST(MasterCoreEndTest, WithSwaplockOffATimedRunEndsEvenWhenEveryNodeIsStopped) 
   EXPECT_TRUE(m.on_tick(at_us(200'000) + MasterCore::kSilentRecordWait).finished);
 }
 
-TEST(MasterCoreEndTest, WithSwaplockOffTheEndWaitsForANodeThatTalksButSendsNoReadyOnly1s) {
-  auto c = make_config(2, 60.0, 1.0);
-  c.sync.swaplock = false;
-  c.sync.barrier_timeout_ms = 100;  // shorter than 1 s: the 1 s holds
-  MasterOptions o;
-  o.run_duration = std::chrono::milliseconds(100);
-  auto m = started_pair(c, o);
-  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));
-  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(10'100));  // B's renderer hangs after this
-  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(150'000));
-  EXPECT_FALSE(m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(170'000)).finished);
-  for (std::int64_t us = 260'000; us <= 1'010'000; us += 250'000)
-    EXPECT_FALSE(m.on_message(kB, msg::TimeRequest{us * 1000}, at_us(us)).finished);
-  const TimePoint stalled = at_us(10'100) + MasterCore::kSilentRecordWait;
-  EXPECT_FALSE(m.on_tick(stalled - std::chrono::microseconds(1)).finished);
-  const auto out = m.on_tick(stalled);
-  EXPECT_TRUE(out.finished);
-  EXPECT_TRUE(has_event(out, "late", kB));
-  EXPECT_EQ(status_of(out, kB), "late");
-  EXPECT_FALSE(has_event(out, "late", kA));
+// A node stuck in its frame that still talks: 1 s after its last progress
+// the end drains it in that frame; its answer ends the run, or, without
+// one, kStopDrainWait later the run ends anyway.
+TEST(MasterCoreEndTest, WithSwaplockOffANodeStuckInItsFrameAtTheEndIsDrainedAfter1s) {
+  for (const bool answers : {true, false}) {
+    SCOPED_TRACE(answers);
+    auto c = make_config(2, 60.0, 1.0);
+    c.sync.swaplock = false;
+    c.sync.barrier_timeout_ms = 100;  // shorter than 1 s: the 1 s holds
+    MasterOptions o;
+    o.run_duration = std::chrono::milliseconds(100);
+    auto m = started_pair(c, o);
+    m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));
+    m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(10'100));  // B's renderer hangs in frame 1
+    m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(150'000));
+    EXPECT_FALSE(m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(170'000)).finished);
+    for (std::int64_t us = 260'000; us <= 1'010'000; us += 250'000)
+      EXPECT_FALSE(m.on_message(kB, msg::TimeRequest{us * 1000}, at_us(us)).finished);
+    const TimePoint stalled = at_us(10'100) + MasterCore::kSilentRecordWait;
+    EXPECT_TRUE(sent<msg::FrameStart>(m.on_tick(stalled - std::chrono::microseconds(1))).empty());
+    const auto drained = m.on_tick(stalled);
+    EXPECT_FALSE(drained.finished);
+    EXPECT_TRUE(has_event(drained, "late", kB));
+    EXPECT_EQ(status_of(drained, kB), "late");
+    EXPECT_FALSE(has_event(drained, "late", kA));
+    const auto starts = sent<msg::FrameStart>(drained);
+    ASSERT_EQ(starts.size(), 1u);
+    EXPECT_EQ(starts[0].first, kB);
+    EXPECT_EQ(starts[0].second.frame, FrameNumber{2});  // after its frame in flight
+    EXPECT_TRUE(starts[0].second.drain);
+    ASSERT_TRUE(drained.wake_at.has_value());
+    EXPECT_LE(*drained.wake_at, stalled + MasterCore::kStopDrainWait);
+    if (answers) {
+      const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(0, 16'676'666)}}, stalled + std::chrono::milliseconds(1));
+      EXPECT_TRUE(out.finished);
+      ASSERT_EQ(out.frames.size(), 1u);  // B's frame 0, presented before it got stuck
+    } else {
+      EXPECT_FALSE(m.on_tick(stalled + MasterCore::kStopDrainWait - std::chrono::microseconds(1)).finished);
+      EXPECT_TRUE(m.on_tick(stalled + MasterCore::kStopDrainWait).finished);
+    }
+  }
 }
 
 TEST(MasterCoreEndTest, WithSwaplockOffALongBarrierTimeoutIsHowLongAFrameMayTakeAtTheEnd) {
@@ -332,22 +373,27 @@ TEST(MasterCoreEndTest, WithSwaplockOffAStartForcedByTheTimeoutDoesNotEndTheRunA
   EXPECT_FALSE(has_event(start, "late", kA));
 }
 
-// The last drain past a stalled node's deadline ends the run in that same
-// step, naming the stalled node, without waiting for a tick.
-TEST(MasterCoreEndTest, WithSwaplockOffTheLastDrainEndsTheRunWhenTheRestHaveStalled) {
+// The step that brings the end (here the frame limit's last frame) drains
+// a node already stuck past its deadline at once, without waiting for a tick.
+TEST(MasterCoreEndTest, WithSwaplockOffTheEndDrainsANodeAlreadyStuckInTheSameStep) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.swaplock = false;
   c.sync.barrier_timeout_ms = 100;
   MasterOptions o;
-  o.frame_limit = 2;
+  o.frame_limit = 3;
   auto m = started_pair(c, o);
   m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));  // B's renderer hangs in frame 1
-  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1'200'000));
-  for (std::int64_t us = 250'000; us <= 1'500'000; us += 250'000) m.on_message(kB, msg::TimeRequest{us * 1000}, at_us(us));
-  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 1'216'666'666)}}, at_us(1'600'000));  // drain
-  const auto out = m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 1'616'666'666)}}, at_us(1'700'000));
-  EXPECT_TRUE(out.finished);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(20'000));
+  for (std::int64_t us = 250'000; us <= 1'250'000; us += 250'000) m.on_message(kB, msg::TimeRequest{us * 1000}, at_us(us));
+  const auto out = m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(1'300'000));
   EXPECT_TRUE(has_event(out, "late", kB));
+  const auto starts = sent<msg::FrameStart>(out);
+  ASSERT_EQ(starts.size(), 2u);  // A's frame 2, B's drain
+  EXPECT_EQ(starts[1].first, kB);
+  EXPECT_TRUE(starts[1].second.drain);
+  EXPECT_FALSE(m.on_message(kB, msg::Ready{FrameNumber{2}, {record(0, 16'676'666)}}, at_us(1'301'000)).finished);
+  m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 1'316'666'666)}}, at_us(1'320'000));  // A's drain
+  EXPECT_TRUE(m.on_message(kA, msg::Ready{FrameNumber{3}, {record(2, 1'333'333'333)}}, at_us(1'340'000)).finished);
 }
 
 }  // namespace

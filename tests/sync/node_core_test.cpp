@@ -357,6 +357,45 @@ TEST(NodeCoreTest, WithSwaplockOffADrainIsNotPresentedSoEveryPresentHasARecord) 
   EXPECT_EQ(core.frames_presented(), 1);
 }
 
+TEST(NodeCoreTest, WithSwaplockOffADrainWhileRenderingIsAnsweredAtOnceAndThatFrameIsNeverShown) {
+  Flow f;
+  f.config.sync.swaplock = false;
+  NodeCore core(f.config, kSelf);
+  TimePoint t = join(core, at_us(0));
+  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  auto out = core.on_rendered(FrameNumber{0}, t + std::chrono::milliseconds(5), 0.0);
+  core.on_presented(FrameNumber{0}, out.present->submit_local, out.present->at_local);
+  t = out.present->at_local;
+  ASSERT_TRUE(core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, t).render.has_value());
+  const auto drained = core.on_message(drain_start(2), t + std::chrono::milliseconds(1));  // frame 1 still renders
+  const auto ready = sent<msg::Ready>(drained);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].frame, FrameNumber{2});
+  ASSERT_EQ(ready[0].records.size(), 1u);
+  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+  const auto rendered = core.on_rendered(FrameNumber{1}, t + std::chrono::milliseconds(500), 0.0);
+  EXPECT_FALSE(rendered.present.has_value());
+  EXPECT_TRUE(sent<msg::Ready>(rendered).empty());
+  EXPECT_EQ(core.frames_presented(), 1);
+}
+
+TEST(NodeCoreTest, WithSwaplockOnADrainThatOvertakesTheSwapWaitsForThePresent) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  const TimePoint t = join(core, at_us(0));
+  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  core.on_rendered(FrameNumber{0}, t + std::chrono::milliseconds(5), 0.0);
+  // A relay delivered the drain before frame 0's Swap: frame 0 is still shown.
+  EXPECT_TRUE(sent<msg::Ready>(core.on_message(drain_start(1), t + std::chrono::milliseconds(6))).empty());
+  const std::int64_t target = core.house().index_at_or_after(t) + 3;
+  const auto swap = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, t + std::chrono::milliseconds(7));
+  ASSERT_TRUE(swap.present.has_value());
+  const auto after = core.on_presented(FrameNumber{0}, swap.present->submit_local, swap.present->at_local);
+  const auto ready = sent<msg::Ready>(after);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].records.at(0).frame, FrameNumber{0});
+}
+
 TEST(NodeCoreTest, QuitAndRefuseEndTheNodeWithTheReason) {
   const auto c = make_config(1, 60.0, 1.0);
   NodeCore a(c, kSelf);
