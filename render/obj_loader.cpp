@@ -196,6 +196,7 @@ Mesh mesh_of(const std::vector<tinyobj::index_t>& triangles, const std::vector<i
 Result<ObjModel> load_obj_model(const std::string& path) {
   Result<std::string> text = read_obj_text(path);
   if (!text) return text.error();
+  if (text->rfind("\xEF\xBB\xBF", 0) == 0) text->erase(0, 3);  // a UTF-8 BOM: no part of line 1
   LargeObjFaces large_faces;
   if (Status s = check_obj_text(*text, path, large_faces); !s) return s.error();
   Result<ObjMaterials> library = load_obj_materials(*text, path);

@@ -16,18 +16,25 @@ namespace {
 
 namespace fs = std::filesystem;
 
+const std::string kUtf8Bom = "\xEF\xBB\xBF";  // some editors start a text file with it
+
 Error at(const std::string& path, int line, const std::string& message) {
   return make_error(ErrorCode::kInvalidInput, message, {path, line, 0});
 }
 
-// Calls f(line number, tag, rest of the line as a stream) for each line with a tag.
+// Calls f(line number, tag, rest of the line as a stream) for each line with
+// a tag; `cleaned` (if given) gets the text without its BOM and comments.
 template <typename F>
-Status for_each_line(const std::string& text, F&& f) {
+Status for_each_line(const std::string& text, F&& f, std::string* cleaned = nullptr) {
   std::size_t start = 0;
   for (int line = 1; start < text.size(); ++line) {
     std::size_t stop = text.find('\n', start);
     if (stop == std::string::npos) stop = text.size();
-    std::istringstream ls(text.substr(start, stop - start));
+    std::string body = text.substr(start, stop - start);
+    if (line == 1 && body.rfind(kUtf8Bom, 0) == 0) body.erase(0, kUtf8Bom.size());
+    if (const std::size_t hash = body.find('#'); hash != std::string::npos) body.erase(hash);  // a comment
+    if (cleaned != nullptr) *cleaned += body + '\n';
+    std::istringstream ls(body);
     start = stop + 1;
     std::string tag;
     if (!(ls >> tag)) continue;
@@ -57,8 +64,8 @@ Status colour(std::istringstream& ls, const char* key, const std::string& path, 
   std::vector<double> v;
   for (std::string token; ls >> token;) {
     double x = 0.0;
-    if (!number(token, x) || x < 0.0)
-      return at(path, line, std::string(key) + " value '" + token + "' is not a finite number >= 0");
+    if (!number(token, x) || x < 0.0 || x > kMaxMaterialColour)
+      return at(path, line, std::string(key) + " value '" + token + "' is not a number in [0, 1000]");
     v.push_back(x);
   }
   if (v.size() != 1 && v.size() != 3)
@@ -90,7 +97,7 @@ Status parse_library(const std::string& text, const std::string& path, ObjMateri
       return {};
     }
     return colour(ls, tag.c_str(), path, line, tag == "Kd" ? m.diffuse : m.specular);
-  });
+  }, &out.text);  // tinyobjloader reads the library without them too
 }
 
 Result<std::string> read_library(const fs::path& file) {
@@ -103,7 +110,7 @@ Result<std::string> read_library(const fs::path& file) {
   if (size > kMaxMtlFileBytes)
     return make_error(ErrorCode::kInvalidInput, std::to_string(size) + " bytes, expected at most " +
                                                     std::to_string(kMaxMtlFileBytes));
-  std::ifstream in(file, std::ios::binary);
+  std::ifstream in(file, std::ios::binary);  // its BOM, if any, is left to the line reader
   std::ostringstream text;
   text << in.rdbuf();
   if (!in && !in.eof()) return make_error(ErrorCode::kInvalidInput, std::strerror(errno));
@@ -115,12 +122,17 @@ Result<std::string> read_library(const fs::path& file) {
 Result<ObjMaterials> load_obj_materials(const std::string& obj_text, const std::string& obj_path) {
   ObjMaterials out;
   const fs::path folder = fs::path(obj_path).parent_path();
-  std::vector<std::pair<std::string, int>> uses;  // usemtl name, line
+  struct Use {
+    std::string name;
+    int line = 0;
+    bool defined_above = false;  // by a library named above it (tinyobjloader reads them in order)
+  };
+  std::vector<Use> uses;
   Status read = for_each_line(obj_text, [&](int line, const std::string& tag, std::istringstream& ls) -> Status {
     if (tag == "usemtl") {
       std::string name;
       if (Status s = one_name(ls, "usemtl", obj_path, line, name); !s) return s;
-      uses.emplace_back(name, line);
+      uses.push_back({name, line, out.by_name.count(name) > 0});
       return {};
     }
     if (tag != "mtllib") return {};
@@ -131,16 +143,16 @@ Result<ObjMaterials> load_obj_materials(const std::string& obj_text, const std::
       if (!text) return at(obj_path, line, "cannot read material library '" + file.string() + "': " +
                                                text.error().message);
       if (Status s = parse_library(*text, file.string(), out); !s) return s;
-      out.text += *text;
-      out.text += '\n';
     }
     return {};
   });
   if (!read) return read.error();
   if (!out.named_libraries) return out;
-  for (const auto& [name, line] : uses) {
-    if (out.by_name.count(name) == 0)
-      return at(obj_path, line, "usemtl '" + name + "' names a material no mtllib file defines");
+  for (const Use& u : uses) {
+    if (out.by_name.count(u.name) == 0)
+      return at(obj_path, u.line, "usemtl '" + u.name + "' names a material no mtllib file defines");
+    if (!u.defined_above)
+      return at(obj_path, u.line, "usemtl '" + u.name + "' comes before the mtllib line that defines it");
   }
   return out;
 }

@@ -73,13 +73,18 @@ Status check_coordinate(const std::string& token, const char* what, double limit
   return {};
 }
 
-// Up to `n` coordinates of a v, vt or vn line, each checked.
-Status check_coordinates(std::istringstream& ls, int n, const char* what, double limit, const std::string& path,
-                         int line) {
+// Up to `n` coordinates of a v, vt or vn line, each checked; at least `least`.
+// (tinyobjloader would read a missing one as 0: a vertex somewhere else.)
+Status check_coordinates(std::istringstream& ls, int least, int n, const char* what, double limit,
+                         const std::string& path, int line) {
   std::string token;
-  for (int axis = 0; axis < n && ls >> token; ++axis) {
+  int axis = 0;
+  for (; axis < n && ls >> token; ++axis) {
     if (Status s = check_coordinate(token, what, limit, path, line); !s) return s;
   }
+  if (axis < least)
+    return obj_error(path, line, std::string(what) + " has " + std::to_string(axis) + " coordinate" +
+                                     (axis == 1 ? "" : "s") + ", expected " + std::to_string(least));
   return {};
 }
 
@@ -98,13 +103,13 @@ Status check_obj_text(const std::string& text, const std::string& path, LargeObj
     if (!(ls >> tag)) continue;
     if (tag == "v") {
       ++counts[0];
-      if (Status s = check_coordinates(ls, 3, "vertex", kMaxObjPositionMagnitude, path, line); !s) return s;
+      if (Status s = check_coordinates(ls, 3, 3, "vertex", kMaxObjPositionMagnitude, path, line); !s) return s;
     } else if (tag == "vt") {
       ++counts[1];
-      if (Status s = check_coordinates(ls, 3, "texture", kMaxObjTextureMagnitude, path, line); !s) return s;
+      if (Status s = check_coordinates(ls, 1, 3, "texture", kMaxObjTextureMagnitude, path, line); !s) return s;
     } else if (tag == "vn") {
       ++counts[2];
-      if (Status s = check_coordinates(ls, 3, "normal", kMaxObjNormalMagnitude, path, line); !s) return s;
+      if (Status s = check_coordinates(ls, 3, 3, "normal", kMaxObjNormalMagnitude, path, line); !s) return s;
     } else if (tag == "f") {
       std::size_t n = 0;
       for (std::string token; ls >> token; ++n) {

@@ -2,7 +2,7 @@
 // parses it (tinyobjloader accepts, and then mis-reads, what these refuse).
 //
 // v, vt and vn coordinates must be numbers, finite and within the limits
-// below; face references must be non-zero integers that refer to an element
+// below (three of v and vn, at least one of vt); face references must be non-zero integers that refer to an element
 // defined above them (negative = relative), at least three per face. A
 // violation is an Error at FILE:LINE. Thread safety: pure functions.
 #pragma once

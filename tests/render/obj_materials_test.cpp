@@ -107,7 +107,8 @@ TEST(ObjMaterialsTest, BadLibraryValuesAreErrorsAtTheLibrarysLine) {
     int line;
     const char* says;
   } cases[] = {
-      {"newmtl red\nKd 1 -0.5 0\n", 2, "Kd value '-0.5' is not a finite number >= 0"},
+      {"newmtl red\nKd 1 -0.5 0\n", 2, "Kd value '-0.5' is not a number in [0, 1000]"},
+      {"newmtl red\nKd 1 1e300 0\n", 2, "Kd value '1e300' is not a number in [0, 1000]"},
       {"newmtl red\nKd 1 nan 0\n", 2, "Kd value 'nan'"},
       {"newmtl red\nKs 1 0\n", 2, "Ks has 2 values, expected 1 or 3"},
       {"newmtl red\nNs 20000\n", 2, "Ns '20000' is not a number in [0, 10000]"},
@@ -133,6 +134,40 @@ TEST(ObjMaterialsTest, ALibraryThatIsAFolderIsRefusedByName) {
   ASSERT_FALSE(model.ok());
   EXPECT_EQ(model.error().where.line, 1);
   EXPECT_NE(model.error().message.find("not a regular file"), std::string::npos) << model.error().message;
+}
+
+TEST(ObjMaterialsTest, AByteOrderMarkAndTrailingCommentsAreNotPartOfTheText) {
+  Files f;
+  f.write("colours.mtl", "\xEF\xBB\xBFnewmtl red\nKd 1 0 0 # pure red\nnewmtl blue # the other\nKd 0 0 1\n");
+  const std::string obj = f.write("two.obj", std::string("\xEF\xBB\xBFmtllib colours.mtl # beside it\n") +
+                                                 (kTwoQuads + std::string(kTwoQuads).find('\n') + 1));
+  Result<ObjModel> model = load_obj_model(obj);
+  ASSERT_TRUE(model.ok()) << model.error().to_string();
+  ASSERT_EQ(model->materials.size(), 2u);
+  EXPECT_EQ(model->materials[0].diffuse, glm::vec3(1, 0, 0));
+  EXPECT_EQ(model->materials[1].diffuse, glm::vec3(0, 0, 1));
+}
+
+TEST(ObjMaterialsTest, AUsemtlAboveTheMtllibThatDefinesItIsAnErrorAtItsLine) {
+  Files f;
+  f.write("colours.mtl", "newmtl red\nKd 1 0 0\n");
+  Result<ObjModel> model = load_obj_model(f.write("late.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\nmtllib colours.mtl\n"));
+  ASSERT_FALSE(model.ok());
+  EXPECT_EQ(model.error().where.line, 4);
+  EXPECT_NE(model.error().message.find("comes before the mtllib line that defines it"), std::string::npos)
+      << model.error().message;
+}
+
+TEST(ObjMaterialsTest, AVertexOrNormalWithoutThreeCoordinatesIsAnErrorAtItsLine) {
+  Files f;
+  Result<ObjModel> v = load_obj_model(f.write("v2.obj", "v 0 0 0\nv -0.5 1\nv 0 1 0\nf 1 2 3\n"));
+  ASSERT_FALSE(v.ok());
+  EXPECT_EQ(v.error().where.line, 2);
+  EXPECT_NE(v.error().message.find("vertex has 2 coordinates, expected 3"), std::string::npos) << v.error().message;
+  Result<ObjModel> vn = load_obj_model(f.write("vn1.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0\nf 1//1 2//1 3//1\n"));
+  ASSERT_FALSE(vn.ok());
+  EXPECT_EQ(vn.error().where.line, 4);
+  EXPECT_TRUE(load_obj_model(f.write("vt1.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0.5\nf 1/1 2/1 3/1\n")).ok());
 }
 
 }  // namespace
