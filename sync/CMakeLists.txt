@@ -18,6 +18,7 @@ set(SYNC_CORE_SOURCES
   frame_rows.cpp
   house_sync.cpp
   master_core.cpp
+  master_free_run.cpp
   node_core.cpp
   sim/scale_config.cpp
   sim/simulator.cpp

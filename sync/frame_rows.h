@@ -14,6 +14,8 @@
 //   all) for `silent_wait`, or with no Ready for `stall_wait` (a hung
 //   renderer beside a live network thread); a hung node must not hold every
 //   later row.
+// - swaplock off, a node drained in a frame it may not have presented, once
+//   it has answered its drain (abandoned());
 // - any node, once kMaxPendingRows rows wait (swaplock off, a node that
 //   keeps talking but runs slower falls ever further behind): memory and
 //   cluster.csv's delay stay bounded.
@@ -73,9 +75,9 @@ class FrameRows {
   void left(config::NodeId node);                     // disconnected: owes nothing now
   void done(config::NodeId node);                     // swaplock off: given its last frame
   bool owes_any(config::NodeId node) const { return !nodes_[node.value].owed.empty(); }
-  // Swaplock off: the node may not present `frame` and later ones (told to
-  // drain while that frame was in flight): a record of one still counts,
-  // but no row waits for it.
+  // Swaplock off: the node answered a drain sent while `frame` was in flight,
+  // without that frame's record: no row waits for it or later ones (a record
+  // of one that still comes counts).
   void abandoned(config::NodeId node, std::int64_t frame);
   // Swaplock off: when the node counts as silent (no message for
   // silent_wait), and when as quiet (silent, or no Ready for stall_wait:

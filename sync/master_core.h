@@ -49,8 +49,9 @@
 // Records (sync/frame_rows.h): only one per frame released to the node
 // counts (event "bad_record" for the first other); a frame's cluster record
 // waits for every node it was released to, a dropped one up to
-// kDroppedRecordWait and, with swaplock off, a silent or stalled one as
-// long as the end waits for it; cluster records come out in frame order.
+// kDroppedRecordWait and, with swaplock off, a silent or stalled one up to
+// its quiet time (sync/frame_rows.h), one drained in its frame until it
+// answers; cluster records come out in frame order.
 // Status: "ok" once in the wall; at the end "absent" (never connected) or
 // "joining" (never in the wall).
 // Thread safety: none; one owner. Deterministic: no clocks, no randomness, no
@@ -124,10 +125,12 @@ class MasterCore {
   // waits for a node that owes its record but has sent nothing at all (nodes
   // send a clock-sync request at least every 250 ms), so a hung node does not
   // hold cluster.csv. A node that talks but sends no Ready (a hung renderer)
-  // is waited for this long or the barrier timeout, whichever is longer.
+  // is waited for this long or the barrier timeout, whichever is longer; at
+  // the end it is then drained in its frame (kStopDrainWait more to answer).
   static constexpr Duration kSilentRecordWait = std::chrono::seconds(1);
   // How long stop() waits for the open frame's Ready (a stalled node under the
-  // wait policy must not hold a Ctrl-C).
+  // wait policy must not hold a Ctrl-C), and, with swaplock off, how long a
+  // node drained in its frame has to answer.
   static constexpr Duration kStopDrainWait = std::chrono::milliseconds(500);
 
   MasterCore(const config::Config& config, MasterOptions options);
@@ -150,9 +153,10 @@ class MasterCore {
   MasterOutput on_tick(TimePoint now);
   // Ends the run now: Quit to every connected node, pending records out.
   MasterOutput finish(TimePoint now, const std::string& reason);
-  // An orderly stop (a signal): ends the run at the open frame's Ready, so the
-  // records of every presented frame arrive, or at kStopDrainWait; Quit
-  // carries `reason`. finish() when frames have not started or when called again.
+  // An orderly stop (a signal): ends the run at the open frame's Ready (with
+  // swaplock off: each node is drained in its frame), so the records of
+  // every presented frame arrive, or at kStopDrainWait; Quit carries
+  // `reason`. finish() when frames have not started or when called again.
   MasterOutput stop(TimePoint now, const std::string& reason);
 
   const HouseSync& house() const;

@@ -283,14 +283,21 @@ NodeOutput NodeCore::on_message(const Message& message, TimePoint now_local) {
     out.quit = "the master ended the run: " + q->reason;
     return out;
   } else if (const auto* fs = std::get_if<msg::FrameStart>(&message)) {
-    if (s.phase == NodePhase::kRunning && !s.swaplock && fs->drain && s.current && !s.current->present) {
-      // Swaplock off, drained while rendering: that frame is never shown (on_rendered drops it).
+    if (s.phase == NodePhase::kRunning && !s.swaplock && fs->drain) {
+      // Swaplock off: frames given before the drain are not shown; one being
+      // rendered is dropped by on_rendered, one presenting brings its record.
       // (With swaplock on a drain can overtake the Swap of the frame before it: that one waits.)
-      s.abandoned = true;
       s.queued.clear();
       s.queued_at.clear();
-      out.send.emplace_back(msg::Ready{fs->frame, std::move(s.unsent)});
-      s.unsent.clear();
+      s.abandoned = s.current && !s.current->present;
+      if (s.abandoned) {
+        out.send.emplace_back(msg::Ready{fs->frame, std::move(s.unsent)});
+        s.unsent.clear();
+      } else {
+        s.queued.push_back(*fs);
+        s.queued_at.push_back(now_local);
+        s.try_start_render(now_local, out);
+      }
     } else if (s.phase == NodePhase::kRunning) {
       s.queued.push_back(*fs);
       s.queued_at.push_back(now_local);

@@ -396,5 +396,42 @@ TEST(MasterCoreEndTest, WithSwaplockOffTheEndDrainsANodeAlreadyStuckInTheSameSte
   EXPECT_TRUE(m.on_message(kA, msg::Ready{FrameNumber{3}, {record(2, 1'333'333'333)}}, at_us(1'340'000)).finished);
 }
 
+// Both nodes' Readys of their frames in flight crossed the stop's drain, and
+// both presented those frames: the rows wait for those records too.
+TEST(MasterCoreEndTest, WithSwaplockOffFramesPresentedAcrossTheStopsDrainKeepTheirRows) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swaplock = false;
+  auto m = started_pair(c);
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(10'100));
+  m.stop(at_us(12'000), "master stopped by SIGINT");
+  std::vector<ClusterFrameRecord> rows;
+  auto keep = [&](const MasterOutput& o) { rows.insert(rows.end(), o.cluster.begin(), o.cluster.end()); return o; };
+  keep(m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(13'000)));
+  keep(m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'676'666)}}, at_us(13'100)));
+  keep(m.on_message(kA, msg::Ready{FrameNumber{2}, {record(1, 33'333'333)}}, at_us(30'000)));
+  const auto out = keep(m.on_message(kB, msg::Ready{FrameNumber{2}, {record(1, 33'343'333)}}, at_us(30'100)));
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[1].frame, FrameNumber{1});
+  EXPECT_EQ(rows[1].nodes_presented, 2u);
+}
+
+// A node that never answers the stop's drain ends late.
+TEST(MasterCoreEndTest, WithSwaplockOffANodeThatDoesNotAnswerTheStopsDrainEndsLate) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.swaplock = false;
+  auto m = started_pair(c);
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(10'000));  // B stops after this
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(20'000));
+  m.stop(at_us(900'000), "master stopped by SIGINT");
+  EXPECT_FALSE(m.on_message(kA, msg::Ready{FrameNumber{2}, {record(0, 16'666'666)}}, at_us(901'000)).finished);
+  const auto out = m.on_tick(at_us(900'000) + MasterCore::kStopDrainWait);
+  EXPECT_TRUE(out.finished);
+  EXPECT_TRUE(has_event(out, "late", kB));
+  EXPECT_EQ(status_of(out, kB), "late");
+  EXPECT_FALSE(has_event(out, "late", kA));
+}
+
 }  // namespace
 }  // namespace wallsync::sync

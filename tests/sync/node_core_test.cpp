@@ -379,6 +379,25 @@ TEST(NodeCoreTest, WithSwaplockOffADrainWhileRenderingIsAnsweredAtOnceAndThatFra
   EXPECT_EQ(core.frames_presented(), 1);
 }
 
+TEST(NodeCoreTest, WithSwaplockOffADrainDuringAPresentDropsTheFrameQueuedBehindIt) {
+  Flow f;
+  f.config.sync.swaplock = false;
+  NodeCore core(f.config, kSelf);
+  const TimePoint t = join(core, at_us(0));
+  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  const auto out = core.on_rendered(FrameNumber{0}, t + std::chrono::milliseconds(5), 0.0);
+  ASSERT_TRUE(out.present.has_value());
+  core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, t + std::chrono::milliseconds(6));  // queued
+  EXPECT_TRUE(sent<msg::Ready>(core.on_message(drain_start(2), t + std::chrono::milliseconds(7))).empty());
+  const auto after = core.on_presented(FrameNumber{0}, out.present->submit_local, out.present->at_local);
+  EXPECT_FALSE(after.render.has_value());  // frame 1 is not rendered
+  const auto ready = sent<msg::Ready>(after);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].frame, FrameNumber{2});
+  ASSERT_EQ(ready[0].records.size(), 1u);
+  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+}
+
 TEST(NodeCoreTest, WithSwaplockOnADrainThatOvertakesTheSwapWaitsForThePresent) {
   Flow f;
   NodeCore core(f.config, kSelf);
