@@ -82,9 +82,11 @@ struct MasterCore::Impl {
     return Event{FrameNumber{next_frame}, node, std::move(kind), std::move(detail)};
   }
 
-  void late(config::NodeId n, std::string detail, MasterOutput& out) const {
+  // `frame`: the frame it was late in (default: the open one).
+  void late(config::NodeId n, std::string detail, MasterOutput& out, std::optional<std::int64_t> frame = {}) const {
     out.status.emplace_back(n, "late");
     out.events.push_back(event(n, "late", std::move(detail)));
+    if (frame) out.events.back().frame = FrameNumber{*frame};
   }
 
   Duration max_latency(const std::vector<config::NodeId>& nodes) const {

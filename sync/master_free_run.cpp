@@ -68,7 +68,8 @@ bool MasterCore::Impl::ended_free_run(TimePoint now, MasterOutput& out) {
       continue;
     s.told_late = true;
     late(config::NodeId{i}, s.drain_frame ? "no answer in time to its drain at the end of the run"
-                                          : "no Ready in time at the end of the run: drained in its frame", out);
+                                          : "no Ready in time at the end of the run: drained in its frame", out,
+         s.next_frame);
     if (s.drain_frame) s.drain_by = now + kStopDrainWait;  // its drain is out: a last chance to answer
     drain_now(config::NodeId{i}, now, now + kStopDrainWait, out);
   }
@@ -84,7 +85,7 @@ void MasterCore::Impl::late_undrained(const char* why, MasterOutput& out) {
     auto& s = slots[i];
     if (s.state != MasterNodeState::kActive || s.done || s.told_late) continue;
     s.told_late = true;
-    late(config::NodeId{i}, why, out);
+    late(config::NodeId{i}, why, out, s.next_frame);
   }
 }
 

@@ -293,6 +293,11 @@ TEST(MasterCoreEndTest, WithSwaplockOffANodeStuckInItsFrameAtTheEndIsDrainedAfte
     const auto drained = m.on_tick(stalled);
     EXPECT_FALSE(drained.finished);
     EXPECT_TRUE(has_event(drained, "late", kB));
+    for (const Event& e : drained.events) {
+      if (e.kind == "late") {
+        EXPECT_EQ(e.frame, FrameNumber{1});  // the frame B is stuck in
+      }
+    }
     EXPECT_EQ(status_of(drained, kB), "late");
     EXPECT_FALSE(has_event(drained, "late", kA));
     const auto starts = sent<msg::FrameStart>(drained);
