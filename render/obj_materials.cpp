@@ -137,7 +137,14 @@ Result<ObjMaterials> load_obj_materials(const std::string& obj_text, const std::
     }
     if (tag != "mtllib") return {};
     out.named_libraries = true;
-    for (std::string name; ls >> name;) {
+    // Several names, or one with spaces (exporters write the file's name as it is).
+    std::vector<std::string> names;
+    for (std::string name; ls >> name;) names.push_back(name);
+    std::string whole;
+    for (const auto& n : names) whole += (whole.empty() ? "" : " ") + n;
+    std::error_code ec;
+    if (names.size() > 1 && fs::is_regular_file(folder / whole, ec)) names = {whole};
+    for (const std::string& name : names) {
       const fs::path file = folder / name;
       Result<std::string> text = read_library(file);
       if (!text) return at(obj_path, line, "cannot read material library '" + file.string() + "': " +

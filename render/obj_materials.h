@@ -1,7 +1,7 @@
 // The materials of an OBJ model: its `mtllib` files, read and checked.
 //
 // Each `mtllib` name is a file relative to the OBJ's folder (as exporters
-// write it); several may follow one `mtllib`. Of each `newmtl` material, Kd
+// write it); several may follow one `mtllib`, or one name with spaces. Of each `newmtl` material, Kd
 // (diffuse), Ks (specular) and Ns (shininess) are kept; a key it lacks keeps
 // the default Material's value. Textures, transparency and the other keys
 // are ignored, and so is what follows a `#` on a line. Errors, each at

@@ -170,5 +170,14 @@ TEST(ObjMaterialsTest, AVertexOrNormalWithoutThreeCoordinatesIsAnErrorAtItsLine)
   EXPECT_TRUE(load_obj_model(f.write("vt1.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0.5\nf 1/1 2/1 3/1\n")).ok());
 }
 
+TEST(ObjMaterialsTest, ALibraryWhoseNameHasASpaceIsRead) {
+  Files f;
+  f.write("my colours.mtl", "newmtl red\nKd 1 0 0\n");
+  Result<ObjModel> model =
+      load_obj_model(f.write("m.obj", "mtllib my colours.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n"));
+  ASSERT_TRUE(model.ok()) << model.error().to_string();
+  EXPECT_EQ(model->materials.at(0).diffuse, glm::vec3(1, 0, 0));
+}
+
 }  // namespace
 }  // namespace wallsync::render
