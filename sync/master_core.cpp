@@ -131,6 +131,12 @@ MasterOutput MasterCore::stop(TimePoint now, const std::string& reason) {
   } else if (s.barrier.is_open()) {
     // The open frame's Ready brings the last records and gets Quit, not Swap.
     s.drain_frame = std::min(s.drain_frame.value_or(s.next_frame), s.next_frame);
+    // A member still rendering it is drained in it: its answer counts as its Ready.
+    for (const auto n : s.barrier.members()) {
+      if (s.barrier.has_arrived(n)) continue;
+      s.slots[n.value].drain_frame = s.next_frame + 1;
+      out.send.push_back({n, s.frame_start(s.next_frame + 1, true)});
+    }
   } else if (s.last_records_deadline) {
     // The drain was released: the last records may take the stop's wait, no longer.
     s.last_records_deadline = std::min(*s.last_records_deadline, *s.stop_deadline);

@@ -37,7 +37,8 @@
 // more FrameStart, marked drain, brings the last records (the node answers
 // it at once without rendering; its Ready gets Quit, not Swap); stop()
 // drains the same way from the open frame (its FrameStart went out
-// unmarked), at most kStopDrainWait; finish() ends at once. A node outside the wall at the
+// unmarked; a member still rendering it is drained in it), at most
+// kStopDrainWait; finish() ends at once. A node outside the wall at the
 // drain that owes a record (dropped, or back from a late Swap: it gets the
 // drain's FrameStart) is waited for up to kDroppedRecordWait, so every
 // presented frame's record arrives. With swaplock off the end waits for a
@@ -153,10 +154,10 @@ class MasterCore {
   MasterOutput on_tick(TimePoint now);
   // Ends the run now: Quit to every connected node, pending records out.
   MasterOutput finish(TimePoint now, const std::string& reason);
-  // An orderly stop (a signal): ends the run at the open frame's Ready (with
-  // swaplock off: each node is drained in its frame), so the records of
-  // every presented frame arrive, or at kStopDrainWait; Quit carries
-  // `reason`. finish() when frames have not started or when called again.
+  // An orderly stop (a signal): ends the run at the open frame's Ready (a
+  // member still rendering it, with swaplock off every node, is drained in
+  // its frame: its answer counts as that Ready), so the records of every
+  // presented frame arrive, or at kStopDrainWait; Quit carries `reason`. finish() when frames have not started or when called again.
   MasterOutput stop(TimePoint now, const std::string& reason);
 
   const HouseSync& house() const;

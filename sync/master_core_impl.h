@@ -32,7 +32,7 @@ struct NodeSlot {
   LatencyEstimate latency_estimate;
   Duration latency = MasterCore::kDefaultLatency;
   std::int64_t next_frame = 0;  // swaplock off: the frame it renders next
-  std::optional<std::int64_t> drain_frame;  // swaplock off: its last FrameStart
+  std::optional<std::int64_t> drain_frame;  // its last FrameStart (swaplock on: a stop's drain)
   std::optional<TimePoint> drain_by;        // swaplock off: its drain's answer is due by then
   bool done = false;            // swaplock off: drained
   bool told_late = false;       // swaplock off: "late" at the end, once
@@ -297,7 +297,9 @@ struct MasterCore::Impl {
     auto& s = slots[n.value];
     if (config.sync.swaplock) {
       if (s.state == MasterNodeState::kActive) {
-        on_step(barrier.arrive(n, ready.frame, now), now, out);
+        // The answer to a stop's drain stands for the open frame's Ready.
+        const bool drained = s.drain_frame && ready.frame.value == *s.drain_frame;
+        on_step(barrier.arrive(n, drained ? barrier.frame() : ready.frame, now), now, out);
       } else if (s.state == MasterNodeState::kDropped && ready.frame.value < next_frame) {
         // Late but alive: let it present that frame now, then take it back at the next boundary.
         const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);

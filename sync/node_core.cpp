@@ -283,13 +283,15 @@ NodeOutput NodeCore::on_message(const Message& message, TimePoint now_local) {
     out.quit = "the master ended the run: " + q->reason;
     return out;
   } else if (const auto* fs = std::get_if<msg::FrameStart>(&message)) {
-    if (s.phase == NodePhase::kRunning && !s.swaplock && fs->drain) {
-      // Swaplock off: frames given before the drain are not shown; one being
-      // rendered is dropped by on_rendered, one presenting brings its record.
-      // (With swaplock on a drain can overtake the Swap of the frame before it: that one waits.)
-      s.queued.clear();
-      s.queued_at.clear();
-      s.abandoned = s.current && !s.current->present;
+    if (s.phase == NodePhase::kRunning && fs->drain) {
+      // Frames given before the drain are not shown (swaplock off; with swaplock on none can
+      // be, but a drain can overtake the Swap of a rendered frame, which then waits for it).
+      // One being rendered is dropped by on_rendered; one presenting brings its record.
+      if (!s.swaplock) {
+        s.queued.clear();
+        s.queued_at.clear();
+      }
+      s.abandoned = s.current && !s.current->t_render_done;
       if (s.abandoned) {
         out.send.emplace_back(msg::Ready{fs->frame, std::move(s.unsent)});
         s.unsent.clear();

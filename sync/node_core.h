@@ -31,9 +31,9 @@
 // presents on the first retrace after rendering without waiting for Swap.
 // A FrameStart marked drain (the run's end) is answered, once the frame
 // before it is presented, with a Ready carrying the last records at once:
-// nothing is rendered or presented for it. With swaplock off, one that
-// comes while a frame is being rendered is answered at once, and that frame
-// is never shown (the master stopped waiting for it).
+// nothing is rendered or presented for it. One that comes while a frame is
+// being rendered is answered at once, and that frame is never shown (the
+// master stopped waiting for it: a stop, or a node stuck at the end).
 // The swap is handed over as early as it can be without flipping a retrace
 // early: a guard (kHandOverGuard plus what the genlock slew can move the
 // display in two periods) after the retrace before the target, or at once

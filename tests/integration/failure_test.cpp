@@ -250,5 +250,37 @@ TEST(SlowNodeTest, WithSwaplockOffANodeDrainedInItsFrameKeepsTheRecordOfItsLastP
         << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
 }
 
+// SIGINT while a node with 1.5 s frames renders (swaplock on and off): the
+// stop drains it in its frame, so the record of the frame it presented
+// before still arrives and its own count and the reports agree.
+TEST(SlowNodeTest, SigintWhileANodeRendersALongFrameKeepsTheRecordOfItsLastPresent) {
+  for (const bool swaplock : {true, false}) {
+    SCOPED_TRACE(swaplock);
+    TempDir dir("wallsync-sigint-slow");
+    ClusterSpec spec;
+    spec.swaplock = swaplock;
+    spec.barrier_timeout_ms = 5000;  // the slow node stays in the wall
+    spec.nodes = default_nodes(2);
+    spec.nodes[1].render_ms = 1500.0;
+    spec.nodes[1].render_jitter_ms = 0.0;
+    const std::string out = dir.str("out");
+    ChildProcess launch({wallsync_exe(), "launch", write_config(dir, spec), "--out", out, "--seconds", "60"},
+                        dir.str("launch.log"));
+    // Its first frame presented (its record still in flight), its second rendering.
+    ASSERT_TRUE(wait_until([&] { return read_file(out + "/logs/n1.log").find("presenting from frame") !=
+                                        std::string::npos; }, 30s))
+        << launch.log();
+    std::this_thread::sleep_for(500ms);
+    launch.signal(SIGINT);
+    ASSERT_TRUE(launch.wait_for(20s)) << launch.log();
+    ASSERT_EQ(launch.exit_code(), 0) << launch.log();
+    const RunReport r = read_report(out);
+    EXPECT_GE(r.presented.at("n1").size(), 1u);
+    for (const auto& n : spec.nodes)
+      EXPECT_EQ(frames_presented_in_log(out, n.name), r.presented.at(n.name).size())
+          << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
+  }
+}
+
 }  // namespace
 }  // namespace wallsync::integration

@@ -47,7 +47,10 @@ TEST(MasterCoreEndTest, StopEndsAtTheOpenFramesReadyWithTheLastPresentedFramesRe
   auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
   const auto asked = m.stop(at_us(5000), "master stopped by SIGINT");
   EXPECT_FALSE(asked.finished);
-  EXPECT_TRUE(asked.send.empty());
+  const auto drains = sent<msg::FrameStart>(asked);  // both still render frame 1
+  ASSERT_EQ(drains.size(), 2u);
+  EXPECT_EQ(drains[0].second.frame, FrameNumber{2});
+  EXPECT_TRUE(drains[0].second.drain);
   m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
   const auto out = m.on_message(kB, msg::Ready{FrameNumber{1}, {record(0, 16'676'666)}}, at_us(18'100));
   EXPECT_TRUE(out.finished);
@@ -436,6 +439,24 @@ TEST(MasterCoreEndTest, WithSwaplockOffANodeThatDoesNotAnswerTheStopsDrainEndsLa
   EXPECT_TRUE(has_event(out, "late", kB));
   EXPECT_EQ(status_of(out, kB), "late");
   EXPECT_FALSE(has_event(out, "late", kA));
+}
+
+// Swaplock on: a member still rendering the open frame at a stop is drained
+// in it; its answer counts as its Ready, and brings the record of the frame
+// it presented before.
+TEST(MasterCoreEndTest, StopDrainsAMemberStillRenderingAndItsAnswerEndsTheRun) {
+  auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(4000));
+  const auto asked = m.stop(at_us(5000), "master stopped by SIGINT");
+  const auto drains = sent<msg::FrameStart>(asked);
+  ASSERT_EQ(drains.size(), 1u);  // only B: A has arrived
+  EXPECT_EQ(drains[0].first, kB);
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{2}, {record(0, 16'676'666)}}, at_us(5100));
+  EXPECT_TRUE(out.finished);
+  EXPECT_TRUE(sent<msg::Swap>(out).empty());
+  ASSERT_EQ(out.frames.size(), 1u);
+  ASSERT_EQ(out.cluster.size(), 1u);
+  EXPECT_EQ(out.cluster[0].nodes_presented, 2u);
 }
 
 }  // namespace

@@ -398,6 +398,23 @@ TEST(NodeCoreTest, WithSwaplockOffADrainDuringAPresentDropsTheFrameQueuedBehindI
   EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
 }
 
+TEST(NodeCoreTest, WithSwaplockOnADrainWhileRenderingIsAnsweredAtOnceAndThatFrameIsNeverShown) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  const TimePoint t = join(core, at_us(0));
+  const PresentRequest p = swap_frame_zero(core, t);
+  core.on_presented(FrameNumber{0}, p.submit_local, p.at_local);
+  ASSERT_TRUE(core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, p.at_local).render.has_value());
+  const auto ready = sent<msg::Ready>(core.on_message(drain_start(2), p.at_local + std::chrono::milliseconds(1)));
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].frame, FrameNumber{2});
+  ASSERT_EQ(ready[0].records.size(), 1u);
+  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+  const auto rendered = core.on_rendered(FrameNumber{1}, p.at_local + std::chrono::milliseconds(900), 0.0);
+  EXPECT_TRUE(sent<msg::Ready>(rendered).empty());
+  EXPECT_EQ(core.frames_presented(), 1);
+}
+
 TEST(NodeCoreTest, WithSwaplockOnADrainThatOvertakesTheSwapWaitsForThePresent) {
   Flow f;
   NodeCore core(f.config, kSelf);
