@@ -131,17 +131,21 @@ MasterOutput MasterCore::stop(TimePoint now, const std::string& reason) {
   } else if (s.barrier.is_open()) {
     // The open frame's Ready brings the last records and gets Quit, not Swap.
     s.drain_frame = std::min(s.drain_frame.value_or(s.next_frame), s.next_frame);
-    // A member still rendering it is drained in it: its answer counts as its Ready.
-    for (const auto n : s.barrier.members()) {
-      if (s.barrier.has_arrived(n)) continue;
-      s.slots[n.value].drain_frame = s.next_frame + 1;
-      out.send.push_back({n, s.frame_start(s.next_frame + 1, true)});
-    }
   } else if (s.last_records_deadline) {
     // The drain was released: the last records may take the stop's wait, no longer.
     s.last_records_deadline = std::min(*s.last_records_deadline, *s.stop_deadline);
   } else {
     s.end_run(now, reason, out);  // nobody in the wall: nothing in flight
+  }
+  // Swaplock on: a member still rendering the open frame, or a dropped node still rendering a
+  // late one, is drained in it: a member's answer counts as its Ready, a dropped one's brings
+  // the records it owes.
+  for (std::uint32_t i = 0; s.config.sync.swaplock && !s.finished && i < s.slots.size(); ++i) {
+    const config::NodeId n{i};
+    const bool member = s.barrier.is_open() && s.barrier.is_member(n) && !s.barrier.has_arrived(n);
+    if (!member && !(s.slots[i].state == MasterNodeState::kDropped && s.rows.owes_any(n))) continue;
+    s.slots[i].drain_frame = s.next_frame + 1;
+    out.send.push_back({n, s.frame_start(s.next_frame + 1, true)});
   }
   s.set_wake(out, now);
   return out;

@@ -37,7 +37,8 @@
 // more FrameStart, marked drain, brings the last records (the node answers
 // it at once without rendering; its Ready gets Quit, not Swap); stop()
 // drains the same way from the open frame (its FrameStart went out
-// unmarked; a member still rendering it is drained in it), at most
+// unmarked; a member still rendering it, or a dropped node still rendering
+// a late frame, is drained in it), at most
 // kStopDrainWait; finish() ends at once. A node outside the wall at the
 // drain that owes a record (dropped, or back from a late Swap: it gets the
 // drain's FrameStart) is waited for up to kDroppedRecordWait, so every
@@ -157,7 +158,8 @@ class MasterCore {
   // An orderly stop (a signal): ends the run at the open frame's Ready (a
   // member still rendering it, with swaplock off every node, is drained in
   // its frame: its answer counts as that Ready), so the records of every
-  // presented frame arrive, or at kStopDrainWait; Quit carries `reason`. finish() when frames have not started or when called again.
+  // presented frame arrive, or at kStopDrainWait; Quit carries `reason`.
+  // finish() when frames have not started or when called again.
   MasterOutput stop(TimePoint now, const std::string& reason);
 
   const HouseSync& house() const;

@@ -284,13 +284,11 @@ NodeOutput NodeCore::on_message(const Message& message, TimePoint now_local) {
     return out;
   } else if (const auto* fs = std::get_if<msg::FrameStart>(&message)) {
     if (s.phase == NodePhase::kRunning && fs->drain) {
-      // Frames given before the drain are not shown (swaplock off; with swaplock on none can
-      // be, but a drain can overtake the Swap of a rendered frame, which then waits for it).
-      // One being rendered is dropped by on_rendered; one presenting brings its record.
-      if (!s.swaplock) {
-        s.queued.clear();
-        s.queued_at.clear();
-      }
+      // Frames given before the drain are not shown: queued ones are dropped, one being
+      // rendered is dropped by on_rendered; one presenting brings its record, as does a
+      // rendered one whose Swap the drain overtook (a relay tree), once it comes.
+      s.queued.clear();
+      s.queued_at.clear();
       s.abandoned = s.current && !s.current->t_render_done;
       if (s.abandoned) {
         out.send.emplace_back(msg::Ready{fs->frame, std::move(s.unsent)});

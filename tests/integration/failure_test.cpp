@@ -250,16 +250,17 @@ TEST(SlowNodeTest, WithSwaplockOffANodeDrainedInItsFrameKeepsTheRecordOfItsLastP
         << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
 }
 
-// SIGINT while a node with 1.5 s frames renders (swaplock on and off): the
-// stop drains it in its frame, so the record of the frame it presented
-// before still arrives and its own count and the reports agree.
+// SIGINT while a node with 1.5 s frames renders (swaplock on, the node in
+// the wall or dropped by the late policy; swaplock off): the stop drains it
+// in its frame, so the record of the frame it presented before still
+// arrives and its own count and the reports agree.
 TEST(SlowNodeTest, SigintWhileANodeRendersALongFrameKeepsTheRecordOfItsLastPresent) {
-  for (const bool swaplock : {true, false}) {
-    SCOPED_TRACE(swaplock);
+  for (const auto& [swaplock, timeout_ms] : {std::pair{true, 5000}, std::pair{true, 100}, std::pair{false, 5000}}) {
+    SCOPED_TRACE(std::to_string(swaplock) + " " + std::to_string(timeout_ms));
     TempDir dir("wallsync-sigint-slow");
     ClusterSpec spec;
     spec.swaplock = swaplock;
-    spec.barrier_timeout_ms = 5000;  // the slow node stays in the wall
+    spec.barrier_timeout_ms = timeout_ms;  // 5 s: the slow node stays in the wall; 100 ms: dropped
     spec.nodes = default_nodes(2);
     spec.nodes[1].render_ms = 1500.0;
     spec.nodes[1].render_jitter_ms = 0.0;

@@ -459,5 +459,27 @@ TEST(MasterCoreEndTest, StopDrainsAMemberStillRenderingAndItsAnswerEndsTheRun) {
   EXPECT_EQ(out.cluster[0].nodes_presented, 2u);
 }
 
+// Swaplock on, drop policy: a node dropped from the open frame, still
+// rendering its late one, is drained at a stop too; its answer brings the
+// record it owes, and the run ends on it.
+TEST(MasterCoreEndTest, StopDrainsADroppedNodeStillRenderingALateFrame) {
+  auto c = make_config(2, 60.0, 1.0);
+  c.sync.late_policy = config::LatePolicy::kDrop;
+  c.sync.barrier_timeout_ms = 50;
+  auto m = pair_in_frame1(c);  // frame 0 released to both at 1.1 ms
+  m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 16'666'666)}}, at_us(18'000));
+  m.on_tick(at_us(51'100));  // B dropped from frame 1; frame 2 opens with A
+  const auto asked = m.stop(at_us(60'000), "master stopped by SIGINT");
+  const auto drains = sent<msg::FrameStart>(asked);
+  ASSERT_EQ(drains.size(), 2u);  // A renders frame 2, B its late frame 1
+  EXPECT_TRUE(drains[0].second.drain && drains[1].second.drain);
+  EXPECT_FALSE(m.on_message(kA, msg::Ready{FrameNumber{3}, {record(1, 33'333'333)}}, at_us(60'100)).finished);
+  const auto out = m.on_message(kB, msg::Ready{FrameNumber{3}, {record(0, 16'676'666)}}, at_us(60'200));
+  EXPECT_TRUE(out.finished);
+  ASSERT_EQ(out.frames.size(), 1u);
+  EXPECT_EQ(out.frames[0].node, kB);
+  EXPECT_TRUE(sent<msg::Swap>(out).empty());
+}
+
 }  // namespace
 }  // namespace wallsync::sync

@@ -415,6 +415,21 @@ TEST(NodeCoreTest, WithSwaplockOnADrainWhileRenderingIsAnsweredAtOnceAndThatFram
   EXPECT_EQ(core.frames_presented(), 1);
 }
 
+TEST(NodeCoreTest, WithSwaplockOnADrainBehindAQueuedFrameStartDropsIt) {
+  Flow f;
+  NodeCore core(f.config, kSelf);
+  const TimePoint t = join(core, at_us(0));
+  const PresentRequest p = swap_frame_zero(core, t);
+  core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, t + std::chrono::milliseconds(6));  // behind the present
+  core.on_message(drain_start(2), t + std::chrono::milliseconds(7));                         // a stop
+  const auto after = core.on_presented(FrameNumber{0}, p.submit_local, p.at_local);
+  EXPECT_FALSE(after.render.has_value());
+  const auto ready = sent<msg::Ready>(after);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].frame, FrameNumber{2});
+  EXPECT_EQ(ready[0].records.at(0).frame, FrameNumber{0});
+}
+
 TEST(NodeCoreTest, WithSwaplockOnADrainThatOvertakesTheSwapWaitsForThePresent) {
   Flow f;
   NodeCore core(f.config, kSelf);
