@@ -225,7 +225,7 @@ Result<ObjModel> load_obj_model(const std::string& path) {
     for (const int id : material_of)
       if (std::find(used.begin(), used.end(), id) == used.end()) used.push_back(id);
     for (const int id : used) {
-      const bool known = id >= 0 && static_cast<std::size_t>(id) < materials.size() && library->named_libraries;
+      const bool known = id >= 0 && static_cast<std::size_t>(id) < materials.size();
       Mesh mesh = mesh_of(*triangles, material_of, id, attrib);
       mesh.name = shape.name.empty() ? "obj" + std::to_string(model.meshes.size()) : shape.name;
       if (used.size() > 1 && known) mesh.name += "/" + materials[static_cast<std::size_t>(id)].name;

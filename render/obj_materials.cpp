@@ -6,8 +6,10 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <initializer_list>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -22,16 +24,34 @@ Error at(const std::string& path, int line, const std::string& message) {
   return make_error(ErrorCode::kInvalidInput, message, {path, line, 0});
 }
 
+// Whether the line at `at` starts (after blanks) with one of `tags` and a blank:
+// an OBJ is mostly v and f lines, which the material scan need not copy.
+bool starts_with_tag(const std::string& text, std::size_t at, std::initializer_list<std::string_view> tags) {
+  at = text.find_first_not_of(" \t", at);
+  if (at == std::string::npos) return false;
+  for (const std::string_view tag : tags) {
+    const std::size_t end = at + tag.size();
+    if (text.compare(at, tag.size(), tag) == 0 && end < text.size() && (text[end] == ' ' || text[end] == '\t'))
+      return true;
+  }
+  return false;
+}
+
 // Calls f(line number, tag, rest of the line as a stream) for each line with
-// a tag; `cleaned` (if given) gets the text without its BOM and comments.
+// a tag (only those starting with one of `only`, when given); `cleaned` (if
+// given) gets the text without its BOM and comments.
 template <typename F>
-Status for_each_line(const std::string& text, F&& f, std::string* cleaned = nullptr) {
-  std::size_t start = 0;
+Status for_each_line(const std::string& text, F&& f, std::string* cleaned = nullptr,
+                     std::initializer_list<std::string_view> only = {}) {
+  std::size_t start = text.rfind(kUtf8Bom, 0) == 0 ? kUtf8Bom.size() : 0;
   for (int line = 1; start < text.size(); ++line) {
     std::size_t stop = text.find('\n', start);
     if (stop == std::string::npos) stop = text.size();
+    if (only.size() > 0 && !starts_with_tag(text, start, only)) {
+      start = stop + 1;
+      continue;
+    }
     std::string body = text.substr(start, stop - start);
-    if (line == 1 && body.rfind(kUtf8Bom, 0) == 0) body.erase(0, kUtf8Bom.size());
     if (const std::size_t hash = body.find('#'); hash != std::string::npos) body.erase(hash);  // a comment
     if (cleaned != nullptr) *cleaned += body + '\n';
     std::istringstream ls(body);
@@ -152,7 +172,7 @@ Result<ObjMaterials> load_obj_materials(const std::string& obj_text, const std::
       if (Status s = parse_library(*text, file.string(), out); !s) return s;
     }
     return {};
-  });
+  }, nullptr, {"mtllib", "usemtl"});
   if (!read) return read.error();
   if (!out.named_libraries) return out;
   for (const Use& u : uses) {
