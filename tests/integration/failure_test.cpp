@@ -159,27 +159,46 @@ TEST_F(FailureTest, KillingTheLauncherLeavesNoProcessOfTheRun) {
   EXPECT_FALSE(group_alive(group));
 }
 
-// A node slower than the barrier timeout is dropped and presents late, over
-// and over, up to the end: each frame it presented still has its record.
-TEST(SlowNodeTest, ANodeDroppedEveryFrameHasARecordOfEveryFrameItPresented) {
-  TempDir dir("wallsync-slow-node");
+// Two nodes, n1 with a fixed render cost; the rest as the harness has it.
+ClusterSpec slow_pair(double render_ms, bool swaplock = true) {
   ClusterSpec spec;
-  spec.barrier_timeout_ms = 30;
+  spec.swaplock = swaplock;
   spec.nodes = default_nodes(2);
-  spec.nodes[1].render_ms = 120.0;
+  spec.nodes[1].render_ms = render_ms;
   spec.nodes[1].render_jitter_ms = 0.0;
-  const std::string out = dir.str("out");
-  ChildProcess launch({wallsync_exe(), "launch", write_config(dir, spec), "--out", out, "--frames", "40"},
-                      dir.str("launch.log"));
-  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
-  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
-  const RunReport r = read_report(out);
-  ASSERT_FALSE(r.event_frames("dropped", "n1").empty()) << r.summary.dump(2);
+  return spec;
+}
+
+// Runs `wallsync launch` to its end (run_length: "--frames", "40" or so) and reads its reports.
+RunReport launch_to_end(const TempDir& dir, const ClusterSpec& spec, const std::string& out,
+                        const std::vector<std::string>& run_length) {
+  std::vector<std::string> argv = {wallsync_exe(), "launch", write_config(dir, spec), "--out", out};
+  argv.insert(argv.end(), run_length.begin(), run_length.end());
+  ChildProcess launch(argv, dir.str("launch.log"));
+  EXPECT_TRUE(launch.wait_for(60s)) << launch.log();
+  EXPECT_EQ(launch.exit_code(), 0) << launch.log();
+  return read_report(out);
+}
+
+// Each node's own count of presented frames is its frames.csv rows and its summary.json count.
+void expect_every_present_recorded(const ClusterSpec& spec, const std::string& out, const RunReport& r) {
   for (const auto& n : spec.nodes) {
     EXPECT_EQ(frames_presented_in_log(out, n.name), r.presented.at(n.name).size())
         << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
     EXPECT_EQ(r.summary["nodes"][n.name]["frames_presented"], r.presented.at(n.name).size()) << n.name;
   }
+}
+
+// A node slower than the barrier timeout is dropped and presents late, over
+// and over, up to the end: each frame it presented still has its record.
+TEST(SlowNodeTest, ANodeDroppedEveryFrameHasARecordOfEveryFrameItPresented) {
+  TempDir dir("wallsync-slow-node");
+  ClusterSpec spec = slow_pair(120.0);
+  spec.barrier_timeout_ms = 30;
+  const std::string out = dir.str("out");
+  const RunReport r = launch_to_end(dir, spec, out, {"--frames", "40"});
+  ASSERT_FALSE(r.event_frames("dropped", "n1").empty()) << r.summary.dump(2);
+  expect_every_present_recorded(spec, out, r);
 }
 
 // Swaplock off: each node runs at its own pace to the end; the drain
@@ -187,40 +206,18 @@ TEST(SlowNodeTest, ANodeDroppedEveryFrameHasARecordOfEveryFrameItPresented) {
 // node's own count, frames.csv and summary.json agree for a fast and a slow node.
 TEST(SlowNodeTest, WithSwaplockOffEveryFrameANodePresentedHasARecord) {
   TempDir dir("wallsync-free-run");
-  ClusterSpec spec;
-  spec.swaplock = false;
-  spec.nodes = default_nodes(2);
-  spec.nodes[1].render_ms = 25.0;  // 30 Hz beside a 60 Hz node
-  spec.nodes[1].render_jitter_ms = 0.0;
+  const ClusterSpec spec = slow_pair(25.0, false);  // 30 Hz beside a 60 Hz node
   const std::string out = dir.str("out");
-  ChildProcess launch({wallsync_exe(), "launch", write_config(dir, spec), "--out", out, "--frames", "60"},
-                      dir.str("launch.log"));
-  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
-  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
-  const RunReport r = read_report(out);
-  for (const auto& n : spec.nodes) {
-    EXPECT_GT(r.presented.at(n.name).size(), 0u) << n.name;
-    EXPECT_EQ(frames_presented_in_log(out, n.name), r.presented.at(n.name).size())
-        << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
-    EXPECT_EQ(r.summary["nodes"][n.name]["frames_presented"], r.presented.at(n.name).size()) << n.name;
-  }
+  const RunReport r = launch_to_end(dir, spec, out, {"--frames", "60"});
+  for (const auto& n : spec.nodes) EXPECT_GT(r.presented.at(n.name).size(), 0u) << n.name;
+  expect_every_present_recorded(spec, out, r);
 }
 
 // Swaplock off: a node whose frame never ends (its network thread still
 // talks) does not hold the end of the run; the end names it late.
 TEST(SlowNodeTest, WithSwaplockOffANodeStuckInItsFrameDoesNotHoldTheEnd) {
   TempDir dir("wallsync-stuck-node");
-  ClusterSpec spec;
-  spec.swaplock = false;
-  spec.nodes = default_nodes(2);
-  spec.nodes[1].render_ms = 10000.0;
-  spec.nodes[1].render_jitter_ms = 0.0;
-  const std::string out = dir.str("out");
-  ChildProcess launch({wallsync_exe(), "launch", write_config(dir, spec), "--out", out, "--seconds", "1"},
-                      dir.str("launch.log"));
-  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
-  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
-  const RunReport r = read_report(out);
+  const RunReport r = launch_to_end(dir, slow_pair(10000.0, false), dir.str("out"), {"--seconds", "1"});
   EXPECT_FALSE(r.event_frames("late", "n1").empty()) << r.summary.dump(2);
   EXPECT_EQ(r.summary["nodes"]["n1"]["frames_presented"], 0) << r.summary.dump(2);
   EXPECT_EQ(r.summary["nodes"]["n1"]["status"], "late");
@@ -232,22 +229,12 @@ TEST(SlowNodeTest, WithSwaplockOffANodeStuckInItsFrameDoesNotHoldTheEnd) {
 // before still arrives, so its own count and the reports agree.
 TEST(SlowNodeTest, WithSwaplockOffANodeDrainedInItsFrameKeepsTheRecordOfItsLastPresent) {
   TempDir dir("wallsync-drained-node");
-  ClusterSpec spec;
-  spec.swaplock = false;
-  spec.nodes = default_nodes(2);
-  spec.nodes[1].render_ms = 1500.0;
-  spec.nodes[1].render_jitter_ms = 0.0;
+  const ClusterSpec spec = slow_pair(1500.0, false);
   const std::string out = dir.str("out");
-  ChildProcess launch({wallsync_exe(), "launch", write_config(dir, spec), "--out", out, "--seconds", "2"},
-                      dir.str("launch.log"));
-  ASSERT_TRUE(launch.wait_for(60s)) << launch.log();
-  ASSERT_EQ(launch.exit_code(), 0) << launch.log();
-  const RunReport r = read_report(out);
+  const RunReport r = launch_to_end(dir, spec, out, {"--seconds", "2"});
   EXPECT_FALSE(r.event_frames("late", "n1").empty()) << r.summary.dump(2);
   EXPECT_GE(r.presented.at("n1").size(), 1u);
-  for (const auto& n : spec.nodes)
-    EXPECT_EQ(frames_presented_in_log(out, n.name), r.presented.at(n.name).size())
-        << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
+  expect_every_present_recorded(spec, out, r);
 }
 
 // SIGINT while a node with 1.5 s frames renders (swaplock on, the node in
@@ -258,12 +245,8 @@ TEST(SlowNodeTest, SigintWhileANodeRendersALongFrameKeepsTheRecordOfItsLastPrese
   for (const auto& [swaplock, timeout_ms] : {std::pair{true, 5000}, std::pair{true, 100}, std::pair{false, 5000}}) {
     SCOPED_TRACE(std::to_string(swaplock) + " " + std::to_string(timeout_ms));
     TempDir dir("wallsync-sigint-slow");
-    ClusterSpec spec;
-    spec.swaplock = swaplock;
+    ClusterSpec spec = slow_pair(1500.0, swaplock);
     spec.barrier_timeout_ms = timeout_ms;  // 5 s: the slow node stays in the wall; 100 ms: dropped
-    spec.nodes = default_nodes(2);
-    spec.nodes[1].render_ms = 1500.0;
-    spec.nodes[1].render_jitter_ms = 0.0;
     const std::string out = dir.str("out");
     ChildProcess launch({wallsync_exe(), "launch", write_config(dir, spec), "--out", out, "--seconds", "60"},
                         dir.str("launch.log"));
@@ -277,9 +260,7 @@ TEST(SlowNodeTest, SigintWhileANodeRendersALongFrameKeepsTheRecordOfItsLastPrese
     ASSERT_EQ(launch.exit_code(), 0) << launch.log();
     const RunReport r = read_report(out);
     EXPECT_GE(r.presented.at("n1").size(), 1u);
-    for (const auto& n : spec.nodes)
-      EXPECT_EQ(frames_presented_in_log(out, n.name), r.presented.at(n.name).size())
-          << n.name << ": " << read_file(out + "/logs/" + n.name + ".log");
+    expect_every_present_recorded(spec, out, r);
   }
 }
 

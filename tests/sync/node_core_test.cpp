@@ -304,6 +304,15 @@ msg::FrameStart drain_start(std::int64_t frame) {
   return fs;
 }
 
+// `out` holds one Ready, the answer to drain `frame`, carrying the record of `last` alone.
+void expect_drain_answer(const NodeOutput& out, std::int64_t frame, std::int64_t last) {
+  const auto ready = sent<msg::Ready>(out);
+  ASSERT_EQ(ready.size(), 1u);
+  EXPECT_EQ(ready[0].frame, FrameNumber{frame});
+  ASSERT_EQ(ready[0].records.size(), 1u);
+  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{last});
+}
+
 TEST(NodeCoreTest, ADrainFrameStartIsAnsweredAtOnceWithTheLastRecordAndNothingIsShown) {
   Flow f;
   NodeCore core(f.config, kSelf);
@@ -313,11 +322,7 @@ TEST(NodeCoreTest, ADrainFrameStartIsAnsweredAtOnceWithTheLastRecordAndNothingIs
   const auto out = core.on_message(drain_start(1), p.at_local + std::chrono::microseconds(10));
   EXPECT_FALSE(out.render.has_value());
   EXPECT_FALSE(out.present.has_value());
-  const auto ready = sent<msg::Ready>(out);
-  ASSERT_EQ(ready.size(), 1u);
-  EXPECT_EQ(ready[0].frame, FrameNumber{1});
-  ASSERT_EQ(ready[0].records.size(), 1u);
-  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+  expect_drain_answer(out, 1, 0);
   EXPECT_EQ(core.frames_presented(), 1);
 }
 
@@ -331,11 +336,7 @@ TEST(NodeCoreTest, ADrainThatComesBeforeThePresentWaitsForItsRecord) {
   EXPECT_FALSE(early.render.has_value());
   const auto after = core.on_presented(FrameNumber{0}, p.submit_local, p.at_local);
   EXPECT_FALSE(after.render.has_value());
-  const auto ready = sent<msg::Ready>(after);
-  ASSERT_EQ(ready.size(), 1u);
-  EXPECT_EQ(ready[0].frame, FrameNumber{1});
-  ASSERT_EQ(ready[0].records.size(), 1u);
-  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+  expect_drain_answer(after, 1, 0);
 }
 
 TEST(NodeCoreTest, WithSwaplockOffADrainIsNotPresentedSoEveryPresentHasARecord) {
@@ -350,10 +351,7 @@ TEST(NodeCoreTest, WithSwaplockOffADrainIsNotPresentedSoEveryPresentHasARecord) 
   const auto drained = core.on_message(drain_start(1), out.present->at_local);
   EXPECT_FALSE(drained.render.has_value());
   EXPECT_FALSE(drained.present.has_value());
-  const auto ready = sent<msg::Ready>(drained);
-  ASSERT_EQ(ready.size(), 1u);
-  ASSERT_EQ(ready[0].records.size(), 1u);
-  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+  expect_drain_answer(drained, 1, 0);
   EXPECT_EQ(core.frames_presented(), 1);
 }
 
@@ -368,11 +366,7 @@ TEST(NodeCoreTest, WithSwaplockOffADrainWhileRenderingIsAnsweredAtOnceAndThatFra
   t = out.present->at_local;
   ASSERT_TRUE(core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, t).render.has_value());
   const auto drained = core.on_message(drain_start(2), t + std::chrono::milliseconds(1));  // frame 1 still renders
-  const auto ready = sent<msg::Ready>(drained);
-  ASSERT_EQ(ready.size(), 1u);
-  EXPECT_EQ(ready[0].frame, FrameNumber{2});
-  ASSERT_EQ(ready[0].records.size(), 1u);
-  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+  expect_drain_answer(drained, 2, 0);
   const auto rendered = core.on_rendered(FrameNumber{1}, t + std::chrono::milliseconds(500), 0.0);
   EXPECT_FALSE(rendered.present.has_value());
   EXPECT_TRUE(sent<msg::Ready>(rendered).empty());
@@ -391,11 +385,7 @@ TEST(NodeCoreTest, WithSwaplockOffADrainDuringAPresentDropsTheFrameQueuedBehindI
   EXPECT_TRUE(sent<msg::Ready>(core.on_message(drain_start(2), t + std::chrono::milliseconds(7))).empty());
   const auto after = core.on_presented(FrameNumber{0}, out.present->submit_local, out.present->at_local);
   EXPECT_FALSE(after.render.has_value());  // frame 1 is not rendered
-  const auto ready = sent<msg::Ready>(after);
-  ASSERT_EQ(ready.size(), 1u);
-  EXPECT_EQ(ready[0].frame, FrameNumber{2});
-  ASSERT_EQ(ready[0].records.size(), 1u);
-  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+  expect_drain_answer(after, 2, 0);
 }
 
 TEST(NodeCoreTest, WithSwaplockOnADrainWhileRenderingIsAnsweredAtOnceAndThatFrameIsNeverShown) {
@@ -405,11 +395,7 @@ TEST(NodeCoreTest, WithSwaplockOnADrainWhileRenderingIsAnsweredAtOnceAndThatFram
   const PresentRequest p = swap_frame_zero(core, t);
   core.on_presented(FrameNumber{0}, p.submit_local, p.at_local);
   ASSERT_TRUE(core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, p.at_local).render.has_value());
-  const auto ready = sent<msg::Ready>(core.on_message(drain_start(2), p.at_local + std::chrono::milliseconds(1)));
-  ASSERT_EQ(ready.size(), 1u);
-  EXPECT_EQ(ready[0].frame, FrameNumber{2});
-  ASSERT_EQ(ready[0].records.size(), 1u);
-  EXPECT_EQ(ready[0].records[0].frame, FrameNumber{0});
+  expect_drain_answer(core.on_message(drain_start(2), p.at_local + std::chrono::milliseconds(1)), 2, 0);
   const auto rendered = core.on_rendered(FrameNumber{1}, p.at_local + std::chrono::milliseconds(900), 0.0);
   EXPECT_TRUE(sent<msg::Ready>(rendered).empty());
   EXPECT_EQ(core.frames_presented(), 1);
@@ -424,10 +410,7 @@ TEST(NodeCoreTest, WithSwaplockOnADrainBehindAQueuedFrameStartDropsIt) {
   core.on_message(drain_start(2), t + std::chrono::milliseconds(7));                         // a stop
   const auto after = core.on_presented(FrameNumber{0}, p.submit_local, p.at_local);
   EXPECT_FALSE(after.render.has_value());
-  const auto ready = sent<msg::Ready>(after);
-  ASSERT_EQ(ready.size(), 1u);
-  EXPECT_EQ(ready[0].frame, FrameNumber{2});
-  EXPECT_EQ(ready[0].records.at(0).frame, FrameNumber{0});
+  expect_drain_answer(after, 2, 0);
 }
 
 TEST(NodeCoreTest, WithSwaplockOnADrainThatOvertakesTheSwapWaitsForThePresent) {
@@ -442,9 +425,7 @@ TEST(NodeCoreTest, WithSwaplockOnADrainThatOvertakesTheSwapWaitsForThePresent) {
   const auto swap = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, t + std::chrono::milliseconds(7));
   ASSERT_TRUE(swap.present.has_value());
   const auto after = core.on_presented(FrameNumber{0}, swap.present->submit_local, swap.present->at_local);
-  const auto ready = sent<msg::Ready>(after);
-  ASSERT_EQ(ready.size(), 1u);
-  EXPECT_EQ(ready[0].records.at(0).frame, FrameNumber{0});
+  expect_drain_answer(after, 1, 0);
 }
 
 TEST(NodeCoreTest, QuitAndRefuseEndTheNodeWithTheReason) {
