@@ -1,5 +1,9 @@
 // `wallsync check CONFIG`: validate, print the wall layout, and warn (on
 // stderr, exit status still 0) about valid settings worth knowing before a run.
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cstdio>
 #include <iostream>
@@ -135,6 +139,39 @@ void print_warnings(std::ostream& err, const std::string& path, const Config& cf
   }
 }
 
+// Has `wallsync-node check` load the scene (the master does not link the
+// renderer); its line goes to this process's stdout or stderr. The exit
+// status to end with: the node's where every node runs here, else 0 with a
+// warning, since the model may be only on the node hosts.
+int check_scene(std::ostream& out, std::ostream& err, const std::string& path, const Config& cfg) {
+  if (cfg.render.backend != config::RenderBackend::kGl) return 0;  // the null renderer draws nothing
+  const Result<std::string> node_exe = find_node_exe();
+  if (!node_exe) {
+    err << path << ": warning: the scene is not checked: " << node_exe.error().message << '\n';
+    return 0;
+  }
+  out.flush();
+  err.flush();
+  std::vector<std::string> words = {*node_exe, "check", path};
+  std::vector<char*> argv;
+  for (std::string& w : words) argv.push_back(w.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  int status = 0;
+  if (posix_spawn(&pid, node_exe->c_str(), nullptr, nullptr, argv.data(), environ) != 0 ||
+      waitpid(pid, &status, 0) != pid) {
+    err << path << ": warning: the scene is not checked: cannot run " << *node_exe << '\n';
+    return 0;
+  }
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  if (code == 0) return 0;
+  const bool all_local = std::all_of(cfg.nodes.begin(), cfg.nodes.end(),
+                                     [](const config::NodeConfig& n) { return is_local_host(n.host); });
+  if (all_local) return code;
+  err << path << ": warning: the scene does not load on this machine; it must on every node host\n";
+  return 0;
+}
+
 }  // namespace
 
 int run_check(const std::string& config_path, std::ostream& out, std::ostream& err) {
@@ -146,7 +183,7 @@ int run_check(const std::string& config_path, std::ostream& out, std::ostream& e
   print_summary(out, *cfg);
   print_layout(out, *cfg);
   print_warnings(err, config_path, *cfg);
-  return 0;
+  return check_scene(out, err, config_path, *cfg);
 }
 
 void add_check_command(CLI::App& app, int& exit_code) {

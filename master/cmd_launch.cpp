@@ -21,21 +21,6 @@ namespace wallsync::master {
 
 namespace {
 
-// wallsync-node next to wallsync; in a CMake build tree it sits in ../node/.
-// WALLSYNC_NODE overrides both.
-Result<std::string> find_node_exe() {
-  if (const char* env = std::getenv("WALLSYNC_NODE"); env && *env) return std::string(env);
-  auto dir = executable_dir();
-  if (!dir) return dir.error();
-  for (const std::string& candidate : {*dir + "/wallsync-node", *dir + "/../node/wallsync-node"}) {
-    if (access(candidate.c_str(), X_OK) == 0) {
-      return std::filesystem::weakly_canonical(candidate).string();
-    }
-  }
-  return make_error(ErrorCode::kIo, "cannot find the wallsync-node executable next to " + *dir +
-                                        " (set WALLSYNC_NODE to its path)");
-}
-
 // GL runs that save front buffers end with the newest frame every tile saved
 // stitched into <out>/wall.png (and wall.right.png in stereo). Stitching is
 // done by wallsync-node, since the master never links GL.

@@ -10,6 +10,7 @@
 #include <cctype>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <string_view>
@@ -223,6 +224,19 @@ Result<std::string> executable_dir() {
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (ec) return make_error(ErrorCode::kIo, "cannot read /proc/self/exe: " + ec.message());
   return exe.parent_path().string();
+}
+
+Result<std::string> find_node_exe() {
+  if (const char* env = std::getenv("WALLSYNC_NODE"); env && *env) return std::string(env);
+  auto dir = executable_dir();
+  if (!dir) return dir.error();
+  for (const std::string& candidate : {*dir + "/wallsync-node", *dir + "/../node/wallsync-node"}) {
+    if (access(candidate.c_str(), X_OK) == 0) {
+      return std::filesystem::weakly_canonical(candidate).string();
+    }
+  }
+  return make_error(ErrorCode::kIo, "cannot find the wallsync-node executable next to " + *dir +
+                                        " (set WALLSYNC_NODE to its path)");
 }
 
 std::string ChildExit::describe() const {

@@ -69,6 +69,10 @@ std::string exec_form(const std::string& command);
 // The folder of the running executable (/proc/self/exe), for finding wallsync-node.
 Result<std::string> executable_dir();
 
+// wallsync-node next to wallsync; in a CMake build tree it sits in ../node/.
+// WALLSYNC_NODE overrides both.
+Result<std::string> find_node_exe();
+
 struct ChildExit {
   config::NodeId node;
   pid_t pid = 0;

@@ -24,6 +24,7 @@ target_link_libraries(wallsync_node PUBLIC wallsync_sync Threads::Threads)
 # The `wallsync-node` executable: one file per subcommand (commands.h).
 set(NODE_CLI_SOURCES
   main.cpp
+  cmd_check.cpp
   cmd_render.cpp
   cmd_run.cpp
   cmd_stitch.cpp

@@ -17,6 +17,8 @@ namespace wallsync::node {
 
 // `render CONFIG --tile NAME [--frame F] [--eye left|right|center] --out FILE.png`, or `--full`.
 void add_render_command(CLI::App& app, int& exit_code);
+// `check CONFIG`: load the scene (model, materials) as a node would, without GL.
+void add_check_command(CLI::App& app, int& exit_code);
 // `stitch CONFIG [--in PATTERN] --out FILE.png`: tile PNGs into the wall canvas.
 void add_stitch_command(CLI::App& app, int& exit_code);
 

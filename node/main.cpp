@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   int exit_code = 0;
   wallsync::node::add_render_command(app, exit_code);
   wallsync::node::add_stitch_command(app, exit_code);
+  wallsync::node::add_check_command(app, exit_code);
   wallsync::node::add_run_command(app, exit_code);
   try {
     app.parse(argc, argv);

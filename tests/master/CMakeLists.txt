@@ -8,6 +8,10 @@ target_compile_definitions(master_test PRIVATE
   WALLSYNC_EXE="$<TARGET_FILE:wallsync>"
   WALLSYNC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(master_test wallsync)
+# `check` has wallsync-node load the scene.
+if(TARGET wallsync-node)
+  add_dependencies(master_test wallsync-node)
+endif()
 gtest_discover_tests(master_test)
 
 # Report writers: their own binary, so they build while the rest of master/ is young.

@@ -128,6 +128,60 @@ TEST(CheckCommandTest, SimpleLaunchTemplateGivesNoWarning) {
   std::remove(path.c_str());
 }
 
+// A GL wall of one node on `host` drawing a one-triangle OBJ whose material
+// has diffuse `kd`; returns the config's path. The files are left for `scene_files_remove`.
+std::string model_wall(const std::string& stem, const std::string& host, const std::string& kd) {
+  const std::string dir = testing::TempDir();  // ends in '/'
+  std::ofstream(dir + stem + ".mtl") << "newmtl red\nKd " << kd << "\n";
+  std::ofstream(dir + stem + ".obj")
+      << "mtllib " << stem << ".mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n";
+  const bool local = host == "127.0.0.1";
+  const std::string path = dir + stem + ".toml";
+  std::ofstream(path) << "[cluster]\nname = \"m\"\ntoken = \"t\"\nmaster_host = \""
+                      << (local ? "127.0.0.1" : "192.0.2.1")
+                      << "\"\n\n[display]\nrefresh_hz = 60.0\nresolution = [64, 36]\n\n"
+                         "[wall]\nrows = 1\ncolumns = 1\ntile_size_m = [0.6, 0.3375]\n\n"
+                         "[scene]\nmodel = \""
+                      << stem << ".obj\"\n\n[render]\nbackend = \"gl\"\n\n"
+                      << "[[node]]\nname = \"n0\"\nhost = \"" << host << "\"\ntiles = [\"r0c0\"]\n";
+  return path;
+}
+
+void scene_files_remove(const std::string& stem) {
+  for (const char* ext : {".mtl", ".obj", ".toml"})
+    std::remove((testing::TempDir() + stem + ext).c_str());
+}
+
+TEST(CheckCommandTest, AGlWallsModelIsLoadedAndCounted) {
+  const std::string stem = "wallsync_check_model_ok_" + std::to_string(getpid());
+  const Outcome run = wallsync("check '" + model_wall(stem, "127.0.0.1", "1 0 0") + "'");
+  EXPECT_EQ(run.status, 0) << run.err;
+  EXPECT_EQ(run.err, "");
+  EXPECT_NE(run.out.find(stem + ".obj: 1 object, 1 triangle, 1 light, 0 mirrors\n"), std::string::npos)
+      << run.out;
+  scene_files_remove(stem);
+}
+
+TEST(CheckCommandTest, ABadMaterialIsOneErrorLineWithFileAndLineAndExitTwo) {
+  // It used to pass check and fail only at node start.
+  const std::string stem = "wallsync_check_model_bad_" + std::to_string(getpid());
+  const Outcome run = wallsync("check '" + model_wall(stem, "127.0.0.1", "-1 0 0") + "'");
+  EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(run.err, testing::TempDir() + stem +
+                         ".mtl:2: error: Kd value '-1' is not a number in [0, 1000]\n");
+  scene_files_remove(stem);
+}
+
+TEST(CheckCommandTest, AModelThatDoesNotLoadHereIsAWarningWhenTheNodesAreRemote) {
+  const std::string stem = "wallsync_check_model_remote_" + std::to_string(getpid());
+  const Outcome run = wallsync("check '" + model_wall(stem, "render-1", "-1 0 0") + "'");
+  EXPECT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.err.find(": warning: the scene does not load on this machine; it must on every node host\n"),
+            std::string::npos)
+      << run.err;
+  scene_files_remove(stem);
+}
+
 TEST(CheckCommandTest, MissingFileIsOneErrorLineAndExitTwo) {
   const Outcome run = wallsync("check /nonexistent/wall.toml");
   EXPECT_EQ(run.status, 2);
