@@ -1,5 +1,6 @@
 #include "render/scene_gpu.h"
 
+#include <algorithm>
 #include <string>
 #include <utility>
 
@@ -8,6 +9,9 @@
 
 namespace wallsync::render {
 namespace {
+
+// Apart from the lit pass's shadow maps (units 1 and 2).
+constexpr GLint kLightTextureUnit = 3;
 
 constexpr const char* kSurfaceVertex = R"(#version 330 core
 layout(location = 0) in vec3 a_position;
@@ -40,8 +44,9 @@ uniform vec3 u_diffuse;
 uniform vec3 u_specular;
 uniform float u_shininess;
 uniform int u_light_count;
-uniform vec4 u_light_position[8];  // w = 0: direction the light travels
-uniform vec3 u_light_color[8];     // colour times intensity
+// Texel 2i: light i's position (w = 0: direction the light travels); 2i + 1:
+// its colour times intensity.
+uniform samplerBuffer u_lights;
 uniform uint u_first_id;
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out uint o_id;
@@ -52,12 +57,12 @@ void main() {
   vec3 v = normalize(u_eye - v_world);
   vec3 c = u_ambient * u_diffuse;
   for (int i = 0; i < u_light_count; ++i) {
-    vec4 p = u_light_position[i];
+    vec4 p = texelFetch(u_lights, 2 * i);
     vec3 l = p.w == 0.0 ? -normalize(p.xyz) : normalize(p.xyz - v_world);
     float ndl = max(dot(n, l), 0.0);
     vec3 h = normalize(l + v);
     float s = ndl > 0.0 ? pow(max(dot(n, h), 0.0), u_shininess) : 0.0;
-    c += u_light_color[i] * (u_diffuse * ndl + u_specular * s);
+    c += texelFetch(u_lights, 2 * i + 1).rgb * (u_diffuse * ndl + u_specular * s);
   }
   o_color = vec4(min(c, vec3(1.0)), 1.0);
   o_id = u_first_id + uint(gl_PrimitiveID);
@@ -108,6 +113,17 @@ Result<SceneGpu> SceneGpu::create(const Scene& scene) {
       "surface", kSurfaceVertex, std::string("#version 330 core\n") + fence_hole_glsl() + kSurfaceFragment);
   if (!program) return program.error();
   out.surface_ = std::move(program).value();
+  out.surface_.use();
+  out.surface_.set("u_lights", kLightTextureUnit);
+  glUseProgram(0);
+  glGenBuffers(1, &out.light_buffer_);
+  glBindBuffer(GL_TEXTURE_BUFFER, out.light_buffer_);
+  glBufferData(GL_TEXTURE_BUFFER, 2 * sizeof(glm::vec4), nullptr, GL_DYNAMIC_DRAW);
+  glBindBuffer(GL_TEXTURE_BUFFER, 0);
+  glGenTextures(1, &out.light_texture_);
+  glBindTexture(GL_TEXTURE_BUFFER, out.light_texture_);
+  glTexBuffer(GL_TEXTURE_BUFFER, GL_RGBA32F, out.light_buffer_);
+  glBindTexture(GL_TEXTURE_BUFFER, 0);
   for (const Mesh& m : scene.meshes) {
     out.meshes_.push_back(upload(m));
     out.bounds_.push_back(render::mesh_bounds(m));
@@ -116,13 +132,30 @@ Result<SceneGpu> SceneGpu::create(const Scene& scene) {
   return out;
 }
 
+void SceneGpu::upload_lights(const std::vector<glm::vec4>& texels) const {
+  glBindBuffer(GL_TEXTURE_BUFFER, light_buffer_);
+  // Never empty: a buffer texture over no storage is not one to bind.
+  const std::size_t n = std::max<std::size_t>(texels.size(), 2);
+  glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(n * sizeof(glm::vec4)), nullptr,
+               GL_DYNAMIC_DRAW);
+  if (!texels.empty())
+    glBufferSubData(GL_TEXTURE_BUFFER, 0, static_cast<GLsizeiptr>(texels.size() * sizeof(glm::vec4)),
+                    texels.data());
+  glBindBuffer(GL_TEXTURE_BUFFER, 0);
+  glActiveTexture(GL_TEXTURE0 + kLightTextureUnit);
+  glBindTexture(GL_TEXTURE_BUFFER, light_texture_);
+  glActiveTexture(GL_TEXTURE0);
+}
+
 SceneGpu::~SceneGpu() { release(); }
 
 SceneGpu::SceneGpu(SceneGpu&& other) noexcept
     : meshes_(std::move(other.meshes_)),
       mirror_quad_(std::exchange(other.mirror_quad_, GpuMesh{})),
       bounds_(std::move(other.bounds_)),
-      surface_(std::move(other.surface_)) {
+      surface_(std::move(other.surface_)),
+      light_buffer_(std::exchange(other.light_buffer_, 0)),
+      light_texture_(std::exchange(other.light_texture_, 0)) {
   other.meshes_.clear();
 }
 
@@ -134,6 +167,8 @@ SceneGpu& SceneGpu::operator=(SceneGpu&& other) noexcept {
     mirror_quad_ = std::exchange(other.mirror_quad_, GpuMesh{});
     bounds_ = std::move(other.bounds_);
     surface_ = std::move(other.surface_);
+    light_buffer_ = std::exchange(other.light_buffer_, 0);
+    light_texture_ = std::exchange(other.light_texture_, 0);
   }
   return *this;
 }
@@ -142,6 +177,9 @@ void SceneGpu::release() {
   for (GpuMesh& g : meshes_) destroy(g);
   meshes_.clear();
   destroy(mirror_quad_);
+  if (light_texture_ != 0) glDeleteTextures(1, &light_texture_);
+  if (light_buffer_ != 0) glDeleteBuffers(1, &light_buffer_);
+  light_texture_ = light_buffer_ = 0;
 }
 
 }  // namespace wallsync::render

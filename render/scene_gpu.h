@@ -10,6 +10,7 @@
 #include <vector>
 
 #include <epoxy/gl.h>
+#include <glm/vec4.hpp>
 
 #include "config/result.h"
 #include "render/scene.h"
@@ -38,6 +39,9 @@ class SceneGpu {
   const GpuMesh& mirror_quad() const { return mirror_quad_; }
   // Blinn-Phong surfaces: colour to location 0, primitive id to location 1.
   const ShaderProgram& surface_program() const { return surface_; }
+  // The surface program's lights, two texels each (position, colour), in a
+  // buffer texture: any number of them fits, where a uniform array would cap it.
+  void upload_lights(const std::vector<glm::vec4>& texels) const;
   const std::vector<Aabb>& mesh_bounds() const { return bounds_; }
 
  private:
@@ -46,6 +50,8 @@ class SceneGpu {
   GpuMesh mirror_quad_;
   std::vector<Aabb> bounds_;
   ShaderProgram surface_;
+  GLuint light_buffer_ = 0;
+  GLuint light_texture_ = 0;
 };
 
 }  // namespace wallsync::render

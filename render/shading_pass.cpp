@@ -1,6 +1,7 @@
 #include "render/shading_pass.h"
 
 #include <algorithm>
+#include <vector>
 
 #include <glm/gtc/matrix_inverse.hpp>
 #include <glm/gtc/matrix_transform.hpp>
@@ -8,29 +9,22 @@
 namespace wallsync::render {
 namespace {
 
-constexpr int kMaxLights = 8;
-
-// Dark lights are left out: they add nothing, and would take one of the
-// shader's kMaxLights slots from a light that does. `reflect`: the lights of
-// a reflected world (a direction reflects without translation).
-void set_lights(const ShaderProgram& p, const Scene& scene, const glm::mat4* reflect = nullptr) {
-  int n = 0;
-  glm::vec4 positions[kMaxLights];
-  glm::vec3 colors[kMaxLights];
+// Dark lights are left out: they add nothing to the sum. `reflect`: the
+// lights of a reflected world (a direction reflects without translation).
+void set_lights(const ShaderProgram& p, const SceneGpu& gpu, const Scene& scene,
+                const glm::mat4* reflect = nullptr) {
+  std::vector<glm::vec4> texels;
+  texels.reserve(2 * scene.lights.size());
   for (const Light& l : scene.lights) {
-    if (n == kMaxLights) break;
     if (light_is_dark(l)) continue;
-    positions[n] = l.kind == config::LightKind::kDirectional ? glm::vec4(l.direction, 0.0f)
-                                                              : glm::vec4(l.position, 1.0f);
-    if (reflect != nullptr) positions[n] = *reflect * positions[n];
-    colors[n] = l.color * l.intensity;
-    ++n;
+    glm::vec4 position = l.kind == config::LightKind::kDirectional ? glm::vec4(l.direction, 0.0f)
+                                                                   : glm::vec4(l.position, 1.0f);
+    if (reflect != nullptr) position = *reflect * position;
+    texels.push_back(position);
+    texels.emplace_back(l.color * l.intensity, 0.0f);
   }
-  p.set("u_light_count", n);
-  if (n > 0) {
-    glUniform4fv(glGetUniformLocation(p.id(), "u_light_position"), n, &positions[0].x);
-    glUniform3fv(glGetUniformLocation(p.id(), "u_light_color"), n, &colors[0].x);
-  }
+  p.set("u_light_count", static_cast<int>(texels.size() / 2));
+  gpu.upload_lights(texels);
   p.set("u_ambient", scene.ambient);
 }
 
@@ -54,7 +48,7 @@ const ShaderProgram& use_surface_program(const PassContext& ctx,
   p.use();
   p.set("u_view_projection", ctx.view.view_projection);
   p.set("u_eye", ctx.view.setup.eye_m);
-  set_lights(p, *ctx.frame.scene, reflect);
+  set_lights(p, ctx.gpu, *ctx.frame.scene, reflect);
   return p;
 }
 

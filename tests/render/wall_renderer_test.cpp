@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -172,8 +174,7 @@ TEST(GlWallRenderer, RunsTheMirrorPassOnlyInTilesThatSeeTheMirror) {
 }
 
 TEST(GlWallRenderer, DarkLightsTakeNoneOfTheSurfaceShadersLightSlots) {
-  // The surface shader holds eight lights: eight dark ones first must not
-  // push the one that shines out.
+  // Eight dark lights first change nothing: they are left out of the sum.
   const config::Config c = testing::load_example("local-2x2.toml", 96, 54);
   Scene lit = courtyard();
   lit.lights.resize(1);
@@ -193,6 +194,55 @@ TEST(GlWallRenderer, DarkLightsTakeNoneOfTheSurfaceShadersLightSlots) {
   b->swap();
   for (std::size_t t = 0; t < a->tile_count(); ++t)
     EXPECT_EQ(count_differing(a->read_front(t), b->read_front(t)), 0) << a->tile_name(t);
+}
+
+// Pixels where some channel differs by more than `tolerance` steps.
+long count_differing_by_more_than(const Image& a, const Image& b, int tolerance) {
+  long n = 0;
+  for (std::size_t i = 0; i + 3 < a.rgba.size() && i + 3 < b.rgba.size(); i += 4) {
+    bool differs = false;
+    for (std::size_t k = 0; k < 3; ++k)
+      differs = differs || std::abs(int(a.rgba[i + k]) - int(b.rgba[i + k])) > tolerance;
+    n += differs ? 1 : 0;
+  }
+  return n;
+}
+
+TEST(GlWallRenderer, TheSurfaceShaderSumsEveryLightNotOnlyTheFirstEight) {
+  // It used to hold eight: the ninth light and those after it lit nothing.
+  const config::Config c = testing::load_example("local-2x2.toml", 96, 54);
+  Scene many = courtyard();
+  many.lights.resize(1);
+  Light dim = many.lights[0];
+  dim.kind = config::LightKind::kPoint;
+  dim.intensity = 0.07f;
+  for (int i = 0; i < 11; ++i) {
+    const float a = 0.57f * float(i);
+    dim.position = glm::vec3(6.0f * std::cos(a), 2.0f + 0.3f * float(i), 6.0f * std::sin(a));
+    many.lights.push_back(dim);
+  }
+  Scene reversed = many;
+  std::reverse(reversed.lights.begin(), reversed.lights.end());
+  Scene first_eight = many;
+  first_eight.lights.resize(8);
+  auto a = make_renderer(c, std::move(many));
+  auto b = make_renderer(c, std::move(reversed));
+  auto e = make_renderer(c, std::move(first_eight));
+  ASSERT_TRUE(a && b && e);
+  ASSERT_TRUE(a->render(0.0).ok() && b->render(0.0).ok() && e->render(0.0).ok());
+  a->swap();
+  b->swap();
+  e->swap();
+  long by_last_four = 0, pixels = 0;
+  for (std::size_t t = 0; t < a->tile_count(); ++t) {
+    // Summed in another order, a channel may round one step apart.
+    EXPECT_EQ(count_differing_by_more_than(a->read_front(t), b->read_front(t), 1), 0)
+        << a->tile_name(t);
+    by_last_four += count_differing_by_more_than(a->read_front(t), e->read_front(t), 1);
+    pixels += long(a->read_front(t).rgba.size() / 4);
+  }
+  std::printf("pixels the last four of twelve lights change: %ld\n", by_last_four);
+  EXPECT_GT(by_last_four, pixels / 10);
 }
 
 TEST(GlWallRenderer, EveryNodeDrawsTheSameSceneForTheSameSceneTime) {
