@@ -1,8 +1,8 @@
 // The passes of the base pipeline and the default pass graph.
 //
-//   clear          writes colour, depth, stencil, ids   (scissored to the view)
-//   surface        writes colour, depth, ids            Blinn-Phong, every light but dark ones, no shadows
-//   mirror_surface reads depth; writes colour, depth, ids   needed only when a mirror is in the frustum
+//   clear           writes colour, depth, stencil, ids   scissored to the view
+//   surface         writes colour, depth, ids            Blinn-Phong, all lights, no shadows
+//   mirror_surface  reads depth; writes colour, depth, ids   if a mirror is in the frustum
 //
 // Each function sets all the GL state it relies on (see pass_graph.h). The
 // stencil passes (shadow volumes, mirror reflections) insert themselves

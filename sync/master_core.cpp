@@ -26,7 +26,8 @@ MasterCore::MasterCore(MasterCore&&) noexcept = default;
 MasterCore& MasterCore::operator=(MasterCore&&) noexcept = default;
 
 Result<config::NodeId> MasterCore::check_hello(const msg::Hello& hello) const {
-  return check_hello_rules(impl_->config, hello, [this](config::NodeId n) { return impl_->connected(n); });
+  return check_hello_rules(impl_->config, hello,
+                           [this](config::NodeId n) { return impl_->connected(n); });
 }
 
 Result<config::NodeId> MasterCore::check_hello_ignoring_connected(const config::Config& config,
@@ -36,7 +37,8 @@ Result<config::NodeId> MasterCore::check_hello_ignoring_connected(const config::
 
 MasterOutput MasterCore::on_joined(config::NodeId node, TimePoint now) {
   Impl& s = *impl_;
-  require(node.value < s.slots.size() && !s.connected(node), "on_joined() for a connected or unknown node");
+  require(node.value < s.slots.size() && !s.connected(node),
+          "on_joined() for a connected or unknown node");
   MasterOutput out;
   if (s.finished) return out;
   s.slots[node.value].state = MasterNodeState::kJoining;
@@ -44,8 +46,9 @@ MasterOutput MasterCore::on_joined(config::NodeId node, TimePoint now) {
   if (!s.first_join) s.first_join = now;
   s.rows.heard(node, now, false);
   // The earliest frame it can be in: the next boundary (frame 0 before the start).
-  const msg::Welcome w{node, s.house.epoch_ns, s.house.period_fs,
-                       FrameNumber{s.started && s.barrier.is_open() ? s.next_frame + 1 : s.next_frame}};
+  const msg::Welcome w{
+      node, s.house.epoch_ns, s.house.period_fs,
+      FrameNumber{s.started && s.barrier.is_open() ? s.next_frame + 1 : s.next_frame}};
   out.send.push_back({node, w});
   s.set_wake(out, now);
   return out;
@@ -89,10 +92,12 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
       for (std::uint32_t i = 0; i < s.slots.size(); ++i) {
         const config::NodeId n{i};
         if (s.slots[i].state == MasterNodeState::kJoining)
-          out.events.push_back(s.event(n, "not_ready", "clock sync or genlock had not converged at the "
-                                                       "start timeout; it joins once it has"));
+          out.events.push_back(s.event(n, "not_ready",
+                                       "clock sync or genlock had not converged at the "
+                                       "start timeout; it joins once it has"));
         if (s.slots[i].state == MasterNodeState::kAbsent)
-          out.events.push_back(s.event(n, "absent", "not connected at the start timeout; it joins once it connects"));
+          out.events.push_back(s.event(
+              n, "absent", "not connected at the start timeout; it joins once it connects"));
       }
       s.start(now, out);
     }
@@ -105,7 +110,8 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
   // end_reached() notes a timed run's end (time_up), so the wake for it is not asked again.
   if (!s.finished && !s.config.sync.swaplock && s.started) s.end_reached(s.next_frame, now);
   if (!s.finished && !s.config.sync.swaplock && s.started) s.ended_free_run(now, out);
-  if (!s.finished && s.config.sync.swaplock && s.barrier.is_open()) s.on_step(s.barrier.poll(now), now, out);
+  if (!s.finished && s.config.sync.swaplock && s.barrier.is_open())
+    s.on_step(s.barrier.poll(now), now, out);
   if (!s.finished) s.emit_complete(out, false, now);
   s.set_wake(out, now);
   return out;
@@ -126,7 +132,8 @@ MasterOutput MasterCore::stop(TimePoint now, const std::string& reason) {
   s.stop_deadline = now + kStopDrainWait;
   if (!s.config.sync.swaplock) {
     s.time_up = true;  // a node that joins now is drained at once
-    for (std::uint32_t i = 0; i < s.slots.size(); ++i) s.drain_now(config::NodeId{i}, now, *s.stop_deadline, out);
+    for (std::uint32_t i = 0; i < s.slots.size(); ++i)
+      s.drain_now(config::NodeId{i}, now, *s.stop_deadline, out);
     if (s.free_run_over()) s.end_run(now, reason, out);
   } else if (s.barrier.is_open()) {
     // The open frame's Ready brings the last records and gets Quit, not Swap.
@@ -151,13 +158,29 @@ MasterOutput MasterCore::stop(TimePoint now, const std::string& reason) {
   return out;
 }
 
-const HouseSync& MasterCore::house() const { return impl_->house; }
-MasterNodeState MasterCore::node_state(config::NodeId node) const { return impl_->slots.at(node.value).state; }
-bool MasterCore::started() const { return impl_->started; }
-bool MasterCore::finished() const { return impl_->finished; }
-std::int64_t MasterCore::frames_released() const { return impl_->frames_released; }
-FrameNumber MasterCore::open_frame() const { return FrameNumber{impl_->next_frame}; }
-std::size_t MasterCore::node_count() const { return impl_->slots.size(); }
-Duration MasterCore::latency_estimate(config::NodeId node) const { return impl_->slots.at(node.value).latency; }
+const HouseSync& MasterCore::house() const {
+  return impl_->house;
+}
+MasterNodeState MasterCore::node_state(config::NodeId node) const {
+  return impl_->slots.at(node.value).state;
+}
+bool MasterCore::started() const {
+  return impl_->started;
+}
+bool MasterCore::finished() const {
+  return impl_->finished;
+}
+std::int64_t MasterCore::frames_released() const {
+  return impl_->frames_released;
+}
+FrameNumber MasterCore::open_frame() const {
+  return FrameNumber{impl_->next_frame};
+}
+std::size_t MasterCore::node_count() const {
+  return impl_->slots.size();
+}
+Duration MasterCore::latency_estimate(config::NodeId node) const {
+  return impl_->slots.at(node.value).latency;
+}
 
 }  // namespace wallsync::sync

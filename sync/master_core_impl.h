@@ -31,11 +31,11 @@ struct NodeSlot {
   std::optional<std::int64_t> offset_estimate_ns;  // master − local, from its reports
   LatencyEstimate latency_estimate;
   Duration latency = MasterCore::kDefaultLatency;
-  std::int64_t next_frame = 0;  // swaplock off: the frame it renders next
+  std::int64_t next_frame = 0;              // swaplock off: the frame it renders next
   std::optional<std::int64_t> drain_frame;  // its last FrameStart (swaplock on: a stop's drain)
   std::optional<TimePoint> drain_by;        // swaplock off: its drain's answer is due by then
-  bool done = false;            // swaplock off: drained
-  bool told_late = false;       // swaplock off: "late" at the end, once
+  bool done = false;                        // swaplock off: drained
+  bool told_late = false;                   // swaplock off: "late" at the end, once
 };
 
 }  // namespace master_core_detail
@@ -48,10 +48,13 @@ struct MasterCore::Impl {
       : config(cfg),
         options(std::move(opts)),
         house(HouseSync::from_refresh(cfg.display.refresh_hz, options.run_start)),
-        barrier(cfg.sync.late_policy, std::chrono::milliseconds(std::max<std::int64_t>(1, cfg.sync.barrier_timeout_ms))),
+        barrier(cfg.sync.late_policy,
+                std::chrono::milliseconds(std::max<std::int64_t>(1, cfg.sync.barrier_timeout_ms))),
         slots(cfg.nodes.size()),
-        rows(FrameRowsOptions{cfg.nodes.size(), cfg.sync.swaplock, kDroppedRecordWait, kSilentRecordWait,
-                              std::max<Duration>(kSilentRecordWait, std::chrono::milliseconds(cfg.sync.barrier_timeout_ms))}) {}
+        rows(FrameRowsOptions{
+            cfg.nodes.size(), cfg.sync.swaplock, kDroppedRecordWait, kSilentRecordWait,
+            std::max<Duration>(kSilentRecordWait,
+                               std::chrono::milliseconds(cfg.sync.barrier_timeout_ms))}) {}
 
   const config::Config config;  // a copy: the core outlives no one's config
   MasterOptions options;
@@ -66,24 +69,27 @@ struct MasterCore::Impl {
   std::optional<TimePoint> first_frame_at;
   std::int64_t next_frame = 0;  // swaplock on: the next frame to open
   std::int64_t frames_released = 0;
-  std::set<std::int64_t> uncounted;  // frames every node was late for, no Swap yet
+  std::set<std::int64_t> uncounted;         // frames every node was late for, no Swap yet
   std::optional<std::int64_t> drain_frame;  // its Ready ends the run
   std::string end_reason = "run complete";  // the Quit of a drained end
   std::optional<TimePoint> stop_deadline;   // stop(): finish() if the drain is not done by then
   // The drain released, but a node the late policy dropped (or back from its
   // late Swap) owes the record of a frame it presented: its Ready's deadline.
   std::optional<TimePoint> last_records_deadline;
-  std::vector<config::NodeId> waited_for;   // kWait: late in the open frame
+  std::vector<config::NodeId> waited_for;  // kWait: late in the open frame
 
   const std::string& name(config::NodeId n) const { return config.nodes[n.value].name; }
-  bool connected(config::NodeId n) const { return slots[n.value].state != MasterNodeState::kAbsent; }
+  bool connected(config::NodeId n) const {
+    return slots[n.value].state != MasterNodeState::kAbsent;
+  }
 
   Event event(std::optional<config::NodeId> node, std::string kind, std::string detail) const {
     return Event{FrameNumber{next_frame}, node, std::move(kind), std::move(detail)};
   }
 
   // `frame`: the frame it was late in (default: the open one).
-  void late(config::NodeId n, std::string detail, MasterOutput& out, std::optional<std::int64_t> frame = {}) const {
+  void late(config::NodeId n, std::string detail, MasterOutput& out,
+            std::optional<std::int64_t> frame = {}) const {
     out.status.emplace_back(n, "late");
     out.events.push_back(event(n, "late", std::move(detail)));
     if (frame) out.events.back().frame = FrameNumber{*frame};
@@ -108,13 +114,15 @@ struct MasterCore::Impl {
 
   bool all_admitted() const {
     for (const auto& s : slots)
-      if (s.state != MasterNodeState::kAdmitted && s.state != MasterNodeState::kActive) return false;
+      if (s.state != MasterNodeState::kAdmitted && s.state != MasterNodeState::kActive)
+        return false;
     return !slots.empty();
   }
 
   bool end_reached(std::int64_t frame, TimePoint now) {
     if (options.frame_limit && frame >= *options.frame_limit) return true;
-    if (options.run_duration && first_frame_at && now - *first_frame_at >= *options.run_duration) time_up = true;
+    if (options.run_duration && first_frame_at && now - *first_frame_at >= *options.run_duration)
+      time_up = true;
     return time_up;
   }
 
@@ -129,7 +137,8 @@ struct MasterCore::Impl {
       auto& s = slots[i];
       if (s.state == MasterNodeState::kAdmitted) {
         s.state = MasterNodeState::kActive;
-        if (s.ever_active) out.events.push_back(event(config::NodeId{i}, "rejoined", "back in the barrier"));
+        if (s.ever_active)
+          out.events.push_back(event(config::NodeId{i}, "rejoined", "back in the barrier"));
         out.status.emplace_back(config::NodeId{i}, "ok");
         s.ever_active = true;
       }
@@ -150,14 +159,16 @@ struct MasterCore::Impl {
         return;
       case BarrierStep::Kind::kLate:
         waited_for = step.late;
-        for (const auto n : step.late) late(n, "missed the barrier timeout; waiting (late policy wait)", out);
+        for (const auto n : step.late)
+          late(n, "missed the barrier timeout; waiting (late policy wait)", out);
         return;
       case BarrierStep::Kind::kStopped: {
         std::string names;
         for (const auto n : step.late) names += (names.empty() ? "" : ", ") + name(n);
         for (const auto n : step.late) late(n, "missed the barrier timeout", out);
         const auto who = step.late.size() == 1 ? std::optional(step.late[0]) : std::nullopt;
-        out.events.push_back(event(who, "stopped", "late policy stop: " + names + " missed the barrier timeout"));
+        out.events.push_back(
+            event(who, "stopped", "late policy stop: " + names + " missed the barrier timeout"));
         end_run(now, "stopped: a node missed the barrier timeout", out);
         return;
       }
@@ -172,7 +183,8 @@ struct MasterCore::Impl {
       out.status.emplace_back(n, "dropped");
     }
     for (const auto n : waited_for)  // kWait: late, yet here for the release (the drain's too)
-      if (std::binary_search(step.arrived.begin(), step.arrived.end(), n)) out.status.emplace_back(n, "ok");
+      if (std::binary_search(step.arrived.begin(), step.arrived.end(), n))
+        out.status.emplace_back(n, "ok");
     const std::int64_t frame = step.frame.value;
     if (drain_frame && frame >= *drain_frame) {
       if (!nodes_owe_records()) {
@@ -190,7 +202,8 @@ struct MasterCore::Impl {
     }
     if (!step.arrived.empty() || !step.late.empty()) {
       const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
-      const msg::Swap swap{step.frame, house.index_at_or_after(now + max_latency(step.arrived) + margin),
+      const msg::Swap swap{step.frame,
+                           house.index_at_or_after(now + max_latency(step.arrived) + margin),
                            to_ns(now)};
       for (const auto n : step.arrived) out.send.push_back({n, swap});
       BarrierFacts facts;
@@ -198,7 +211,8 @@ struct MasterCore::Impl {
       facts.nodes_in_barrier = step.nodes_in_barrier;
       facts.late_nodes = step.late;
       for (const auto n : waited_for)
-        if (!std::binary_search(step.late.begin(), step.late.end(), n)) facts.late_nodes.push_back(n);
+        if (!std::binary_search(step.late.begin(), step.late.end(), n))
+          facts.late_nodes.push_back(n);
       std::sort(facts.late_nodes.begin(), facts.late_nodes.end());
       // A node dropped from this frame often presents it late (its late Ready
       // gets a Swap): the row waits for it as for any dropped node, so the split shows.
@@ -225,7 +239,8 @@ struct MasterCore::Impl {
   // (stopped, hung) or past its drain_by no longer counts: there is no late policy to drop it.
   bool free_run_over(std::optional<TimePoint> now = std::nullopt) const;
   // Swaplock off: ends the run once every node has drained, or once the end has come and the rest
-  // are silent or gave no answer to a drain ("late"). One that talks but is stuck in its frame is drained now.
+  // are silent or gave no answer to a drain ("late"). One that talks but is stuck in its frame is
+  // drained now.
   bool ended_free_run(TimePoint now, MasterOutput& out);
   // Swaplock off: "late" for each node not drained at the end, unless it was told so.
   void late_undrained(const char* why, MasterOutput& out);
@@ -252,18 +267,23 @@ struct MasterCore::Impl {
       if (all_admitted()) start(now, out);
       return;
     }
-    if (!config.sync.swaplock) activate_free(now, out);
-    else if (!barrier.is_open()) open_next(now, out);
+    if (!config.sync.swaplock)
+      activate_free(now, out);
+    else if (!barrier.is_open())
+      open_next(now, out);
   }
 
-  void emit_complete(MasterOutput& out, bool all, TimePoint now) { rows.emit(now, all, out.cluster, out.events); }
+  void emit_complete(MasterOutput& out, bool all, TimePoint now) {
+    rows.emit(now, all, out.cluster, out.events);
+  }
 
   // Nodes outside the wall at the drain: dropped, or back from a late Swap (one in the
   // wall sent its last records in the drain's Ready; one that left owes nothing).
   bool nodes_owe_records() const {
     for (std::uint32_t i = 0; i < slots.size(); ++i) {
       const auto st = slots[i].state;
-      if ((st == MasterNodeState::kDropped || st == MasterNodeState::kAdmitted) && rows.owes_any(config::NodeId{i}))
+      if ((st == MasterNodeState::kDropped || st == MasterNodeState::kAdmitted) &&
+          rows.owes_any(config::NodeId{i}))
         return true;
     }
     return false;
@@ -281,7 +301,8 @@ struct MasterCore::Impl {
     finished = true;
     for (std::uint32_t i = 0; i < slots.size(); ++i) {
       // Never in the wall: say so, unless it left ("disconnected" stands).
-      if (!slots[i].ever_active && connected(config::NodeId{i})) out.status.emplace_back(config::NodeId{i}, "joining");
+      if (!slots[i].ever_active && connected(config::NodeId{i}))
+        out.status.emplace_back(config::NodeId{i}, "joining");
       if (!slots[i].ever_joined) out.status.emplace_back(config::NodeId{i}, "absent");
       if (!connected(config::NodeId{i})) continue;
       out.send.push_back({config::NodeId{i}, msg::Quit{reason}});
@@ -293,7 +314,8 @@ struct MasterCore::Impl {
 
   void on_ready(config::NodeId n, const msg::Ready& ready, TimePoint now, MasterOutput& out) {
     rows.take(ready.records, n, out.frames, out.events);
-    if (ended_by_last_records(now, out)) return;  // no more Swaps: its frame would owe another record
+    if (ended_by_last_records(now, out))
+      return;  // no more Swaps: its frame would owe another record
     auto& s = slots[n.value];
     if (config.sync.swaplock) {
       if (s.state == MasterNodeState::kActive) {
@@ -303,7 +325,9 @@ struct MasterCore::Impl {
       } else if (s.state == MasterNodeState::kDropped && ready.frame.value < next_frame) {
         // Late but alive: let it present that frame now, then take it back at the next boundary.
         const Duration margin = std::chrono::microseconds(config.sync.swap_margin_us);
-        out.send.push_back({n, msg::Swap{ready.frame, house.index_at_or_after(now + s.latency + margin), to_ns(now)}});
+        out.send.push_back(
+            {n, msg::Swap{ready.frame, house.index_at_or_after(now + s.latency + margin),
+                          to_ns(now)}});
         rows.owe(n, ready.frame.value);
         if (uncounted.erase(ready.frame.value) > 0) ++frames_released;
         admit(n, now, out);
@@ -313,7 +337,8 @@ struct MasterCore::Impl {
                ready.frame.value == s.drain_frame.value_or(s.next_frame)) {
       if (s.drain_frame) {
         s.done = true;
-        if (s.drain_by) rows.abandoned(n, s.next_frame);  // drained in that frame: its record may never come
+        if (s.drain_by)
+          rows.abandoned(n, s.next_frame);  // drained in that frame: its record may never come
       } else {
         s.next_frame = ready.frame.value + 1;
         start_free(n, now, out);
@@ -329,12 +354,15 @@ struct MasterCore::Impl {
     const auto state = genlock_state_from_wire(r.state).value_or(GenlockState::kUnlocked);
     std::optional<TimePoint> t_true;
     if (options.local_to_true) t_true = options.local_to_true(n, from_ns(r.t_local_ns));
-    out.timing.push_back(timing_record(n, r.t_local_ns, r.clock_offset_estimate_ns, state, t_true, now, house));
-    if (s.state == MasterNodeState::kJoining && (!config.sync.genlock || state == GenlockState::kLocked))
+    out.timing.push_back(
+        timing_record(n, r.t_local_ns, r.clock_offset_estimate_ns, state, t_true, now, house));
+    if (s.state == MasterNodeState::kJoining &&
+        (!config.sync.genlock || state == GenlockState::kLocked))
       admit(n, now, out);
   }
 
-  void on_time_request(config::NodeId n, const msg::TimeRequest& r, TimePoint now, MasterOutput& out) {
+  void on_time_request(config::NodeId n, const msg::TimeRequest& r, TimePoint now,
+                       MasterOutput& out) {
     auto& s = slots[n.value];
     out.send.push_back({n, msg::TimeResponse{r.t1_ns, to_ns(now), to_ns(now)}});
     if (!s.offset_estimate_ns) return;
@@ -372,11 +400,13 @@ struct MasterCore::Impl {
     if (const auto d = barrier.deadline()) wake = *d;
     if (const auto t = rows.wait_ends(now); t && (!wake || *t < *wake)) wake = *t;
     if (stop_deadline && (!wake || *stop_deadline < *wake)) wake = *stop_deadline;
-    if (last_records_deadline && (!wake || *last_records_deadline < *wake)) wake = *last_records_deadline;
+    if (last_records_deadline && (!wake || *last_records_deadline < *wake))
+      wake = *last_records_deadline;
     if (!config.sync.swaplock && started) {
       // The end of a timed run, then the moment each node still running counts as silent.
       std::optional<TimePoint> end;
-      if (!time_up && options.run_duration && first_frame_at && *first_frame_at + *options.run_duration > now)
+      if (!time_up && options.run_duration && first_frame_at &&
+          *first_frame_at + *options.run_duration > now)
         end = *first_frame_at + *options.run_duration;
       const bool ending = free_end_has_come(now);
       for (std::uint32_t i = 0; i < slots.size() && ending; ++i) {

@@ -30,7 +30,8 @@ void MasterCore::Impl::activate_free(TimePoint now, MasterOutput& out) {
     auto& s = slots[i];
     if (s.state != MasterNodeState::kAdmitted) continue;
     s.state = MasterNodeState::kActive;
-    if (s.ever_active) out.events.push_back(event(config::NodeId{i}, "rejoined", "presenting again"));
+    if (s.ever_active)
+      out.events.push_back(event(config::NodeId{i}, "rejoined", "presenting again"));
     out.status.emplace_back(config::NodeId{i}, "ok");
     s.ever_active = true;
     s.next_frame = std::max(s.next_frame, first);
@@ -38,7 +39,8 @@ void MasterCore::Impl::activate_free(TimePoint now, MasterOutput& out) {
   }
 }
 
-void MasterCore::Impl::drain_now(config::NodeId n, TimePoint now, TimePoint answer_by, MasterOutput& out) {
+void MasterCore::Impl::drain_now(config::NodeId n, TimePoint now, TimePoint answer_by,
+                                 MasterOutput& out) {
   auto& s = slots[n.value];
   if (s.state != MasterNodeState::kActive || s.done || s.drain_frame) return;
   rows.done(n);
@@ -64,13 +66,16 @@ bool MasterCore::Impl::ended_free_run(TimePoint now, MasterOutput& out) {
   for (std::uint32_t i = 0; ending && i < slots.size(); ++i) {
     auto& s = slots[i];
     const auto quiet = rows.quiet_at(config::NodeId{i}), silent = rows.silent_at(config::NodeId{i});
-    if (s.state != MasterNodeState::kActive || s.done || s.drain_by || !quiet || now < *quiet || now >= *silent)
+    if (s.state != MasterNodeState::kActive || s.done || s.drain_by || !quiet || now < *quiet ||
+        now >= *silent)
       continue;
     s.told_late = true;
-    late(config::NodeId{i}, s.drain_frame ? "no answer in time to its drain at the end of the run"
-                                          : "no Ready in time at the end of the run: drained in its frame", out,
-         s.next_frame);
-    if (s.drain_frame) s.drain_by = now + kStopDrainWait;  // its drain is out: a last chance to answer
+    late(config::NodeId{i},
+         s.drain_frame ? "no answer in time to its drain at the end of the run"
+                       : "no Ready in time at the end of the run: drained in its frame",
+         out, s.next_frame);
+    if (s.drain_frame)
+      s.drain_by = now + kStopDrainWait;  // its drain is out: a last chance to answer
     drain_now(config::NodeId{i}, now, now + kStopDrainWait, out);
   }
   if (!free_run_over() && !(ending && free_run_over(now))) return false;
@@ -91,7 +96,8 @@ void MasterCore::Impl::late_undrained(const char* why, MasterOutput& out) {
 
 bool MasterCore::Impl::free_end_has_come(TimePoint now) const {
   if (time_up || (options.frame_limit && next_frame >= *options.frame_limit)) return true;
-  if (options.run_duration && first_frame_at && now - *first_frame_at >= *options.run_duration) return true;
+  if (options.run_duration && first_frame_at && now - *first_frame_at >= *options.run_duration)
+    return true;
   for (const auto& s : slots)
     if (s.drain_frame) return true;
   return false;
