@@ -163,7 +163,12 @@ int check_scene(std::ostream& out, std::ostream& err, const std::string& path, c
     err << path << ": warning: the scene is not checked: cannot run " << *node_exe << '\n';
     return 0;
   }
-  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  if (!WIFEXITED(status)) {
+    err << path << ": error: the scene check (" << *node_exe << " check) ended by signal "
+        << WTERMSIG(status) << '\n';
+    return 1;
+  }
+  const int code = WEXITSTATUS(status);
   if (code == 0) return 0;
   const bool all_local = std::all_of(cfg.nodes.begin(), cfg.nodes.end(),
                                      [](const config::NodeConfig& n) { return is_local_host(n.host); });
