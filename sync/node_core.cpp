@@ -178,9 +178,17 @@ struct NodeCore::Impl {
       return;
     current->t_swap_received = now;
     const TimePoint t_local = clock.to_local(house.time_of(m.target_retrace));
-    const std::int64_t target =
-        genlock ? display.nearest_index(t_local) : display.index_at_or_after(t_local);
-    schedule_present(target, now, out);
+    if (!genlock) {
+      // A display that runs free has no retrace for the house's target: it
+      // flips on its next one, as a wall without genlock does. Waiting for the
+      // first one after the target cost up to a period more, and every other
+      // retrace once the Ready it delayed missed the next target. Misses still
+      // count against the target.
+      schedule_present(display.index_at_or_after(now), now, out);
+      current->target_local = display.index_at_or_after(t_local);
+      return;
+    }
+    schedule_present(display.nearest_index(t_local), now, out);
   }
 
   void on_rendered(FrameNumber frame, TimePoint now, double ms_gpu,

@@ -88,9 +88,10 @@ TEST(NodeCoreTest, GenlockSteersAnOffPhaseDisplayOntoTheHouseSyncAndReportsLocke
   EXPECT_LT(std::abs(phase), 200'000) << phase;  // within the lock threshold
 }
 
+// A genlocked node: its retraces are the house's (genlock off: FreeDisplay below).
 struct Flow {
   config::Config config = make_config(1, 60.0, 5.0);
-  Flow() { config.sync.genlock = false; }
+  Flow() { config.sync.genlock = true; }
 };
 
 TEST(NodeCoreTest, FrameFlowRendersSendsReadyAndPresentsOnTheTargetRetrace) {
@@ -111,7 +112,7 @@ TEST(NodeCoreTest, FrameFlowRendersSendsReadyAndPresentsOnTheTargetRetrace) {
   const TimePoint swap_at = rendered + std::chrono::microseconds(200);
   out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, swap_at);
   ASSERT_TRUE(out.present.has_value());
-  // Genlock off: the first local retrace at or after the target's local time.
+  // Genlocked: the local retrace of the target.
   const TimePoint target_local = core.clock_sync().to_local(core.house().time_of(target));
   EXPECT_GE(out.present->at_local, target_local);
   EXPECT_LT(out.present->at_local - target_local, Duration(kPeriodNs + 1));
@@ -161,6 +162,50 @@ TEST(NodeCoreTest, ASwapThatArrivesAfterItsRetracePresentsOnTheNextAndCountsTheM
   const auto ready = sent<msg::Ready>(core.on_rendered(FrameNumber{1}, out.present->at_local + std::chrono::milliseconds(5), 0.0));
   ASSERT_EQ(ready.at(0).records.size(), 1u);
   EXPECT_GE(ready[0].records[0].missed_retraces, 3);
+}
+
+// Genlock off, the display's retraces 16 ms after the house's: just before
+// the house's next one.
+config::Config free_display() {
+  config::Config c = make_config(1, 60.0, 5.0);
+  c.sync.genlock = false;
+  c.nodes[0].display_phase_ms = 16.0;
+  return c;
+}
+
+TEST(NodeCoreTest, AFreeDisplayFlipsOnItsNextRetraceAfterTheSwapNotAfterTheTarget) {
+  NodeCore core(free_display(), kSelf);
+  const TimePoint t = join(core, at_us(0));
+  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  const TimePoint rendered = t + std::chrono::milliseconds(1);
+  core.on_rendered(FrameNumber{0}, rendered, 0.0);
+  const std::int64_t target = core.house().index_at_or_after(rendered + std::chrono::milliseconds(2));
+  const TimePoint swap_at = rendered + std::chrono::microseconds(100);
+  const auto out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, swap_at);
+  ASSERT_TRUE(out.present.has_value());
+  EXPECT_EQ(out.present->local_retrace, core.display().index_at_or_after(swap_at));
+  // The first retrace after the target would be up to a period later.
+  const TimePoint target_local = core.clock_sync().to_local(core.house().time_of(target));
+  EXPECT_LE(out.present->local_retrace, core.display().index_at_or_after(target_local));
+}
+
+TEST(NodeCoreTest, AFreeDisplayCountsTheRetracesItsLateSwapMissedAgainstTheTarget) {
+  NodeCore core(free_display(), kSelf);
+  const TimePoint t = join(core, at_us(0));
+  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  core.on_rendered(FrameNumber{0}, t + std::chrono::milliseconds(5), 0.0);
+  // The target's house retrace passed 2-3 periods before the Swap arrives.
+  const TimePoint late = t + std::chrono::milliseconds(100);
+  const std::int64_t target = core.house().index_at_or_after(late) - 3;
+  const auto out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, late);
+  ASSERT_TRUE(out.present.has_value());
+  core.on_presented(FrameNumber{0}, out.present->submit_local, out.present->at_local);
+  core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, out.present->at_local);
+  const auto ready = sent<msg::Ready>(
+      core.on_rendered(FrameNumber{1}, out.present->at_local + std::chrono::milliseconds(5), 0.0));
+  ASSERT_EQ(ready.at(0).records.size(), 1u);
+  EXPECT_GE(ready[0].records[0].missed_retraces, 2);
+  EXPECT_LE(ready[0].records[0].missed_retraces, 3);
 }
 
 TEST(NodeCoreTest, NextFrameWaitsForTheBackBufferUntilThePresent) {

@@ -116,6 +116,28 @@ TEST(SimulatorTest, WithoutGenlockSwapSkewGrowsWithDisplayDrift) {
   for (const auto& c : on.cluster) EXPECT_FALSE(c.split) << "frame " << c.frame.value;
 }
 
+TEST(SimulatorTest, WithoutGenlockEveryNodeStillPresentsOnEveryRetrace) {
+  // Free displays flip on their next retrace after the Swap. They used to wait
+  // for the first one after the house's target: up to a period more, which
+  // made the next Ready miss its target, so the wall showed every other retrace.
+  for (const double phase_ms : {0.0, 8.0, 16.0}) {
+    auto c = make_config(2, 60.0, 1.0);
+    c.sync.genlock = false;
+    c.nodes[0].display_phase_ms = 0.0;
+    c.nodes[1].display_phase_ms = phase_ms;
+    SimOptions o;
+    o.frames = 120;
+    const auto rc = run(c, o);
+    ASSERT_EQ(rc.frames.size(), 240u) << "phase " << phase_ms;
+    for (const auto& f : rc.frames) {
+      if (f.frame.value == 0) continue;
+      EXPECT_NEAR(f.ms_between_presents, 1000.0 / 60.0, 0.05)
+          << "phase " << phase_ms << " node " << f.node.value << " frame " << f.frame.value;
+      EXPECT_EQ(f.missed_retraces, 0);
+    }
+  }
+}
+
 TEST(SimulatorTest, WithoutSwaplockNodesPresentDifferentFramesAndTheReportSaysSo) {
   auto c = make_config(2, 60.0, 5.0);
   c.nodes[1].render_ms = 20.0;  // this one manages only every other retrace
