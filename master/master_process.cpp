@@ -94,11 +94,13 @@ struct MasterProcess::Impl final : ServerListener {
       return node_clocks.at(node.value).to_base(t_local);
     };
     core.emplace(config, std::move(mo));
+    // Listening first: a master that cannot start leaves an earlier run's
+    // reports in the folder as they were.
+    if (Status s = server.start(); !s) return s;
     auto w = ReportWriter::open(options.out_dir, names);
     if (!w) return w.error();
     writer.emplace(std::move(w).value());
     writer->set_true_time_source(true_time_source(config));
-    if (Status s = server.start(); !s) return s;
     return {};
   }
 
@@ -239,12 +241,16 @@ struct MasterProcess::Impl final : ServerListener {
     flush_timer.expires_after(interval);
     flush_timer.async_wait([this](const std::error_code& ec) {
       if (ec || finished) return;
-      if (Status s = writer->flush(); !s) {
+      // The summary so far, once a second: a master that dies leaves one.
+      const auto now = clock.now();
+      const bool summary_due = now - summary_written_at >= std::chrono::seconds(1);
+      if (Status s = summary_due ? writer->write_summary(false) : writer->flush(); !s) {
         log(s.error().to_string());
         exit_code = 1;
         apply(core->finish(clock.now(), "master cannot write its reports"));
         return;
       }
+      if (summary_due) summary_written_at = now;
       schedule_flush();
     });
   }
@@ -357,6 +363,7 @@ struct MasterProcess::Impl final : ServerListener {
   std::vector<sync::SimulatedPcClock> node_clocks;
   std::optional<sync::MasterCore> core;
   std::optional<ReportWriter> writer;
+  sync::TimePoint summary_written_at{};
   std::optional<sync::TimePoint> pending_wake;
   std::deque<sync::MasterOutput> queued_outputs;
   bool applying = false;

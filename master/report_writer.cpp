@@ -239,13 +239,14 @@ std::string events_csv_row(const sync::Event& e, const std::vector<std::string>&
 
 // ---- summary ------------------------------------------------------------------
 
-std::string summary_json(const RunSummary& summary) {
+std::string summary_json(const RunSummary& summary, bool complete) {
   std::vector<std::string> names;
   for (const auto& n : summary.nodes) names.push_back(n.name);
 
   nlohmann::ordered_json j;
   j["schema"] = "wallsync.summary/1";
   j["true_time_source"] = to_string(summary.true_time_source);
+  j["complete"] = complete;
   nlohmann::ordered_json nodes = nlohmann::ordered_json::object();
   for (const auto& n : summary.nodes) {
     nlohmann::ordered_json o;
@@ -342,6 +343,14 @@ Result<ReportWriter> ReportWriter::open(const std::filesystem::path& out_dir,
   if (ec)
     return make_error(ErrorCode::kIo, "cannot create report folder " + out_dir.string() + ": " +
                                           ec.message());
+  // What an earlier run left here would read as this run's (a run that fails
+  // before its end writes no summary).
+  for (const char* stale : {"summary.json", "summary.json.tmp", "report.html"}) {
+    std::filesystem::remove(out_dir / stale, ec);
+    if (ec)
+      return make_error(ErrorCode::kIo, "cannot remove " + (out_dir / stale).string() + ": " +
+                                            ec.message());
+  }
   ReportWriter w(out_dir, std::move(node_names));
   const std::pair<File*, std::string> files[] = {{&w.frames_, frames_csv_header()},
                                                  {&w.cluster_, cluster_csv_header()},
@@ -405,11 +414,11 @@ Status ReportWriter::flush() {
   return first;
 }
 
-Status ReportWriter::write_summary() {
+Status ReportWriter::write_summary(bool complete) {
   if (Status s = flush(); !s) return s;
   const std::filesystem::path path = out_dir_ / "summary.json";
   const std::filesystem::path tmp = out_dir_ / "summary.json.tmp";
-  const std::string text = summary_json(stats_.summary());
+  const std::string text = summary_json(stats_.summary(), complete);
   std::unique_ptr<std::FILE, FileCloser> f(std::fopen(tmp.c_str(), "wb"));
   if (!f) return make_error(ErrorCode::kIo, "cannot open " + tmp.string() + " for writing");
   if (std::fwrite(text.data(), 1, text.size(), f.get()) != text.size() || std::fflush(f.get()) != 0)

@@ -3,7 +3,8 @@
 // ReportWriter::open creates the output folder and the files frames.csv (the
 // contract's columns, then wake_error_us), cluster.csv, timing.csv (exactly
 // the contract's columns) and events.csv (frame,node,kind,detail), each with
-// its header line, replacing old ones.
+// its header line, replacing old ones; an earlier run's summary.json and
+// report.html there are removed, so the folder never mixes two runs.
 // append_* adds a row to a memory buffer and feeds the run's statistics;
 // flush() writes the buffers out (the owner calls it at least once a second,
 // so a crash loses at most the unflushed rows); a buffer past
@@ -11,7 +12,7 @@
 // faster than it flushes stays in bounded memory. write_summary() writes
 // summary.json (schema "wallsync.summary/1", with "true_time_source" saying
 // which clock the true present times behind swap_skew_us, split and retrace
-// are on). Nodes are named in the files by their config name
+// are on, and "complete": false while the run goes on). Nodes are named in the files by their config name
 // (node_names[NodeId]).
 // Number formatting is fixed and locale-independent (std::to_chars): `ms_`
 // columns with 4 decimals, `_us` with 3, t_s with 3; a NaN metric ("does not
@@ -117,8 +118,9 @@ std::string cluster_csv_row(const sync::ClusterFrameRecord& r,
 std::string timing_csv_row(const sync::TimingRecord& r, const std::vector<std::string>& names);
 std::string events_csv_row(const sync::Event& e, const std::vector<std::string>& names);
 
-// summary.json text (2-space indented, ends with '\n').
-std::string summary_json(const RunSummary& summary);
+// summary.json text (2-space indented, ends with '\n'). `complete`: false for
+// the summary of a run still going, rewritten as it goes so a crash leaves one.
+std::string summary_json(const RunSummary& summary, bool complete = true);
 // The end-of-run terminal table: per node frames presented, missed retraces,
 // p50/p99 of frame interval, barrier wait and vsync wait; cluster swap skew
 // p50/p99/max (with a note when it is not on one shared clock), split swaps,
@@ -151,7 +153,7 @@ class ReportWriter {
   // automatic write during append is reported here.
   Status flush();
   // Flushes, then writes summary.json (replacing it) from everything appended.
-  Status write_summary();
+  Status write_summary(bool complete = true);
 
   const RunStats& stats() const { return stats_; }
   const std::filesystem::path& out_dir() const { return out_dir_; }

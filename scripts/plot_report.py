@@ -289,6 +289,10 @@ def render_html(run, plots):
                f"</code>: {len(run.nodes)} nodes, {run.cluster_rows} frames released, "
                f"{run.frame_rows} node frames presented, {cluster['split_swaps']} split swaps, "
                f"{len(run.events)} events.</p>")
+    if s.get("complete") is False:
+        out.append('<p class="note">This run did not finish: its master stopped before the '
+                   "end of the run, so the summary and the records are those it wrote up to its "
+                   "last flush (at most a second before).</p>")
     if run.frame_rows == 0:
         out.append('<p class="note">This run is empty: frames.csv holds no frame records '
                    "(header only), so there is nothing to plot per frame.</p>")

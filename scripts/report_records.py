@@ -363,6 +363,8 @@ def read_summary(path, limits=None):
         _fail(path, "schema", f"is {_json_shown(doc.get('schema'))}, expected \"{SUMMARY_SCHEMA}\"")
     if "true_time_source" in doc:  # absent in older summaries
         _check_str(path, "true_time_source", doc["true_time_source"])
+    if "complete" in doc and not isinstance(doc["complete"], bool):  # absent in older summaries
+        _fail(path, "complete", "is not true or false")
     nodes = doc.get("nodes")
     if not isinstance(nodes, dict):
         _fail(path, "nodes", "is not an object")

@@ -1,10 +1,16 @@
 // Failure semantics with real processes (DESIGN.md, "Failure semantics"):
-// a killed node, a stopped node, a killed master, a killed launcher.
+// a killed node, a stopped node, a killed master, a killed launcher, a
+// master that cannot start.
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "cluster_harness.h"
@@ -119,6 +125,9 @@ TEST_F(FailureTest, EveryNodeExitsWithinOneSecondWhenTheMasterIsKilled) {
   }
   ASSERT_TRUE(wait_until([&] { return max_frame_in(out_ + "/frames.csv") >= 30; }, 30s))
       << master.log();
+  // The summary so far is written once a second.
+  ASSERT_TRUE(wait_until([&] { return std::filesystem::exists(out_ + "/summary.json"); }, 10s))
+      << master.log();
   master.signal(SIGKILL);
   const auto killed_at = std::chrono::steady_clock::now();
   for (auto& node : nodes) {
@@ -137,6 +146,63 @@ TEST_F(FailureTest, EveryNodeExitsWithinOneSecondWhenTheMasterIsKilled) {
   EXPECT_EQ(text.back(), '\n');
   const RunReport r = read_report(out_);
   EXPECT_GE(r.frames.rows.size(), 30u * spec_.nodes.size() - 3);
+  // The dead master's summary says so, and `wallsync report` reads the folder.
+  ASSERT_TRUE(r.summary.is_object());
+  EXPECT_EQ(r.summary.value("complete", true), false);
+  EXPECT_GT(r.summary["nodes"]["n0"]["frames_presented"].get<std::int64_t>(), 0);
+  ChildProcess report({wallsync_exe(), "report", out_}, dir_.str("report.log"));
+  ASSERT_TRUE(report.wait_for(60s));
+  EXPECT_EQ(report.exit_code(), 0) << report.log();
+  EXPECT_NE(read_file(out_ + "/report.html").find("This run did not finish"), std::string::npos);
+}
+
+TEST(MasterStartTest, AMasterThatCannotListenLeavesTheFoldersEarlierRunAsItWas) {
+  // It used to cut the CSVs to their headers and keep the old summary.json,
+  // which `wallsync report` then read as one run.
+  TempDir dir("wallsync-start");
+  ClusterSpec spec;
+  spec.nodes = default_nodes(1);
+  const std::string config = write_config(dir, spec);
+  const std::string out = dir.str("out");
+  std::filesystem::create_directories(out);
+  for (const char* f : {"frames.csv", "cluster.csv", "timing.csv", "summary.json", "report.html"})
+    std::ofstream(out + "/" + f) << "earlier run\n";
+  const int taken = socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(taken, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(spec.port);
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(bind(taken, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+  ASSERT_EQ(listen(taken, 1), 0);
+  ChildProcess master({wallsync_exe(), "master", config, "--out", out, "--frames", "10"},
+                      dir.str("master.log"));
+  ASSERT_TRUE(master.wait_for(20s));
+  close(taken);
+  EXPECT_EQ(master.exit_code(), 1) << master.log();
+  EXPECT_NE(master.log().find("Address already in use"), std::string::npos) << master.log();
+  for (const char* f : {"frames.csv", "cluster.csv", "timing.csv", "summary.json", "report.html"})
+    EXPECT_EQ(read_file(out + "/" + f), "earlier run\n") << f;
+}
+
+TEST(MasterStartTest, ARunLeavesNoSummaryOrReportOfAnEarlierRunInItsFolder) {
+  TempDir dir("wallsync-start");
+  ClusterSpec spec;
+  spec.nodes = default_nodes(1);
+  const std::string config = write_config(dir, spec);
+  const std::string out = dir.str("out");
+  std::filesystem::create_directories(out);
+  std::ofstream(out + "/summary.json") << "{\"earlier\": true}\n";
+  std::ofstream(out + "/report.html") << "earlier run\n";
+  // No node joins: the master stops at its SIGINT, with the folder just started.
+  ChildProcess master({wallsync_exe(), "master", config, "--out", out, "--frames", "10"},
+                      dir.str("master.log"));
+  ASSERT_TRUE(wait_until([&] { return read_file(out + "/frames.csv").rfind("node,", 0) == 0; }, 20s))
+      << master.log();
+  EXPECT_FALSE(std::filesystem::exists(out + "/report.html"));
+  EXPECT_EQ(read_file(out + "/summary.json").find("earlier"), std::string::npos);
+  master.signal(SIGINT);
+  ASSERT_TRUE(master.wait_for(20s));
 }
 
 TEST_F(FailureTest, KillingTheLauncherLeavesNoProcessOfTheRun) {
