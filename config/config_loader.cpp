@@ -3,7 +3,9 @@
 #include "config/config_loader.h"
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <netinet/in.h>
+#include <unistd.h>
 
 #include <cctype>
 #include <cmath>
@@ -320,7 +322,12 @@ Result<Config> load_config(const std::string& path) {
     return make_error(ErrorCode::kInvalidInput, "is a directory, expected a TOML config file",
                       {path, 0, 0});
   }
-  std::FILE* file = std::fopen(path.c_str(), "rb");
+  // Non-blocking open: a FIFO nobody writes to would block open() for ever;
+  // opened so, it reads as empty. Reads block again (a pipe with a writer).
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd >= 0) ::fcntl(fd, F_SETFL, ::fcntl(fd, F_GETFL) & ~O_NONBLOCK);
+  std::FILE* file = fd >= 0 ? ::fdopen(fd, "rb") : nullptr;
+  if (fd >= 0 && !file) ::close(fd);
   if (!file) {
     return make_error(ErrorCode::kInvalidInput,
                       std::string("cannot open config: ") + std::strerror(errno) +

@@ -2,11 +2,15 @@
 // is one error line naming file:line:col, what is wrong and what was expected.
 #include "config/config_loader.h"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -234,6 +238,35 @@ TEST(ConfigLoaderTest, DirectoryIsNotAConfigFile) {
   const Result<Config> cfg = load_config("/");
   ASSERT_FALSE(cfg.ok());
   EXPECT_EQ(cfg.error().to_string(), "/: error: is a directory, expected a TOML config file");
+}
+
+TEST(ConfigLoaderTest, AFifoNobodyWritesToIsAnEmptyFileNotAHang) {
+  // Opening it used to block for ever.
+  const std::string path = testing::TempDir() + "wallsync_fifo_" + std::to_string(getpid()) + ".toml";
+  ASSERT_EQ(mkfifo(path.c_str(), 0600), 0);
+  const Result<Config> cfg = load_config(path);
+  ASSERT_FALSE(cfg.ok());
+  EXPECT_EQ(cfg.error().to_string(), path + ":1:1: error: the file is empty, expected a TOML cluster config");
+  std::remove(path.c_str());
+}
+
+TEST(ConfigLoaderTest, APipeWithAWriterIsRead) {
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  const std::string text = kBase;
+  std::thread writer([&] {
+    std::size_t done = 0;
+    while (done < text.size()) {
+      const ssize_t n = write(fds[1], text.data() + done, text.size() - done);
+      if (n <= 0) break;
+      done += static_cast<std::size_t>(n);
+    }
+    close(fds[1]);
+  });
+  const Result<Config> cfg = load_config("/dev/fd/" + std::to_string(fds[0]));
+  writer.join();
+  close(fds[0]);
+  EXPECT_TRUE(cfg.ok()) << cfg.error().to_string();
 }
 
 TEST(ConfigLoaderTest, LoadConfigReportsLocationsWithThePath) {
