@@ -1,13 +1,16 @@
 // `wallsync check CONFIG`: validate, print the wall layout, and warn (on
 // stderr, exit status still 0) about valid settings worth knowing before a run.
+#include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -65,7 +68,8 @@ void print_table(std::ostream& out, const std::vector<std::vector<std::string>>&
   }
 }
 
-void print_summary(std::ostream& out, const Config& cfg) {
+// `scene`: wallsync-node check's line about the scene, when it made one.
+void print_summary(std::ostream& out, const Config& cfg, const std::string& scene) {
   const auto& c = cfg.cluster;
   const auto& d = cfg.display;
   const auto& w = cfg.wall;
@@ -98,7 +102,7 @@ void print_summary(std::ostream& out, const Config& cfg) {
       "swap margin %lld us\n",
       on_off(s.swaplock), on_off(s.genlock), static_cast<long long>(s.barrier_timeout_ms),
       policy_name(s.late_policy), static_cast<long long>(s.swap_margin_us));
-  out << '\n';
+  out << scene << '\n';
 }
 
 void print_layout(std::ostream& out, const Config& cfg) {
@@ -139,42 +143,60 @@ void print_warnings(std::ostream& err, const std::string& path, const Config& cf
   }
 }
 
-// Has `wallsync-node check` load the scene (the master does not link the
-// renderer); its line goes to this process's stdout or stderr. The exit
-// status to end with: the node's where every node runs here, else 0 with a
-// warning, since the model may be only on the node hosts.
-int check_scene(std::ostream& out, std::ostream& err, const std::string& path, const Config& cfg) {
-  if (cfg.render.backend != config::RenderBackend::kGl) return 0;  // the null renderer draws nothing
+// What `wallsync-node check` said of the scene (the master does not link the
+// renderer): its exit status and its output, one line as a rule.
+struct SceneCheck {
+  int code = 0;
+  std::string text;
+};
+
+// Empty when there is nothing to check (the null renderer draws nothing) or
+// no wallsync-node to check it with (then `warning` says so).
+std::optional<SceneCheck> check_scene(const std::string& path, const Config& cfg, std::string& warning) {
+  if (cfg.render.backend != config::RenderBackend::kGl) return std::nullopt;
   const Result<std::string> node_exe = find_node_exe();
   if (!node_exe) {
-    err << path << ": warning: the scene is not checked: " << node_exe.error().message << '\n';
-    return 0;
+    warning = "the scene is not checked: " + node_exe.error().message;
+    return std::nullopt;
   }
-  out.flush();
-  err.flush();
+  int fds[2];
+  if (pipe2(fds, O_CLOEXEC) != 0) {
+    warning = "the scene is not checked: no pipe to " + *node_exe;
+    return std::nullopt;
+  }
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
+  posix_spawn_file_actions_adddup2(&actions, fds[1], STDERR_FILENO);
   std::vector<std::string> words = {*node_exe, "check", path};
   std::vector<char*> argv;
   for (std::string& w : words) argv.push_back(w.data());
   argv.push_back(nullptr);
   pid_t pid = 0;
+  const bool spawned = posix_spawn(&pid, node_exe->c_str(), &actions, nullptr, argv.data(), environ) == 0;
+  posix_spawn_file_actions_destroy(&actions);
+  close(fds[1]);
+  SceneCheck c;
+  char buf[4096];
+  for (ssize_t n; spawned && (n = read(fds[0], buf, sizeof buf)) != 0;) {
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) break;
+    if (c.text.size() < 65536) c.text.append(buf, static_cast<std::size_t>(n));
+  }
+  close(fds[0]);
   int status = 0;
-  if (posix_spawn(&pid, node_exe->c_str(), nullptr, nullptr, argv.data(), environ) != 0 ||
-      waitpid(pid, &status, 0) != pid) {
-    err << path << ": warning: the scene is not checked: cannot run " << *node_exe << '\n';
-    return 0;
+  if (!spawned || waitpid(pid, &status, 0) != pid) {
+    warning = "the scene is not checked: cannot run " + *node_exe;
+    return std::nullopt;
   }
-  if (!WIFEXITED(status)) {
-    err << path << ": error: the scene check (" << *node_exe << " check) ended by signal "
-        << WTERMSIG(status) << '\n';
-    return 1;
+  if (WIFEXITED(status)) {
+    c.code = WEXITSTATUS(status);
+  } else {
+    c.code = 1;
+    c.text = path + ": error: the scene check (" + *node_exe + " check) ended by signal " +
+             std::to_string(WTERMSIG(status)) + "\n";
   }
-  const int code = WEXITSTATUS(status);
-  if (code == 0) return 0;
-  const bool all_local = std::all_of(cfg.nodes.begin(), cfg.nodes.end(),
-                                     [](const config::NodeConfig& n) { return is_local_host(n.host); });
-  if (all_local) return code;
-  err << path << ": warning: the scene does not load on this machine; it must on every node host\n";
-  return 0;
+  return c;
 }
 
 }  // namespace
@@ -185,10 +207,26 @@ int run_check(const std::string& config_path, std::ostream& out, std::ostream& e
     err << cfg.error().to_string() << '\n';
     return 2;
   }
-  print_summary(out, *cfg);
+  std::string scene_warning;
+  const std::optional<SceneCheck> scene = check_scene(config_path, *cfg, scene_warning);
+  const bool all_local = std::all_of(cfg->nodes.begin(), cfg->nodes.end(),
+                                     [](const config::NodeConfig& n) { return is_local_host(n.host); });
+  if (scene && scene->code != 0 && all_local) {
+    err << scene->text;  // the model's error, as a node here would meet it
+    return scene->code;
+  }
+  print_summary(out, *cfg, scene && scene->code == 0 ? scene->text : "");
   print_layout(out, *cfg);
   print_warnings(err, config_path, *cfg);
-  return check_scene(out, err, config_path, *cfg);
+  if (scene && scene->code != 0) {
+    // The model may be only on the node hosts.
+    std::string why = scene->text;
+    while (!why.empty() && why.back() == '\n') why.pop_back();
+    std::replace(why.begin(), why.end(), '\n', ' ');
+    scene_warning = "the scene does not load on this machine (" + why + "); it must on every node host";
+  }
+  if (!scene_warning.empty()) err << config_path << ": warning: " << scene_warning << '\n';
+  return 0;
 }
 
 void add_check_command(CLI::App& app, int& exit_code) {

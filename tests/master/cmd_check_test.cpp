@@ -157,7 +157,9 @@ TEST(CheckCommandTest, AGlWallsModelIsLoadedAndCounted) {
   const Outcome run = wallsync("check '" + model_wall(stem, "127.0.0.1", "1 0 0") + "'");
   EXPECT_EQ(run.status, 0) << run.err;
   EXPECT_EQ(run.err, "");
-  EXPECT_NE(run.out.find(stem + ".obj: 1 object, 1 triangle, 1 light, 0 mirrors\n"), std::string::npos)
+  EXPECT_NE(run.out.find("\nscene     " + testing::TempDir() + stem +
+                         ".obj: 1 object, 1 triangle, 1 light, 0 mirrors\n\n"),
+            std::string::npos)
       << run.out;
   scene_files_remove(stem);
 }
@@ -167,6 +169,7 @@ TEST(CheckCommandTest, ABadMaterialIsOneErrorLineWithFileAndLineAndExitTwo) {
   const std::string stem = "wallsync_check_model_bad_" + std::to_string(getpid());
   const Outcome run = wallsync("check '" + model_wall(stem, "127.0.0.1", "-1 0 0") + "'");
   EXPECT_EQ(run.status, 2);
+  EXPECT_EQ(run.out, "");  // no "ok" above the error
   EXPECT_EQ(run.err, testing::TempDir() + stem +
                          ".mtl:2: error: Kd value '-1' is not a number in [0, 1000]\n");
   scene_files_remove(stem);
@@ -176,9 +179,12 @@ TEST(CheckCommandTest, AModelThatDoesNotLoadHereIsAWarningWhenTheNodesAreRemote)
   const std::string stem = "wallsync_check_model_remote_" + std::to_string(getpid());
   const Outcome run = wallsync("check '" + model_wall(stem, "render-1", "-1 0 0") + "'");
   EXPECT_EQ(run.status, 0) << run.err;
-  EXPECT_NE(run.err.find(": warning: the scene does not load on this machine; it must on every node host\n"),
-            std::string::npos)
-      << run.err;
+  // One warning line, holding the error a node here would meet.
+  EXPECT_EQ(run.err, testing::TempDir() + stem + ".toml: warning: the scene does not load on this machine (" +
+                         testing::TempDir() + stem +
+                         ".mtl:2: error: Kd value '-1' is not a number in [0, 1000]); it must on every "
+                         "node host\n");
+  EXPECT_NE(run.out.find(": ok\n"), std::string::npos) << run.out;
   scene_files_remove(stem);
 }
 
