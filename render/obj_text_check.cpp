@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <sstream>
+#include <string>
+#include <vector>
 
 namespace wallsync::render {
 namespace {
@@ -18,15 +20,21 @@ Error obj_error(const std::string& path, int line, const std::string& message) {
 Status check_reference(const std::string& token, const int counts[3], const std::string& path, int line) {
   static const char* const kWhat[3] = {"vertex", "texture coordinate", "normal"};
   static const char* const kWhatPlural[3] = {"vertices", "texture coordinates", "normals"};
-  std::size_t start = 0;
-  for (int part = 0; part < 3 && start <= token.size(); ++part) {
+  std::vector<std::string> fields;
+  for (std::size_t start = 0;;) {
     const std::size_t slash = token.find('/', start);
-    const std::string field = token.substr(start, slash == std::string::npos ? std::string::npos : slash - start);
-    start = slash == std::string::npos ? token.size() + 1 : slash + 1;
-    if (field.empty()) {
-      if (part == 0) return obj_error(path, line, "face reference '" + token + "' has no vertex index");
-      continue;  // "v//vn" or "v/vt"
-    }
+    fields.push_back(token.substr(start, slash == std::string::npos ? std::string::npos : slash - start));
+    if (slash == std::string::npos) break;
+    start = slash + 1;
+  }
+  if (fields[0].empty()) return obj_error(path, line, "face reference '" + token + "' has no vertex index");
+  // v, v/vt, v//vn or v/vt/vn: only a texture index may be left out, between two slashes.
+  if (fields.size() > 3 || fields.back().empty())
+    return obj_error(path, line,
+                     "face reference '" + token + "' is malformed, expected v, v/vt, v//vn or v/vt/vn");
+  for (std::size_t part = 0; part < fields.size(); ++part) {
+    const std::string& field = fields[part];
+    if (field.empty()) continue;  // "v//vn"
     long value = 0;
     const auto [end, ec] = std::from_chars(field.data(), field.data() + field.size(), value);
     if (ec != std::errc() || end != field.data() + field.size())
@@ -73,18 +81,18 @@ Status check_coordinate(const std::string& token, const char* what, double limit
   return {};
 }
 
-// Up to `n` coordinates of a v, vt or vn line, each checked; at least `least`.
-// (tinyobjloader would read a missing one as 0: a vertex somewhere else.)
-Status check_coordinates(std::istringstream& ls, int least, int n, const char* what, double limit,
-                         const std::string& path, int line) {
+// The numbers of a v, vt or vn line, each checked: at least `least` (tinyobjloader
+// would read a missing one as 0: a vertex somewhere else), at most `most`.
+Status check_coordinates(std::istringstream& ls, int least, int most, const char* what,
+                         const char* expected, double limit, const std::string& path, int line) {
   std::string token;
   int axis = 0;
-  for (; axis < n && ls >> token; ++axis) {
+  for (; ls >> token; ++axis) {
     if (Status s = check_coordinate(token, what, limit, path, line); !s) return s;
   }
-  if (axis < least)
+  if (axis < least || axis > most)
     return obj_error(path, line, std::string(what) + " has " + std::to_string(axis) + " coordinate" +
-                                     (axis == 1 ? "" : "s") + ", expected " + std::to_string(least));
+                                     (axis == 1 ? "" : "s") + ", expected " + expected);
   return {};
 }
 
@@ -103,13 +111,20 @@ Status check_obj_text(const std::string& text, const std::string& path, LargeObj
     if (!(ls >> tag)) continue;
     if (tag == "v") {
       ++counts[0];
-      if (Status s = check_coordinates(ls, 3, 3, "vertex", kMaxObjPositionMagnitude, path, line); !s) return s;
+      // x y z, then a weight w or a colour r g b (an extension many exporters write).
+      if (Status s = check_coordinates(ls, 3, 7, "vertex", "3 (x y z, then w or r g b)",
+                                       kMaxObjPositionMagnitude, path, line);
+          !s)
+        return s;
     } else if (tag == "vt") {
       ++counts[1];
-      if (Status s = check_coordinates(ls, 1, 3, "texture", kMaxObjTextureMagnitude, path, line); !s) return s;
+      if (Status s = check_coordinates(ls, 1, 3, "texture", "1 to 3", kMaxObjTextureMagnitude, path, line);
+          !s)
+        return s;
     } else if (tag == "vn") {
       ++counts[2];
-      if (Status s = check_coordinates(ls, 3, 3, "normal", kMaxObjNormalMagnitude, path, line); !s) return s;
+      if (Status s = check_coordinates(ls, 3, 3, "normal", "3", kMaxObjNormalMagnitude, path, line); !s)
+        return s;
     } else if (tag == "f") {
       std::size_t n = 0;
       for (std::string token; ls >> token; ++n) {

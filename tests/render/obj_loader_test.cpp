@@ -220,6 +220,41 @@ TEST(ObjLoaderTest, AConvexQuadIsSplitAlongItsShorterDiagonal) {
   }
 }
 
+TEST(ObjLoaderTest, AMalformedFaceReferenceIsRefusedAtItsLine) {
+  // tinyobjloader's own message for these buried the line in its text.
+  const std::string head = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n";
+  for (const std::string face : {"f 1/ 2/ 3/", "f 1// 2 3", "f 1/1/ 2 3", "f 1/1/1/1 2 3", "f 1/// 2 3"}) {
+    Result<std::vector<Mesh>> m = load_obj_meshes(write_file("fr.obj", head + face + "\n"));
+    ASSERT_FALSE(m.ok()) << face;
+    EXPECT_EQ(m.error().where.line, 6) << face;
+    EXPECT_NE(m.error().message.find("is malformed, expected v, v/vt, v//vn or v/vt/vn"), std::string::npos)
+        << face << ": " << m.error().message;
+  }
+  for (const std::string face : {"f 1 2 3", "f 1/1 2/1 3/1", "f 1//1 2//1 3//1", "f 1/1/1 2/1/1 3/1/1"})
+    EXPECT_TRUE(load_obj_meshes(write_file("fr.obj", head + face + "\n")).ok()) << face;
+}
+
+TEST(ObjLoaderTest, ExtraNumbersOnAVertexLineAreCheckedAndTooManyRefused) {
+  const std::string tail = "v 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  // A weight or a colour after x y z loads; every number must be finite.
+  EXPECT_TRUE(load_obj_meshes(write_file("vx.obj", "v 0 0 0 1\n" + tail)).ok());
+  EXPECT_TRUE(load_obj_meshes(write_file("vx.obj", "v 0 0 0 1 0.5 0.2\n" + tail)).ok());
+  Result<std::vector<Mesh>> nan = load_obj_meshes(write_file("vx.obj", "v 0 0 0 nan\n" + tail));
+  ASSERT_FALSE(nan.ok());
+  EXPECT_EQ(nan.error().message, "vertex coordinate 'nan' is not a finite number");
+  Result<std::vector<Mesh>> many = load_obj_meshes(write_file("vx.obj", "v 0 0 0 1 2 3 4 5\n" + tail));
+  ASSERT_FALSE(many.ok());
+  EXPECT_EQ(many.error().where.line, 1);
+  Result<std::vector<Mesh>> normal =
+      load_obj_meshes(write_file("vx.obj", "vn 0 0 1 5\nv 0 0 0\n" + tail));
+  ASSERT_FALSE(normal.ok());
+  EXPECT_EQ(normal.error().message, "normal has 4 coordinates, expected 3");
+  Result<std::vector<Mesh>> texture =
+      load_obj_meshes(write_file("vx.obj", "vt 0 0 0 nan\nv 0 0 0\n" + tail));
+  ASSERT_FALSE(texture.ok());
+  EXPECT_EQ(texture.error().where.line, 1);
+}
+
 TEST(ObjLoaderTest, RefusesAVertexCoordinateThatIsNotANumber) {
   Result<std::vector<Mesh>> meshes = load_obj_meshes(write_file("nn.obj", "v 0 0 0\nv 1 x 0\n"));
   ASSERT_FALSE(meshes.ok());
