@@ -50,6 +50,8 @@ Result<std::set<std::int64_t>> frames_on_disk(const std::string& file_pattern) {
       continue;
     const char* first = n.data() + prefix.size();
     const char* last = n.data() + n.size() - suffix.size();
+    // A node writes frame numbers unpadded: "007" names no frame of its.
+    if (last - first > 1 && *first == '0') continue;
     std::int64_t f = 0;
     const auto [ptr, err] = std::from_chars(first, last, f);
     if (err == std::errc() && ptr == last && f >= 0 && *first != '+') frames.insert(f);

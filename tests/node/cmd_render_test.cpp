@@ -118,6 +118,16 @@ TEST(GlNodeCli, StitchingAFramePatternTakesTheNewestFrameEveryTileHas) {
                              dir);
   EXPECT_EQ(one.status, 2);  // one tile's files for every tile
   EXPECT_NE(one.err.find("must contain {tile}"), std::string::npos) << one.err;
+  // A zero-padded name is no node's save: it used to be read as frame 7 and
+  // then opened under a name rebuilt without the zeros.
+  for (const char* tile : {"r0c0", "r0c1", "r1c0", "r1c1"})
+    std::filesystem::copy_file(dir + "/r0c0.20.png", dir + "/" + tile + ".0070.png",
+                               std::filesystem::copy_options::overwrite_existing);
+  const CliRun padded = run_cli("stitch " + kExamples + "local-2x2.toml --in '" + dir +
+                                    "/{tile}.{frame}.png' --out " + dir + "/wall.png",
+                                dir);
+  ASSERT_EQ(padded.status, 0) << padded.err;
+  EXPECT_NE(padded.err.find("r0c0 20, r0c1 20, r1c0 20, r1c1 30"), std::string::npos) << padded.err;
 }
 
 TEST(GlNodeCli, AnUnknownTileIsOneLineAndExitStatusTwo) {
