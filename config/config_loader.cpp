@@ -232,6 +232,21 @@ Result<Config> build_config(const toml::table& table, const std::string& source)
     for (TileConfig& tile : cfg.wall.tiles) tile.where = root.where("wall");
   } else {
     layout_canvas(cfg.wall, cfg.display);
+    // A tile placed near the limit reaches past it by its own size.
+    for (std::size_t i = 0; i < cfg.wall.tiles.size(); ++i) {
+      const TileConfig& t = cfg.wall.tiles[i];
+      const std::int64_t right = t.canvas_x_px + cfg.display.width_px;
+      const std::int64_t bottom = t.canvas_y_px + cfg.display.height_px;
+      if (right <= kMaxCanvasPx && bottom <= kMaxCanvasPx) continue;
+      const std::string path = "wall.tile[" + std::to_string(i) + "].canvas_px";
+      const toml::node* at = table.at_path(path).node();
+      if (at == nullptr) at = table.at_path("wall").node();
+      diag.add(root.diag().at(at->source()),
+               path + " puts the tile's far corner at (" + std::to_string(right) + ", " +
+                   std::to_string(bottom) + ") px, expected the canvas at most " +
+                   std::to_string(kMaxCanvasPx) + " px per side");
+      return diag.first();
+    }
   }
   assign_tiles(root, cfg, refs);
   check_eye(root, cfg);

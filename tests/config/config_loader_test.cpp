@@ -150,6 +150,30 @@ canvas_px = [480, 10])");
   EXPECT_EQ(cfg->wall.tiles[0].row, -1);
 }
 
+TEST(ConfigLoaderTest, AnExplicitTileReachingPastTheCanvasLimitIsRefusedAtItsCanvasPx) {
+  // Each coordinate was checked alone: a tile at the limit made a wider canvas.
+  const std::string text = replace_line(replace_line(kBase, 9, ""), 10, R"(
+[[wall.tile]]
+name = "r0c0"
+lower_left = [-1.0, 0.0, -1.0]
+lower_right = [1.0, 0.0, -1.0]
+upper_left = [-1.0, 2.0, -1.0]
+
+[[wall.tile]]
+name = "r0c1"
+lower_left = [1.0, 0.0, -1.0]
+lower_right = [1.0, 0.0, 1.0]
+upper_left = [1.0, 2.0, -1.0]
+canvas_px = [4194304, 0])");
+  const Result<Config> cfg = parse_config(text, "t.toml");
+  ASSERT_FALSE(cfg.ok());
+  EXPECT_EQ(cfg.error().where.line, 22);  // the second tile's canvas_px
+  EXPECT_NE(cfg.error().message.find("wall.tile[1].canvas_px puts the tile's far corner at (4194"),
+            std::string::npos)
+      << cfg.error().to_string();
+  EXPECT_NE(cfg.error().message.find("expected the canvas at most 4194304 px per side"), std::string::npos);
+}
+
 TEST(ConfigLoaderTest, EveryExampleConfigLoads) {
   for (const char* name : {"local-2x2.toml", "local-3x2-bezels-stereo.toml", "cave-3wall.toml",
                            "one-node-two-tiles.toml"}) {
