@@ -24,6 +24,7 @@ void FrameRows::release_one(std::int64_t frame, config::NodeId node) {
   // still owed (frames.csv), but a row comes once.
   NodeRows& n = nodes_[node.value];
   n.running = true;
+  n.released_from = std::min(n.released_from.value_or(frame), frame);
   n.released_through = std::max(n.released_through.value_or(frame), frame);
   if (emitted_through_ && frame <= *emitted_through_) {
     owe(node, frame);
@@ -149,6 +150,14 @@ void FrameRows::emit(TimePoint now, bool all, std::vector<ClusterFrameRecord>& r
     if (!all && pending_.size() <= kMaxPendingRows && !complete(frame, p, now)) break;
     // A frame no node reported on (all left, or the run ended first) has no row.
     if (!p.records.empty()) {
+      if (!options_.swaplock) {
+        for (std::uint32_t i = 0; i < nodes_.size(); ++i) {
+          const NodeRows& n = nodes_[i];
+          const bool presented = i < p.got.size() && p.got[i];
+          if (!presented && n.released_from && *n.released_from <= frame)
+            p.facts.late_nodes.push_back(config::NodeId{i});
+        }
+      }
       std::sort(p.records.begin(), p.records.end(),
                 [](const NodeFrameRecord& a, const NodeFrameRecord& b) { return a.node < b.node; });
       rows.push_back(compute_cluster_record(FrameNumber{frame}, p.records, p.facts));

@@ -91,7 +91,9 @@ class FrameRows {
             std::vector<NodeFrameRecord>& frames, std::vector<Event>& events);
   // Complete rows, in frame order (every pending row when `all`); a frame no
   // node reported on has none. Swaplock off, the first split row gives the
-  // event "frames_diverged".
+  // event "frames_diverged", and a row's late_nodes are the nodes running
+  // free since before its frame that did not present it (they ran behind
+  // when the run ended, or hung): its skew is of the others only.
   void emit(TimePoint now, bool all, std::vector<ClusterFrameRecord>& rows, std::vector<Event>& events);
   // The next time a pending row stops waiting for a node (empty: none).
   std::optional<TimePoint> wait_ends(TimePoint now) const;
@@ -106,7 +108,7 @@ class FrameRows {
     std::optional<std::int64_t> abandoned_from;
     // Swaplock off: it runs free (frames after released_through come to it).
     bool running = false;
-    std::optional<std::int64_t> released_through;
+    std::optional<std::int64_t> released_from, released_through;
   };
   struct Pending {
     std::vector<config::NodeId> expected;  // ascending

@@ -132,6 +132,27 @@ TEST(FrameRowsTest, WithSwaplockOffANodeGivenItsLastFrameIsNotWaitedForPastIt) {
   EXPECT_EQ(r.emit(at_ms(1)).size(), 2u);
 }
 
+TEST(FrameRowsTest, WithSwaplockOffARowNamesTheNodesThatNeverPresentedItAsLate) {
+  // A slow node drained at the end had frames the fast one showed alone:
+  // those rows said skew 0, no split, as if the wall had been in step.
+  Rows r(false);
+  r.rows.release_one(0, kA);
+  r.rows.release_one(1, kB);  // B joins at frame 1: frame 0 is not its
+  r.take(kA, 0);
+  r.rows.heard(kB, at_ms(0), true);
+  r.take(kB, 1);
+  r.rows.done(kB);  // drained after frame 1
+  r.rows.release_one(1, kA);
+  r.take(kA, 1);
+  r.rows.release_one(2, kA);
+  r.take(kA, 2);
+  const auto rows = r.emit(at_ms(1));
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_TRUE(rows[0].late_nodes.empty());
+  EXPECT_TRUE(rows[1].late_nodes.empty());
+  EXPECT_EQ(rows[2].late_nodes, std::vector<NodeId>{kB});
+}
+
 TEST(FrameRowsTest, WithSwaplockOffANodeThatTalksButSendsNoReadyIsNotWaitedForPastTheStallWait) {
   Rows r(false);
   r.rows.release_one(0, kA);
