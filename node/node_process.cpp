@@ -78,6 +78,7 @@ struct NodeProcess::Impl {
   asio::signal_set signals;
   std::unique_ptr<Client> client;
   int exit_code = -1;
+  std::string end_line;  // why the run ended, logged last
   std::int64_t presented = 0;
   // Wake-up errors of the presents, for the closing line (records carry each one).
   double wake_error_sum_us = 0.0;
@@ -189,12 +190,13 @@ struct NodeProcess::Impl {
     apply(core.on_presented(frame, submitted_local, flipped_local));
   }
 
-  // Ends the run once: one line, then the loop stops (after a short flush).
+  // Ends the run once: the loop stops (after a short flush); `line` is the
+  // log's last, after the run's statistics, since launch shows a node's last line.
   void end(int code, const std::string& line) {
     if (exit_code >= 0) return;
     exit_code = code;
     cancel = true;
-    log(line);
+    end_line = line;
     asio::error_code ignored;
     wake_timer.cancel();
     signals.cancel(ignored);
@@ -358,6 +360,7 @@ struct NodeProcess::Impl {
     if (!frame_thread_done) {
       // A renderer stuck inside a driver call must not keep a node alive
       // after its master is gone: leave without it.
+      if (!end_line.empty()) log(end_line);
       log("the renderer did not stop in time; exiting without it");
       std::fflush(nullptr);
       std::_Exit(exit_code < 0 ? 1 : exit_code);
@@ -423,6 +426,7 @@ struct NodeProcess::Impl {
                     static_cast<long long>(late_wakes));
       log(line);
     }
+    if (!end_line.empty()) log(end_line);
     return exit_code;
   }
 };

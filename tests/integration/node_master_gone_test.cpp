@@ -51,10 +51,15 @@ TEST_F(NodeMasterGone, KilledMasterEndsEveryNodeWithStatusOneAndTheReason) {
   for (auto& node : nodes_) {
     ASSERT_TRUE(node->wait_for(3s)) << node->log();
     EXPECT_EQ(node->exit_code(), 1) << node->log();
-    EXPECT_NE(node->log().find("master 127.0.0.1:" + std::to_string(spec_.port) +
-                               " gone (connection closed)"),
+    // The reason is the log's last line, after the run's statistics: the
+    // line `launch` shows for a node that exits with an error.
+    std::string log = node->log();
+    while (!log.empty() && log.back() == '\n') log.pop_back();
+    const std::string last = log.substr(log.rfind('\n') + 1);
+    EXPECT_NE(last.find("master 127.0.0.1:" + std::to_string(spec_.port) + " gone (connection closed)"),
               std::string::npos)
         << node->log();
+    EXPECT_NE(log.find(" frames presented; wake-up error mean"), std::string::npos) << log;
   }
 }
 
