@@ -160,7 +160,7 @@ class Session : public std::enable_shared_from_this<Session> {
     retired_ = true;
     closing_ = true;
     pending_.clear();  // whole messages only: what is in flight stays whole
-    sync::encode_to(sync::msg::Quit{reason}, pending_);
+    sync::encode_to(sync::msg::Quit{reason, true}, pending_);
     if (!writing_) write();
     timer_.expires_after(kRetireGrace);
     timer_.async_wait([self = shared_from_this()](const std::error_code& ec) {

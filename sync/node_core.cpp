@@ -289,6 +289,7 @@ NodeOutput NodeCore::on_message(const Message& message, TimePoint now_local) {
   } else if (const auto* q = std::get_if<msg::Quit>(&message)) {
     s.phase = NodePhase::kQuit;
     out.quit = "the master ended the run: " + q->reason;
+    out.quit_failed = q->failed;
     return out;
   } else if (const auto* fs = std::get_if<msg::FrameStart>(&message)) {
     if (s.phase == NodePhase::kRunning && fs->drain) {

@@ -100,6 +100,7 @@ struct NodeOutput {
   std::optional<PresentRequest> present;
   std::optional<TimePoint> wake_at;  // local time
   std::optional<std::string> quit;   // reason
+  bool quit_failed = false;          // the master said this node's run failed
 };
 
 enum class NodePhase {

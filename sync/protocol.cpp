@@ -299,8 +299,17 @@ bool read_body(Reader& r, msg::GenlockReport& m) {
   return true;
 }
 
-void write_body(Writer& w, const msg::Quit& m) { w.str(m.reason); }
-bool read_body(Reader& r, msg::Quit& m) { return r.str(m.reason, "Quit.reason"); }
+void write_body(Writer& w, const msg::Quit& m) {
+  w.str(m.reason);
+  w.uint(static_cast<std::uint8_t>(m.failed ? 1 : 0));
+}
+bool read_body(Reader& r, msg::Quit& m) {
+  std::uint8_t failed = 0;
+  if (!(r.str(m.reason, "Quit.reason") && r.uint(failed, "Quit.failed"))) return false;
+  if (failed > 1) return r.fail("Quit.failed", "is not 0 or 1");
+  m.failed = failed == 1;
+  return true;
+}
 
 constexpr std::uint16_t kLastType = static_cast<std::uint16_t>(msg::Type::kQuit);
 static_assert(std::variant_size_v<Message> == kLastType, "one Message alternative per Type");

@@ -482,7 +482,13 @@ TEST(NodeCoreTest, QuitAndRefuseEndTheNodeWithTheReason) {
   EXPECT_EQ(a.phase(), NodePhase::kQuit);
   NodeCore b(c, kSelf);
   b.on_message(welcome(), at_us(0));
-  EXPECT_NE(b.on_message(msg::Quit{"run complete"}, at_us(5)).quit->find("run complete"), std::string::npos);
+  const auto done = b.on_message(msg::Quit{"run complete"}, at_us(5));
+  EXPECT_NE(done.quit->find("run complete"), std::string::npos);
+  EXPECT_FALSE(done.quit_failed);
+  // A node whose connection the master replaced did not end well.
+  NodeCore d(c, kSelf);
+  d.on_message(welcome(), at_us(0));
+  EXPECT_TRUE(d.on_message(msg::Quit{"replaced by a new connection", true}, at_us(5)).quit_failed);
 }
 
 }  // namespace

@@ -54,6 +54,7 @@ std::vector<Message> sample_messages() {
       msg::TimeResponse{1, kMax, kMin},
       msg::GenlockReport{5'000'000'000, -8'333'333, 2, -1'000'000, 250'000},
       msg::Quit{""},
+      msg::Quit{"replaced", true},
   };
 }
 
@@ -227,7 +228,7 @@ TEST(ProtocolTest, CorruptedMagicIsRejectedAsSoonAsItShows) {
 }
 
 TEST(ProtocolTest, OtherProtocolVersionsAreRejectedByName) {
-  for (int v : {0, 1, 3, 0x0100, 0xFFFF}) {
+  for (int v : {0, 1, 2, 4, 0x0100, 0xFFFF}) {
     auto bytes = encode(msg::Quit{"bye"});
     bytes[4] = static_cast<std::uint8_t>(v);
     bytes[5] = static_cast<std::uint8_t>(v >> 8);
@@ -287,6 +288,15 @@ TEST(ProtocolTest, NonFiniteHeadOffsetIsRejected) {
     ASSERT_FALSE(d.ok());
     EXPECT_NE(d.error().message.find("head_offset_m"), std::string::npos);
   }
+}
+
+TEST(ProtocolTest, AQuitFailedFlagOtherThanZeroOrOneIsRejected) {
+  auto bytes = encode(msg::Quit{"replaced", true});
+  ASSERT_EQ(bytes.back(), 1);
+  bytes.back() = 2;
+  auto d = decode(bytes);
+  ASSERT_FALSE(d.ok());
+  EXPECT_NE(d.error().message.find("Quit.failed"), std::string::npos) << d.error().message;
 }
 
 TEST(ProtocolTest, AFrameStartDrainFlagOtherThanZeroOrOneIsRejected) {
