@@ -93,6 +93,7 @@ int run_launch(const RunArgs& args) {
       const std::string why = failed ? last_log_line(log, name) : "";
       std::fprintf(stderr, "launch: node '%s' (pid %d) %s%s%s; log: %s\n", name.c_str(), static_cast<int>(e.pid),
                    e.describe().c_str(), why.empty() ? "" : ": ", why.c_str(), log.c_str());
+      if (master_ptr) master_ptr->node_process_gone(e.node);  // the start need not wait for it
     }
     if (launcher.running_count() == 0 && master_ptr && master_ptr->connected_count() == 0) {
       return std::string("every node process has exited");

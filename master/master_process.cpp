@@ -387,6 +387,10 @@ MasterProcess::~MasterProcess() = default;
 Status MasterProcess::start() { return impl_->start(); }
 int MasterProcess::run() { return impl_->run(); }
 std::uint16_t MasterProcess::port() const { return impl_->server.port(); }
+void MasterProcess::node_process_gone(config::NodeId node) {
+  impl_->apply(impl_->core->on_process_gone(node, impl_->clock.now()));
+}
+
 std::size_t MasterProcess::connected_count() const {
   std::size_t n = 0;
   for (std::uint32_t i = 0; i < impl_->config.nodes.size(); ++i) {

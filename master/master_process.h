@@ -61,6 +61,8 @@ class MasterProcess {
   int run();
   std::uint16_t port() const;
   std::size_t connected_count() const;  // joined node connections
+  // From the loop (MasterOptions::on_poll): the node's process has exited.
+  void node_process_gone(config::NodeId node);
   RunSummary summary() const;
 
  private:

@@ -77,7 +77,18 @@ MasterOutput MasterCore::on_disconnected(config::NodeId node, TimePoint now) {
   MasterOutput out;
   if (impl_->finished || node.value >= impl_->slots.size()) return out;
   impl_->remove(node, now, "disconnected", out);
+  impl_->start_when_all_admitted(now, out);  // a gone process's connection closing
   impl_->set_wake(out, now);
+  return out;
+}
+
+MasterOutput MasterCore::on_process_gone(config::NodeId node, TimePoint now) {
+  MasterOutput out;
+  Impl& s = *impl_;
+  if (s.finished || node.value >= s.slots.size()) return out;
+  s.slots[node.value].process_gone = true;
+  s.start_when_all_admitted(now, out);
+  s.set_wake(out, now);
   return out;
 }
 

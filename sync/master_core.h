@@ -26,8 +26,9 @@
 // genlock); the GenlockReport in which it says LOCKED (or any report when
 // genlock is off) admits it to the barrier at the next frame boundary
 // (event "rejoined" for a node that was in the wall before). Frames start once
-// every configured node is admitted, or start_timeout after the first join
-// with the nodes admitted so far.
+// every configured node is admitted (but those whose launched process exited
+// meanwhile, on_process_gone), or start_timeout after the first join with the
+// nodes admitted so far.
 // Disconnect: removed from the barrier at once (event "dropped" from the
 // wall, "left" otherwise; status "disconnected"). Barrier timeout: the late policy (events "late",
 // "dropped", "stopped"). A dropped node that is still connected and sends a
@@ -152,6 +153,9 @@ class MasterCore {
   // Ready, TimeRequest, GenlockReport, Quit; anything else from a node is ignored.
   MasterOutput on_message(config::NodeId from, const Message& message, TimePoint now);
   MasterOutput on_disconnected(config::NodeId node, TimePoint now);
+  // The launcher saw the node's process exit: frames need not wait for it to
+  // start (once every other node is admitted); it may still join later.
+  MasterOutput on_process_gone(config::NodeId node, TimePoint now);
   MasterOutput on_tick(TimePoint now);
   // Ends the run now: Quit to every connected node, pending records out.
   MasterOutput finish(TimePoint now, const std::string& reason);

@@ -36,6 +36,7 @@ struct NodeSlot {
   std::optional<TimePoint> drain_by;        // swaplock off: its drain's answer is due by then
   bool done = false;                        // swaplock off: drained
   bool told_late = false;                   // swaplock off: "late" at the end, once
+  bool process_gone = false;                // its launched process exited: the start does not wait
 };
 
 }  // namespace master_core_detail
@@ -112,11 +113,27 @@ struct MasterCore::Impl {
     return fs;
   }
 
+  // Every node that can still come is admitted (at least one is).
   bool all_admitted() const {
-    for (const auto& s : slots)
+    bool any = false;
+    for (const auto& s : slots) {
+      if (s.state == MasterNodeState::kAbsent && s.process_gone) continue;
       if (s.state != MasterNodeState::kAdmitted && s.state != MasterNodeState::kActive)
         return false;
-    return !slots.empty();
+      any = true;
+    }
+    return any;
+  }
+
+  // Frames start with what is admitted now; the nodes left out say why.
+  void start_when_all_admitted(TimePoint now, MasterOutput& out) {
+    if (started || !all_admitted()) return;
+    for (std::uint32_t i = 0; i < slots.size(); ++i)
+      if (slots[i].state == MasterNodeState::kAbsent)
+        out.events.push_back(event(config::NodeId{i}, "absent",
+                                   "its process exited before frames started; it joins once "
+                                   "it connects"));
+    start(now, out);
   }
 
   bool end_reached(std::int64_t frame, TimePoint now) {
@@ -264,7 +281,7 @@ struct MasterCore::Impl {
     rows.readmitted(n);
     barrier.admit(n);
     if (!started) {
-      if (all_admitted()) start(now, out);
+      start_when_all_admitted(now, out);
       return;
     }
     if (!config.sync.swaplock)
@@ -379,6 +396,7 @@ struct MasterCore::Impl {
     fresh.ever_active = s.ever_active;
     fresh.ever_joined = s.ever_joined;
     fresh.next_frame = s.next_frame;
+    fresh.process_gone = s.process_gone;
     s = fresh;
     rows.left(n);
     // "dropped" only from the wall: a node joining again, or dropped already

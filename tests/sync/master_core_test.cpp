@@ -100,6 +100,28 @@ TEST(MasterCoreTest, WelcomeCarriesTheHouseSyncAndFramesStartWhenAllAreLocked) {
   EXPECT_EQ(m.node_state(kA), MasterNodeState::kActive);
 }
 
+TEST(MasterCoreTest, FramesStartWithoutANodeWhoseProcessExitedBeforeTheStart) {
+  // They used to wait for it until the start timeout, 10 s after the first join.
+  for (const bool joined_first : {false, true}) {
+    const auto c = make_config(2, 60.0, 1.0);
+    MasterCore m(c, {});
+    m.on_joined(kA, at_us(0));
+    if (joined_first) m.on_joined(kB, at_us(0));
+    EXPECT_TRUE(sent<msg::FrameStart>(m.on_message(kA, locked_report(), at_us(100))).empty());
+    auto out = m.on_process_gone(kB, at_us(200));
+    if (joined_first) {
+      // Its connection is still open: the start waits for it to close.
+      EXPECT_FALSE(m.started());
+      out = m.on_disconnected(kB, at_us(300));
+    }
+    const auto fs = sent<msg::FrameStart>(out);
+    ASSERT_EQ(fs.size(), 1u) << joined_first;
+    EXPECT_EQ(fs[0].first, kA);
+    EXPECT_TRUE(m.started());
+    EXPECT_TRUE(has_event(out, "absent", kB)) << joined_first;
+  }
+}
+
 TEST(MasterCoreTest, SwapTargetsTheFirstHouseRetraceAfterLatencyAndMarginThenStartsTheNextFrame) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.swap_margin_us = 2000;
