@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -114,8 +115,12 @@ int run_launch(const RunArgs& args) {
   const int rc = master.run();
   // The nodes got Quit; give them a moment to exit by themselves.
   launcher.stop_all(std::chrono::seconds(2));
-  std::fputs(format_summary_table(master.summary()).c_str(), stdout);
-  stitch_wall(*config, lo.node_exe, lo.config_path, options.out_dir);
+  const RunSummary summary = master.summary();
+  std::fputs(format_summary_table(summary).c_str(), stdout);
+  // No frame presented, none saved: nothing to stitch, and no error to say so.
+  const bool presented = std::any_of(summary.nodes.begin(), summary.nodes.end(),
+                                     [](const auto& n) { return n.frames_presented > 0; });
+  if (presented) stitch_wall(*config, lo.node_exe, lo.config_path, options.out_dir);
   std::printf("report: %s\n", options.out_dir.c_str());
   std::fflush(stdout);
   // Every node refused its input (a bad model, say): the run's input is bad.
