@@ -4,13 +4,16 @@
 // checks DIR, finds the script, runs `/usr/bin/python3 plot_report.py DIR`
 // directly (posix_spawn, no shell, so no quoting of DIR can go wrong) and
 // forwards its exit status: 0 done, 2 bad input, 1 anything else. The script
-// prints its own one-line errors. The script (with report_records.py beside
+// prints its own one-line errors; its stderr comes through a pipe, so that a
+// failure that printed nothing (or an interpreter's traceback) still ends in
+// one line. The script (with report_records.py beside
 // it) is looked for next to the executable first, then in share/wallsync
 // beside the executable's bin folder (an installed copy matches the binary),
 // then in the source tree the binary was built from (WALLSYNC_SOURCE_DIR).
 // WALLSYNC_PYTHON, when set, names another interpreter (a system whose
 // python3 with matplotlib lives elsewhere).
 // Thread safety: called from main() only (it waits for the child process).
+#include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -109,9 +112,24 @@ int run_report(const std::string& dir) {
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
 
+  int err_pipe[2];
+  if (::pipe2(err_pipe, O_CLOEXEC) != 0) return fail(std::string("no pipe: ") + std::strerror(errno), 1);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, err_pipe[1], STDERR_FILENO);
   pid_t pid = 0;
   const int spawn_error =
-      ::posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ);
+      ::posix_spawn(&pid, python.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  ::close(err_pipe[1]);
+  std::string said;
+  char buf[4096];
+  for (ssize_t n; spawn_error == 0 && (n = ::read(err_pipe[0], buf, sizeof buf)) != 0;) {
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) break;
+    if (said.size() < (1 << 20)) said.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(err_pipe[0]);
   if (spawn_error != 0) return fail("cannot run " + python + ": " + std::strerror(spawn_error), 1);
   int status = 0;
   while (::waitpid(pid, &status, 0) < 0) {
@@ -123,12 +141,21 @@ int run_report(const std::string& dir) {
         std::string(kScriptName) + " was killed by signal " + std::to_string(WTERMSIG(status)), 1);
   }
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
-  if (code == 0 || code == 2) return code;
-  // Exit 1 is the script's own failure, already explained on stderr; other
-  // statuses come from the interpreter itself.
-  if (code != 1)
-    return fail(std::string(kScriptName) + " exited with status " + std::to_string(code), 1);
-  return 1;
+  if (code == 0) {
+    std::cerr << said;
+    return 0;
+  }
+  // A failure says why in its last line (the script's one line, a traceback's exception).
+  while (!said.empty() && (said.back() == '\n' || said.back() == '\r')) said.pop_back();
+  const std::string last = said.substr(said.rfind('\n') == std::string::npos ? 0 : said.rfind('\n') + 1);
+  if (last.empty())
+    return fail(python + " " + kScriptName + " exited with status " + std::to_string(code) +
+                    " and said nothing",
+                code == 2 ? 2 : 1);
+  if (last.find(": error: ") == std::string::npos)
+    return fail(std::string(kScriptName) + " failed: " + last, code == 2 ? 2 : 1);
+  std::cerr << last << '\n';
+  return code == 2 ? 2 : 1;
 }
 
 }  // namespace

@@ -181,11 +181,13 @@ TEST_F(ReportCommandTest, RunWithoutGenlockReportsItsSplitSwapsAndTheDroppedNode
   ASSERT_GT(splits, 0u);
   const std::string html = slurp(dir / "report.html");
   EXPECT_NE(html.find(", " + std::to_string(splits) + " split swaps,"), std::string::npos);
-  // n3 ends in the wall (the drain needs no render), with fewer frames than the others.
+  // n3, in the wall or dropped at the end as its renders fall, has fewer frames than the others.
   EXPECT_NE(html.find("<tr><td>n0</td><td>ok</td><td class=\"num\">120<"), std::string::npos);
-  const std::size_t n3 = html.find("<tr><td>n3</td><td>ok</td><td class=\"num\">");
-  ASSERT_NE(n3, std::string::npos);
-  const std::string n3_frames = html.substr(n3 + 42, html.find('<', n3 + 42) - (n3 + 42));
+  const std::size_t n3_row = html.find("<tr><td>n3</td>");
+  ASSERT_NE(n3_row, std::string::npos);
+  const std::string num = "<td class=\"num\">";
+  const std::size_t n3 = html.find(num, n3_row) + num.size();
+  const std::string n3_frames = html.substr(n3, html.find('<', n3) - n3);
   EXPECT_LT(std::stoi(n3_frames), 120) << n3_frames;
   EXPECT_NE(html.find("<td>late policy drop</td>"), std::string::npos);
   EXPECT_GT(embedded_png_chars(html, "swap_skew"), 1000u);
@@ -308,6 +310,23 @@ TEST_F(ReportCommandTest, MissingInterpreterExitsOneWithOneLine) {
   EXPECT_EQ(run.status, 1);
   EXPECT_EQ(count_lines(run.err), 1u) << run.err;
   EXPECT_NE(run.err.find("/nonexistent/python3 is missing"), std::string::npos) << run.err;
+}
+
+TEST_F(ReportCommandTest, AnInterpreterThatFailsSilentlyOrWithATracebackEndsInOneLine) {
+  // Exit 1 with nothing said used to end the command without a word.
+  const Outcome silent = wallsync("report " + quoted(records_dir()), "WALLSYNC_PYTHON=/bin/false");
+  EXPECT_EQ(silent.status, 1);
+  EXPECT_EQ(count_lines(silent.err), 1u) << silent.err;
+  EXPECT_NE(silent.err.find("/bin/false plot_report.py exited with status 1 and said nothing"),
+            std::string::npos)
+      << silent.err;
+  const fs::path tb = scratch() / "traceback.sh";
+  write(tb, "#!/bin/sh\necho 'Traceback (most recent call last):' >&2\necho '  File x' >&2\n"
+            "echo 'ValueError: boom' >&2\nexit 1\n");
+  fs::permissions(tb, fs::perms::owner_all);
+  const Outcome traced = wallsync("report " + quoted(records_dir()), "WALLSYNC_PYTHON=" + quoted(tb));
+  EXPECT_EQ(traced.status, 1);
+  EXPECT_EQ(traced.err, "wallsync report: error: plot_report.py failed: ValueError: boom\n");
 }
 
 TEST_F(ReportCommandTest, MissingMatplotlibExitsOneWithOneLine) {
