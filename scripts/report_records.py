@@ -265,8 +265,9 @@ def read_csv(path, columns, later_columns=(), limits=None):
         try:
             header = next(reader, None)
             if header is None:
+                whole = names + [n for n, _ in later_columns]
                 raise InputError(f"{path}:1: error: empty file, expected the header line "
-                                 f"{','.join(names)}")
+                                 f"{','.join(whole)}")
             missing = [n for n in names if n not in header]
             if missing:
                 raise InputError(f"{path}:1: error: header lacks column(s) {', '.join(missing)}")

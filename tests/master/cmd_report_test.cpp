@@ -240,6 +240,17 @@ TEST_F(ReportCommandTest, FolderWithoutFilesExitsTwoNamingTheMissingFile) {
   EXPECT_FALSE(fs::exists(dir / "report.html"));
 }
 
+TEST_F(ReportCommandTest, AnEmptyFramesCsvNamesEveryColumnOfItsHeader) {
+  const fs::path dir = copy_of_records("empty-frames");
+  write(dir / "frames.csv", "");
+  const Outcome run = wallsync("report " + quoted(dir));
+  EXPECT_EQ(run.status, 2);
+  EXPECT_NE(run.err.find("frames.csv:1: error: empty file, expected the header line node,frame,"),
+            std::string::npos)
+      << run.err;
+  EXPECT_NE(run.err.find(",missed_retraces,wake_error_us\n"), std::string::npos) << run.err;
+}
+
 TEST_F(ReportCommandTest, OneMissingFileIsNamed) {
   const fs::path dir = copy_of_records("no-timing");
   fs::remove(dir / "timing.csv");
