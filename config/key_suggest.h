@@ -1,8 +1,10 @@
 // "Did you mean" suggestions for misspelt config keys and names.
 //
-// Edit distance is Levenshtein over bytes (keys are ASCII). A candidate is
-// suggested only when it is close enough that the suggestion is likely right:
-// at most a third of the longer word's length, and at least one edit allowed.
+// Edit distance is Levenshtein over bytes (keys are ASCII), with a swap of two
+// neighbours as one edit. A candidate is suggested only when it is close
+// enough that the suggestion is likely right: at most a third of the longer
+// word's length, and at least one edit allowed, case aside; failing that,
+// when the word abbreviates it part by part ("eye_sep_m", "at" for "at_s").
 // Thread safety: pure functions.
 #pragma once
 

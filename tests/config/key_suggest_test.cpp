@@ -18,6 +18,15 @@ TEST(KeySuggestTest, SuggestsTheNearestCloseCandidate) {
   EXPECT_EQ(closest_match("steroe", keys), "stereo");
 }
 
+TEST(KeySuggestTest, ASwapCaseAndAbbreviationsStillGetTheirKey) {
+  EXPECT_EQ(edit_distance("sycn", "sync"), 1u);
+  EXPECT_EQ(closest_match("sycn", {"cluster", "display", "sync", "scene"}), "sync");
+  EXPECT_EQ(closest_match("GL", {"null", "gl"}), "gl");
+  EXPECT_EQ(closest_match("at", {"kind", "node", "at_s", "duration_s"}), "at_s");
+  EXPECT_EQ(closest_match("eye_sep_m", {"refresh_hz", "eye_separation_m", "stereo"}), "eye_separation_m");
+  EXPECT_EQ(closest_match("e", {"eye_separation_m"}), std::nullopt);
+}
+
 TEST(KeySuggestTest, FarWordsGetNoSuggestion) {
   EXPECT_EQ(closest_match("colour_depth", {"refresh_hz", "stereo"}), std::nullopt);
   EXPECT_EQ(closest_match("x", {"abc"}), std::nullopt);
