@@ -98,7 +98,7 @@ Result<render::Image> stitch_frame(const config::Config& c, const std::string& p
     if (!img) return img.error();
     images.push_back(std::move(img).value());
   }
-  return render::stitch_tiles(c, images);
+  return render::stitch_tiles(c, images, {0, 0, 0, 255}, *files);
 }
 
 int run_stitch(const StitchArgs& a) {
@@ -116,6 +116,7 @@ int run_stitch(const StitchArgs& a) {
                                    ? stitch_frame(*c, a.pattern, chosen)
                                    : render::stitch_tile_files(*c, a.pattern);
   if (!wall) {
+    if (wall.error().where.file.empty()) std::cerr << "wallsync-node ";  // say who, where no file does
     std::cerr << wall.error().to_string() << '\n';
     return exit_status_for(wall.error());
   }

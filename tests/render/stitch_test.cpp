@@ -57,6 +57,11 @@ TEST(StitchTest, ReadsTileFilesByPattern) {
   Result<Image> missing = stitch_tile_files(c, dir + "/none-{tile}.png");
   ASSERT_FALSE(missing.ok());
   EXPECT_EQ(missing.error().where.file, dir + "/none-r0c0.png");
+  // A tile file of the wrong size is named, not only its tile.
+  ASSERT_TRUE(write_png(Image(3, 2, {4, 5, 6, 255}), dir + "/r0c1.png").ok());
+  Result<Image> small = stitch_tile_files(c, dir + "/{tile}.png");
+  ASSERT_FALSE(small.ok());
+  EXPECT_EQ(small.error().to_string(), dir + "/r0c1.png: error: stitch: tile r0c1 image is 3x2, expected 4x2");
 }
 
 // Without {tile} every tile read the same file: a wall of one image, quietly.
