@@ -134,11 +134,12 @@ void print_warnings(std::ostream& err, const std::string& path, const Config& cf
     if (is_local_host(node.host)) continue;
     const std::string command =
         expand_launch_command(cfg.cluster.launch_command, node.host, "wallsync-node", node.name);
-    if (is_simple_command(command)) continue;
+    if (runs_as_exec(command)) continue;
     err << path
-        << ": warning: cluster.launch_command is not one simple command, so it runs under "
-           "/bin/sh -c without exec: the remote command's processes are cleaned up only "
-           "through the run's process group, not PDEATHSIG\n";
+        << ": warning: cluster.launch_command is not one simple command (or its command word "
+           "is a shell builtin), so it runs under /bin/sh -c without exec: the remote "
+           "command's processes are cleaned up only through the run's process group, not "
+           "PDEATHSIG\n";
     return;
   }
 }

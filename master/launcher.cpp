@@ -219,6 +219,12 @@ std::string exec_form(const std::string& command) {
   return command.substr(0, i) + "exec " + command.substr(i);
 }
 
+bool runs_as_exec(const std::string& command) {
+  if (exec_form(command) != command) return true;
+  const std::size_t i = command_word_start(command);
+  return is_simple_command(command) && i != std::string::npos && command.compare(i, 5, "exec ") == 0;
+}
+
 Result<std::string> executable_dir() {
   std::error_code ec;
   const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
@@ -298,13 +304,13 @@ std::string Launcher::remote_command(config::NodeId node) const {
 
 void Launcher::note_shell_template(config::NodeId node) {
   if (shell_template_noted_ || is_local_host(config_->node(node).host)) return;
-  if (is_simple_command(remote_command(node))) return;
+  if (runs_as_exec(remote_command(node))) return;
   shell_template_noted_ = true;
   if (options_.notice_out == nullptr) return;
   std::fprintf(options_.notice_out,
-               "launch: cluster.launch_command is not one simple command, so it runs under "
-               "/bin/sh -c without exec: a node's .pid file names that shell, not the "
-               "template's program\n");
+               "launch: cluster.launch_command is not one simple command (or its command word is "
+               "a shell builtin), so it runs under /bin/sh -c without exec: a node's .pid file "
+               "names that shell, not the template's program\n");
   std::fflush(options_.notice_out);
 }
 

@@ -66,6 +66,11 @@ bool is_simple_command(const std::string& command);
 // not one simple command: `exec cd /x && ssh h` would run only the `exec cd`.
 std::string exec_form(const std::string& command);
 
+// True when /bin/sh -c runs `command`'s program in its own place (exec_form
+// adds exec, or the command already starts with it); false for shell syntax
+// and for a builtin as the command word (`eval ssh …`).
+bool runs_as_exec(const std::string& command);
+
 // The folder of the running executable (/proc/self/exe), for finding wallsync-node.
 Result<std::string> executable_dir();
 

@@ -151,6 +151,14 @@ TEST(LaunchCommandTest, ExecFormPutsExecAfterLeadingAssignments) {
   EXPECT_EQ(master::exec_form("evaluate h"), "exec evaluate h");
 }
 
+TEST(LaunchCommandTest, RunsAsExecOnlyWhereItsProgramReplacesTheShell) {
+  // A builtin as the command word used to pass for one simple command, with no warning.
+  for (const std::string yes : {"ssh -n h c", "FAKE=1 ssh h c", "exec ssh h c", "A=1 exec ssh h"})
+    EXPECT_TRUE(master::runs_as_exec(yes)) << yes;
+  for (const std::string no : {"eval ssh h c", "command ssh h c", ". ./env h c", "cd /x && ssh h c"})
+    EXPECT_FALSE(master::runs_as_exec(no)) << no;
+}
+
 TEST(LaunchCommandTest, ExecFormLeavesCompoundCommandsToTheShell) {
   // `exec` there would replace the shell with the first command only.
   for (const std::string compound :
@@ -376,9 +384,9 @@ TEST_F(LauncherTest, CompoundTemplateRunsWholeAndSaysThePidIsTheShells) {
     const std::string said = contents(notices);
     std::fclose(notices);
     EXPECT_EQ(said,
-              "launch: cluster.launch_command is not one simple command, so it runs under "
-              "/bin/sh -c without exec: a node's .pid file names that shell, not the "
-              "template's program\n");
+              "launch: cluster.launch_command is not one simple command (or its command word is "
+              "a shell builtin), so it runs under /bin/sh -c without exec: a node's .pid file "
+              "names that shell, not the template's program\n");
     const pid_t group = launcher.process_group();
     launcher.stop_all(1s);
     EXPECT_FALSE(group_alive(group));

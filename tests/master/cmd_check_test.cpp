@@ -119,6 +119,18 @@ TEST(CheckCommandTest, CompoundLaunchTemplateIsAWarningAndStillExitZero) {
   std::remove(path.c_str());
 }
 
+TEST(CheckCommandTest, ABuiltinAsTheLaunchTemplatesCommandWordIsAWarning) {
+  const std::string path = testing::TempDir() + "/wallsync_eval_launch.toml";
+  std::ofstream(path) << remote_wall_toml("eval ssh -n {host} {command}");
+  const Outcome run = wallsync("check '" + path + "'");
+  EXPECT_EQ(run.status, 0) << run.err;
+  EXPECT_NE(run.err.find(": warning: cluster.launch_command is not one simple command (or its command "
+                         "word is a shell builtin)"),
+            std::string::npos)
+      << run.err;
+  std::remove(path.c_str());
+}
+
 TEST(CheckCommandTest, SimpleLaunchTemplateGivesNoWarning) {
   const std::string path = testing::TempDir() + "/wallsync_simple_launch.toml";
   std::ofstream(path) << remote_wall_toml("ssh -n {host} {command}");
