@@ -65,6 +65,7 @@ std::string last_log_line(const std::string& path, const std::string& node) {
   std::string line = tail.substr(tail.rfind('\n') == std::string::npos ? 0 : tail.rfind('\n') + 1);
   const std::string prefix = "wallsync-node: node '" + node + "': ";
   if (line.rfind(prefix, 0) == 0) line.erase(0, prefix.size());
+  if (line.rfind("error: ", 0) == 0) line.erase(0, 7);  // launch's line says it exited with an error
   return line;
 }
 

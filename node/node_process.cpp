@@ -196,7 +196,7 @@ struct NodeProcess::Impl {
     if (exit_code >= 0) return;
     exit_code = code;
     cancel = true;
-    end_line = line;
+    end_line = code == 0 ? line : "error: " + line;
     asio::error_code ignored;
     wake_timer.cancel();
     signals.cancel(ignored);
