@@ -170,10 +170,10 @@ void assign_tiles(TableReader& root, Config& cfg, const NameRefs& refs) {
 // Kooima's frusta need every eye strictly in front of every screen.
 void check_eye(TableReader& root, const Config& cfg) {
   const glm::dvec3 half = cfg.viewer.right * (cfg.display.eye_separation_m * 0.5);
-  std::vector<glm::dvec3> eyes{cfg.viewer.eye_m};
+  std::vector<std::pair<glm::dvec3, const char*>> eyes{{cfg.viewer.eye_m, "viewer.eye_m"}};
   if (cfg.display.stereo == StereoMode::kQuad) {
-    eyes.push_back(cfg.viewer.eye_m - half);
-    eyes.push_back(cfg.viewer.eye_m + half);
+    eyes.emplace_back(cfg.viewer.eye_m - half, "the left eye (viewer.eye_m less half the eye separation)");
+    eyes.emplace_back(cfg.viewer.eye_m + half, "the right eye (viewer.eye_m plus half the eye separation)");
   }
   SourceLocation where = root.diag().start();
   if (const toml::table* viewer = root.table("viewer")) {
@@ -182,12 +182,12 @@ void check_eye(TableReader& root, const Config& cfg) {
   }
   for (const TileConfig& tile : cfg.wall.tiles) {
     const glm::dvec3 normal = glm::normalize(glm::cross(tile.pb - tile.pa, tile.pc - tile.pa));
-    for (const glm::dvec3& eye : eyes) {
+    for (const auto& [eye, which] : eyes) {
       const double distance = glm::dot(eye - tile.pa, normal);
       if (!(distance > 1e-9)) {
         char metres[32];  // a computed distance: six digits, not a float's every digit
         std::snprintf(metres, sizeof metres, "%.6g", distance);
-        root.diag().add(where, "viewer.eye_m is behind or in the plane of tile '" + tile.name +
+        root.diag().add(where, std::string(which) + " is behind or in the plane of tile '" + tile.name +
                                    "' (" + metres +
                                    " m from it), expected every eye in front of every tile");
         return;

@@ -154,6 +154,17 @@ TEST(ConfigLoaderTest, EyeBehindTheWallIsAnError) {
             "from it), expected every eye in front of every tile");
 }
 
+TEST(ConfigLoaderTest, AStereoEyeBehindTheWallIsNamedAsThatEye) {
+  // The eyes lie along viewer.right: turned towards the wall, the left one is behind it.
+  const std::string text = replace_line(kBase, 6, "resolution = [480, 270]\nstereo = \"quad\"\neye_separation_m = 0.5") +
+                           "[viewer]\neye_m = [0.0, 1.5, 0.1]\nright = [0.6, 0.0, 0.8]\n";
+  const std::string e = error_of(text);
+  EXPECT_NE(e.find("error: the left eye (viewer.eye_m less half the eye separation) is behind or in the "
+                   "plane of tile 'r0c0'"),
+            std::string::npos)
+      << e;
+}
+
 TEST(ConfigLoaderTest, NetworkMasterWithoutTokenIsRefused) {
   EXPECT_EQ(error_of(replace_line(kBase, 2, "name = \"t\"\nmaster_host = \"10.0.0.5\"")),
             "t.toml:3:15: error: cluster.master_host = \"10.0.0.5\" is reachable from the network "
