@@ -125,7 +125,7 @@ void RunStats::set_status(config::NodeId node, std::string status) {
   if (node.value < nodes_.size()) nodes_[node.value].status = std::move(status);
 }
 
-RunSummary RunStats::summary() const {
+RunSummary RunStats::summary(std::size_t max_events) const {
   RunSummary s;
   for (std::size_t i = 0; i < nodes_.size(); ++i) {
     const NodeStats& n = nodes_[i];
@@ -147,7 +147,9 @@ RunSummary RunStats::summary() const {
   s.cluster.swap_skew_us = swap_skew_us_.summary();
   s.cluster.barrier_latency_us = barrier_latency_us_.summary();
   s.cluster.split_swaps = split_swaps_;
-  s.cluster.events = events_;
+  s.cluster.events.assign(events_.begin(),
+                          events_.begin() + static_cast<std::ptrdiff_t>(std::min(max_events, events_.size())));
+  s.cluster.events_total = events_.size();
   s.true_time_source = true_time_source_;
   return s;
 }
@@ -280,6 +282,7 @@ std::string summary_json(const RunSummary& summary, bool complete) {
     events.push_back(std::move(o));
   }
   cluster["events"] = std::move(events);
+  cluster["events_total"] = c.events_total;
   j["cluster"] = std::move(cluster);
   // Replace invalid UTF-8 (names come from files and peers) instead of throwing.
   return j.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n";
@@ -418,7 +421,10 @@ Status ReportWriter::write_summary(bool complete) {
   if (Status s = flush(); !s) return s;
   const std::filesystem::path path = out_dir_ / "summary.json";
   const std::filesystem::path tmp = out_dir_ / "summary.json.tmp";
-  const std::string text = summary_json(stats_.summary(), complete);
+  // While the run goes on, the first events only: this runs on the master's
+  // loop once a second, and events.csv holds every one.
+  const std::string text =
+      summary_json(complete ? stats_.summary() : stats_.summary(kInterimSummaryEvents), complete);
   std::unique_ptr<std::FILE, FileCloser> f(std::fopen(tmp.c_str(), "wb"));
   if (!f) return make_error(ErrorCode::kIo, "cannot open " + tmp.string() + " for writing");
   if (std::fwrite(text.data(), 1, text.size(), f.get()) != text.size() || std::fflush(f.get()) != 0)

@@ -12,7 +12,8 @@
 // faster than it flushes stays in bounded memory. write_summary() writes
 // summary.json (schema "wallsync.summary/1", with "true_time_source" saying
 // which clock the true present times behind swap_skew_us, split and retrace
-// are on, and "complete": false while the run goes on). Nodes are named in the files by their config name
+// are on, and "complete": false while the run goes on, when cluster.events
+// holds only the first kInterimSummaryEvents of cluster.events_total). Nodes are named in the files by their config name
 // (node_names[NodeId]).
 // Number formatting is fixed and locale-independent (std::to_chars): `ms_`
 // columns with 4 decimals, `_us` with 3, t_s with 3; a NaN metric ("does not
@@ -66,7 +67,8 @@ struct ClusterSummary {
   std::uint64_t frames = 0;
   sync::StatsSummary swap_skew_us, barrier_latency_us;
   std::uint64_t split_swaps = 0;
-  std::vector<sync::Event> events;
+  std::vector<sync::Event> events;  // all of them, or the first ones (events_total says)
+  std::uint64_t events_total = 0;
 };
 
 struct RunSummary {
@@ -87,7 +89,8 @@ class RunStats {
   void set_true_time_source(TrueTimeSource source) { true_time_source_ = source; }
 
   const std::vector<std::string>& node_names() const { return names_; }
-  RunSummary summary() const;
+  // `max_events`: how many events to copy (the first ones); a run's event list is unbounded.
+  RunSummary summary(std::size_t max_events = SIZE_MAX) const;
 
  private:
   struct NodeStats {
@@ -148,6 +151,8 @@ class ReportWriter {
   void set_true_time_source(TrueTimeSource source) { stats_.set_true_time_source(source); }
 
   static constexpr std::size_t kAutoFlushBytes = 1 << 20;
+  // Events in a summary written while the run goes on (write_summary(false)).
+  static constexpr std::size_t kInterimSummaryEvents = 256;
 
   // Writes buffered rows to the files; an error names the file. An error of an
   // automatic write during append is reported here.

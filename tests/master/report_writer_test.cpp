@@ -219,6 +219,28 @@ TEST(ReportWriterTest, SummaryJsonParsesWithTheContractKeys) {
   EXPECT_EQ(c["events"][1]["kind"], "stopped");
 }
 
+TEST(ReportWriterTest, ASummaryWrittenWhileTheRunGoesOnListsTheFirstEventsOnlyAndSaysSo) {
+  // It is written once a second on the master's loop: a run with an event
+  // every frame must not copy and serialize all of them each time.
+  const auto dir = fresh_dir("interim");
+  auto w = ReportWriter::open(dir, kNames);
+  ASSERT_TRUE(w.ok()) << w.error().message;
+  const std::size_t n = ReportWriter::kInterimSummaryEvents + 44;
+  for (std::size_t i = 0; i < n; ++i)
+    w->append(sync::Event{sync::FrameNumber{static_cast<std::int64_t>(i)}, config::NodeId{0}, "late", ""});
+  ASSERT_TRUE(w->write_summary(false).ok());
+  auto j = nlohmann::json::parse(read_text(dir / "summary.json"));
+  EXPECT_EQ(j.at("complete"), false);
+  EXPECT_EQ(j["cluster"]["events"].size(), ReportWriter::kInterimSummaryEvents);
+  EXPECT_EQ(j["cluster"]["events_total"], n);
+  EXPECT_EQ(j["cluster"]["events"][0]["frame"], 0);
+  ASSERT_TRUE(w->write_summary().ok());
+  j = nlohmann::json::parse(read_text(dir / "summary.json"));
+  EXPECT_EQ(j.at("complete"), true);
+  EXPECT_EQ(j["cluster"]["events"].size(), n);
+  EXPECT_EQ(j["cluster"]["events_total"], n);
+}
+
 TEST(ReportWriterTest, IdenticalRecordsGiveByteIdenticalFiles) {
   const auto a = fresh_dir("same_a");
   const auto b = fresh_dir("same_b");
