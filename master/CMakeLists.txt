@@ -1,5 +1,6 @@
 # The master library: report writing, and (later) the TCP server and launcher.
 set(MASTER_SOURCES
+  capture.cpp
   handshake.cpp
   launcher.cpp
   master_process.cpp

@@ -1,13 +1,10 @@
 // `wallsync check CONFIG`: validate, print the wall layout, and warn (on
 // stderr, exit status still 0) about valid settings worth knowing before a run.
-#include <fcntl.h>
-#include <spawn.h>
 #include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -19,6 +16,7 @@
 
 #include "config/config_loader.h"
 #include "config/wall_geometry.h"
+#include "master/capture.h"
 #include "master/commands.h"
 #include "master/launcher.h"
 
@@ -145,57 +143,42 @@ void print_warnings(std::ostream& err, const std::string& path, const Config& cf
 }
 
 // What `wallsync-node check` said of the scene (the master does not link the
-// renderer): its exit status and its output, one line as a rule.
+// renderer): 0, 1 or 2 as the contract's exit status, and its output, one line as a rule.
 struct SceneCheck {
   int code = 0;
   std::string text;
 };
 
-// Empty when there is nothing to check (the null renderer draws nothing) or
-// no wallsync-node to check it with (then `warning` says so).
+// Empty when there is nothing to check (the null renderer draws nothing) or it
+// cannot be checked (then `warning` says why).
 std::optional<SceneCheck> check_scene(const std::string& path, const Config& cfg, std::string& warning) {
   if (cfg.render.backend != config::RenderBackend::kGl) return std::nullopt;
+  // The child reads the config again: a pipe's text is gone by then.
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    warning = "the scene is not checked: the config is not a regular file that wallsync-node can read again";
+    return std::nullopt;
+  }
   const Result<std::string> node_exe = find_node_exe();
   if (!node_exe) {
     warning = "the scene is not checked: " + node_exe.error().message;
     return std::nullopt;
   }
-  int fds[2];
-  if (pipe2(fds, O_CLOEXEC) != 0) {
-    warning = "the scene is not checked: no pipe to " + *node_exe;
+  const Result<Captured> run = run_capturing({*node_exe, "check", path}, /*with_stdout=*/true);
+  if (!run) {
+    warning = "the scene is not checked: " + run.error().message;
     return std::nullopt;
   }
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
-  posix_spawn_file_actions_adddup2(&actions, fds[1], STDERR_FILENO);
-  std::vector<std::string> words = {*node_exe, "check", path};
-  std::vector<char*> argv;
-  for (std::string& w : words) argv.push_back(w.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  const bool spawned = posix_spawn(&pid, node_exe->c_str(), &actions, nullptr, argv.data(), environ) == 0;
-  posix_spawn_file_actions_destroy(&actions);
-  close(fds[1]);
-  SceneCheck c;
-  char buf[4096];
-  for (ssize_t n; spawned && (n = read(fds[0], buf, sizeof buf)) != 0;) {
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) break;
-    if (c.text.size() < 65536) c.text.append(buf, static_cast<std::size_t>(n));
-  }
-  close(fds[0]);
-  int status = 0;
-  if (!spawned || waitpid(pid, &status, 0) != pid) {
-    warning = "the scene is not checked: cannot run " + *node_exe;
-    return std::nullopt;
-  }
-  if (WIFEXITED(status)) {
-    c.code = WEXITSTATUS(status);
-  } else {
+  SceneCheck c{0, run->tail};
+  if (!WIFEXITED(run->status)) {
     c.code = 1;
     c.text = path + ": error: the scene check (" + *node_exe + " check) ended by signal " +
-             std::to_string(WTERMSIG(status)) + "\n";
+             std::to_string(WTERMSIG(run->status)) + "\n";
+  } else if (const int code = WEXITSTATUS(run->status); code != 0) {
+    c.code = code == 2 ? 2 : 1;
+    if (last_line(c.text).empty())
+      c.text = path + ": error: the scene check (" + *node_exe + " check) exited with status " +
+               std::to_string(code) + " and said nothing\n";
   }
   return c;
 }
@@ -213,17 +196,15 @@ int run_check(const std::string& config_path, std::ostream& out, std::ostream& e
   const bool all_local = std::all_of(cfg->nodes.begin(), cfg->nodes.end(),
                                      [](const config::NodeConfig& n) { return is_local_host(n.host); });
   if (scene && scene->code != 0 && all_local) {
-    err << scene->text;  // the model's error, as a node here would meet it
+    err << last_line(scene->text) << '\n';  // the model's error, as a node here would meet it
     return scene->code;
   }
-  print_summary(out, *cfg, scene && scene->code == 0 ? scene->text : "");
+  print_summary(out, *cfg, scene && scene->code == 0 ? last_line(scene->text) + "\n" : "");
   print_layout(out, *cfg);
   print_warnings(err, config_path, *cfg);
   if (scene && scene->code != 0) {
     // The model may be only on the node hosts.
-    std::string why = scene->text;
-    while (!why.empty() && why.back() == '\n') why.pop_back();
-    std::replace(why.begin(), why.end(), '\n', ' ');
+    const std::string why = last_line(scene->text);
     scene_warning = "the scene does not load on this machine (" + why + "); it must on every node host";
   }
   if (!scene_warning.empty()) err << config_path << ": warning: " << scene_warning << '\n';

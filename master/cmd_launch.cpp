@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "master/capture.h"
 #include "master/commands.h"
 #include "master/launcher.h"
 #include "master/master_process.h"
@@ -61,8 +62,7 @@ std::string last_log_line(const std::string& path, const std::string& node) {
   if (!big) std::rewind(f);
   tail.resize(std::fread(tail.data(), 1, tail.size(), f));
   std::fclose(f);
-  while (!tail.empty() && (tail.back() == '\n' || tail.back() == '\r')) tail.pop_back();
-  std::string line = tail.substr(tail.rfind('\n') == std::string::npos ? 0 : tail.rfind('\n') + 1);
+  std::string line = last_line(tail);
   const std::string prefix = "wallsync-node: node '" + node + "': ";
   if (line.rfind(prefix, 0) == 0) line.erase(0, prefix.size());
   if (line.rfind("error: ", 0) == 0) line.erase(0, 7);  // launch's line says it exited with an error

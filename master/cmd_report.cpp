@@ -13,8 +13,6 @@
 // WALLSYNC_PYTHON, when set, names another interpreter (a system whose
 // python3 with matplotlib lives elsewhere).
 // Thread safety: called from main() only (it waits for the child process).
-#include <fcntl.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -28,6 +26,7 @@
 #include <system_error>
 #include <vector>
 
+#include "master/capture.h"
 #include "master/commands.h"
 
 #ifndef WALLSYNC_SOURCE_DIR
@@ -107,47 +106,22 @@ int run_report(const std::string& dir) {
 
   // A folder named "-x" must not read as an option.
   const std::string dir_arg = dir.front() == '-' ? "./" + dir : dir;
-  std::vector<std::string> args = {python, script, dir_arg};
-  std::vector<char*> argv;
-  for (std::string& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
+  const std::vector<std::string> args = {python, script, dir_arg};
 
-  int err_pipe[2];
-  if (::pipe2(err_pipe, O_CLOEXEC) != 0) return fail(std::string("no pipe: ") + std::strerror(errno), 1);
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_adddup2(&actions, err_pipe[1], STDERR_FILENO);
-  pid_t pid = 0;
-  const int spawn_error =
-      ::posix_spawn(&pid, python.c_str(), &actions, nullptr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
-  ::close(err_pipe[1]);
-  std::string said;
-  char buf[4096];
-  for (ssize_t n; spawn_error == 0 && (n = ::read(err_pipe[0], buf, sizeof buf)) != 0;) {
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) break;
-    if (said.size() < (1 << 20)) said.append(buf, static_cast<std::size_t>(n));
-  }
-  ::close(err_pipe[0]);
-  if (spawn_error != 0) return fail("cannot run " + python + ": " + std::strerror(spawn_error), 1);
-  int status = 0;
-  while (::waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR)
-      return fail(std::string("waiting for ") + kScriptName + ": " + std::strerror(errno), 1);
-  }
+  const Result<Captured> run = run_capturing(args, /*with_stdout=*/false);
+  if (!run) return fail(run.error().message, 1);
+  const int status = run->status;
   if (WIFSIGNALED(status)) {
     return fail(
         std::string(kScriptName) + " was killed by signal " + std::to_string(WTERMSIG(status)), 1);
   }
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
   if (code == 0) {
-    std::cerr << said;
+    std::cerr << run->tail;  // warnings, if any
     return 0;
   }
   // A failure says why in its last line (the script's one line, a traceback's exception).
-  while (!said.empty() && (said.back() == '\n' || said.back() == '\r')) said.pop_back();
-  const std::string last = said.substr(said.rfind('\n') == std::string::npos ? 0 : said.rfind('\n') + 1);
+  const std::string last = last_line(run->tail);
   if (last.empty())
     return fail(python + " " + kScriptName + " exited with status " + std::to_string(code) +
                     " and said nothing",

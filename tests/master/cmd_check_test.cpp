@@ -200,6 +200,31 @@ TEST(CheckCommandTest, AModelThatDoesNotLoadHereIsAWarningWhenTheNodesAreRemote)
   scene_files_remove(stem);
 }
 
+TEST(CheckCommandTest, AGlConfigFromAPipeIsCheckedButNotItsScene) {
+  // wallsync-node reads the config again, and a pipe's text is gone by then:
+  // a valid config came out as "the file is empty".
+  const std::string stem = "wallsync_check_model_pipe_" + std::to_string(getpid());
+  const std::string config = model_wall(stem, "127.0.0.1", "1 0 0");
+  std::string text;
+  {
+    std::ifstream in(config);
+    std::ostringstream all;
+    all << in.rdbuf();
+    text = all.str();
+  }
+  const std::string obj = testing::TempDir() + stem + ".obj";
+  const std::string absolute = testing::TempDir() + stem + "_abs.toml";
+  std::ofstream(absolute) << text.replace(text.find(stem + ".obj"), stem.size() + 4, obj);
+  const std::string err = testing::TempDir() + stem + "_err.txt";
+  const int raw = std::system(("cat '" + absolute + "' | '" + WALLSYNC_EXE + "' check /dev/stdin >/dev/null 2>'" +
+                               err + "'").c_str());
+  EXPECT_EQ(WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, 0);
+  EXPECT_EQ(slurp(err), "/dev/stdin: warning: the scene is not checked: the config is not a regular file that "
+                        "wallsync-node can read again\n");
+  for (const std::string& f : {absolute, err}) std::remove(f.c_str());
+  scene_files_remove(stem);
+}
+
 TEST(CheckCommandTest, MissingFileIsOneErrorLineAndExitTwo) {
   const Outcome run = wallsync("check /nonexistent/wall.toml");
   EXPECT_EQ(run.status, 2);
