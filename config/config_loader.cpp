@@ -233,18 +233,18 @@ Result<Config> build_config(const toml::table& table, const std::string& source)
   } else {
     layout_canvas(cfg.wall, cfg.display);
     // A tile placed near the limit reaches past it by its own size.
-    for (std::size_t i = 0; i < cfg.wall.tiles.size(); ++i) {
+    for (std::size_t i = 0; cfg.wall.canvas_width_px > kMaxCanvasPx || cfg.wall.canvas_height_px > kMaxCanvasPx;
+         ++i) {
       const TileConfig& t = cfg.wall.tiles[i];
       const std::int64_t right = t.canvas_x_px + cfg.display.width_px;
       const std::int64_t bottom = t.canvas_y_px + cfg.display.height_px;
       if (right <= kMaxCanvasPx && bottom <= kMaxCanvasPx) continue;
-      const std::string path = "wall.tile[" + std::to_string(i) + "].canvas_px";
-      const toml::node* at = table.at_path(path).node();
-      if (at == nullptr) at = table.at_path("wall").node();
-      diag.add(root.diag().at(at->source()),
-               path + " puts the tile's far corner at (" + std::to_string(right) + ", " +
-                   std::to_string(bottom) + ") px, expected the canvas at most " +
-                   std::to_string(kMaxCanvasPx) + " px per side");
+      const std::string tile = "wall.tile[" + std::to_string(i) + "]";
+      const toml::node* at = table.at_path(tile + ".canvas_px").node();
+      diag.add(at ? root.diag().at(at->source()) : t.where,
+               (at ? tile + ".canvas_px puts" : tile + ", placed after the tile before it (no canvas_px), puts") +
+                   " the tile's far corner at (" + std::to_string(right) + ", " + std::to_string(bottom) +
+                   ") px, expected the canvas at most " + std::to_string(kMaxCanvasPx) + " px per side");
       return diag.first();
     }
   }

@@ -72,9 +72,14 @@ std::optional<std::string> closest_match(std::string_view word,
     }
   }
   if (best) return best;
-  for (std::string_view c : candidates)
-    if (abbreviates(w, lower(c))) return std::string(c);
-  return std::nullopt;
+  // An abbreviation of two keys ("swap": swap_margin_us, swap_poll_us) suggests neither.
+  std::optional<std::string> only;
+  for (std::string_view c : candidates) {
+    if (!abbreviates(w, lower(c))) continue;
+    if (only) return std::nullopt;
+    only = std::string(c);
+  }
+  return only;
 }
 
 std::string join_names(const std::vector<std::string_view>& names, std::size_t limit) {

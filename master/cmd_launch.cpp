@@ -105,6 +105,11 @@ int run_launch(const RunArgs& args) {
   MasterProcess master(*config, options);
   master_ptr = &master;
   if (Status s = master.start(); !s) return report_start_error(s.error());
+  // An earlier run's stitched wall would read as this run's if this one saves nothing.
+  for (const char* stale : {"wall.png", "wall.right.png"}) {
+    std::error_code ignored;
+    std::filesystem::remove(std::filesystem::path(options.out_dir) / stale, ignored);
+  }
   if (Status s = launcher.start_all(); !s) {
     std::fprintf(stderr, "launch: %s\n", s.error().to_string().c_str());
     launcher.stop_all(std::chrono::milliseconds(500));

@@ -4,7 +4,8 @@
 // contract's columns, then wake_error_us), cluster.csv, timing.csv (exactly
 // the contract's columns) and events.csv (frame,node,kind,detail), each with
 // its header line, replacing old ones; an earlier run's summary.json and
-// report.html there are removed, so the folder never mixes two runs.
+// report.html there are removed (launch removes its stitched wall.png), so
+// the report files never mix two runs.
 // append_* adds a row to a memory buffer and feeds the run's statistics;
 // flush() writes the buffers out (the owner calls it at least once a second,
 // so a crash loses at most the unflushed rows); a buffer past

@@ -360,8 +360,8 @@ struct NodeProcess::Impl {
     if (!frame_thread_done) {
       // A renderer stuck inside a driver call must not keep a node alive
       // after its master is gone: leave without it.
-      if (!end_line.empty()) log(end_line);
       log("the renderer did not stop in time; exiting without it");
+      if (!end_line.empty()) log(end_line);
       std::fflush(nullptr);
       std::_Exit(exit_code < 0 ? 1 : exit_code);
     }

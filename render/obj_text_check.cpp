@@ -1,10 +1,12 @@
 #include "render/obj_text_check.h"
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <initializer_list>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -81,16 +83,17 @@ Status check_coordinate(const std::string& token, const char* what, double limit
   return {};
 }
 
-// The numbers of a v, vt or vn line, each checked: at least `least` (tinyobjloader
-// would read a missing one as 0: a vertex somewhere else), at most `most`.
-Status check_coordinates(std::istringstream& ls, int least, int most, const char* what,
+// The numbers of a v, vt or vn line up to a '#' comment, each checked; how
+// many there may be is in `counts` (tinyobjloader would read a missing one as
+// 0: a vertex somewhere else).
+Status check_coordinates(std::istringstream& ls, std::initializer_list<int> counts, const char* what,
                          const char* expected, double limit, const std::string& path, int line) {
   std::string token;
   int axis = 0;
-  for (; ls >> token; ++axis) {
+  for (; ls >> token && token[0] != '#'; ++axis) {
     if (Status s = check_coordinate(token, what, limit, path, line); !s) return s;
   }
-  if (axis < least || axis > most)
+  if (std::find(counts.begin(), counts.end(), axis) == counts.end())
     return obj_error(path, line, std::string(what) + " has " + std::to_string(axis) + " coordinate" +
                                      (axis == 1 ? "" : "s") + ", expected " + expected);
   return {};
@@ -112,18 +115,18 @@ Status check_obj_text(const std::string& text, const std::string& path, LargeObj
     if (tag == "v") {
       ++counts[0];
       // x y z, then a weight w or a colour r g b (an extension many exporters write).
-      if (Status s = check_coordinates(ls, 3, 7, "vertex", "3 (x y z, then w or r g b)",
+      if (Status s = check_coordinates(ls, {3, 4, 6}, "vertex", "3 (x y z), 4 (then w) or 6 (then r g b)",
                                        kMaxObjPositionMagnitude, path, line);
           !s)
         return s;
     } else if (tag == "vt") {
       ++counts[1];
-      if (Status s = check_coordinates(ls, 1, 3, "texture", "1 to 3", kMaxObjTextureMagnitude, path, line);
+      if (Status s = check_coordinates(ls, {1, 2, 3}, "texture", "1 to 3", kMaxObjTextureMagnitude, path, line);
           !s)
         return s;
     } else if (tag == "vn") {
       ++counts[2];
-      if (Status s = check_coordinates(ls, 3, 3, "normal", "3", kMaxObjNormalMagnitude, path, line); !s)
+      if (Status s = check_coordinates(ls, {3}, "normal", "3", kMaxObjNormalMagnitude, path, line); !s)
         return s;
     } else if (tag == "f") {
       std::size_t n = 0;

@@ -49,7 +49,9 @@ struct BarrierFacts {
   // frame had no barrier (swaplock off).
   std::optional<std::int64_t> last_ready_true_ns;
   std::uint32_t nodes_in_barrier = 0;
-  std::vector<config::NodeId> late_nodes;  // missed the barrier timeout this frame
+  // Missed the barrier timeout this frame; swaplock off: ran free since before
+  // it but its record is not in the row (FrameRows::emit).
+  std::vector<config::NodeId> late_nodes;
 };
 
 struct ClusterFrameRecord {

@@ -242,9 +242,15 @@ TEST(ObjLoaderTest, ExtraNumbersOnAVertexLineAreCheckedAndTooManyRefused) {
   Result<std::vector<Mesh>> nan = load_obj_meshes(write_file("vx.obj", "v 0 0 0 nan\n" + tail));
   ASSERT_FALSE(nan.ok());
   EXPECT_EQ(nan.error().message, "vertex coordinate 'nan' is not a finite number");
-  Result<std::vector<Mesh>> many = load_obj_meshes(write_file("vx.obj", "v 0 0 0 1 2 3 4 5\n" + tail));
-  ASSERT_FALSE(many.ok());
-  EXPECT_EQ(many.error().where.line, 1);
+  for (const char* v : {"v 0 0 0 1 2\n", "v 0 0 0 1 2 3 4\n"}) {
+    Result<std::vector<Mesh>> odd = load_obj_meshes(write_file("vx.obj", v + tail));
+    ASSERT_FALSE(odd.ok()) << v;
+    EXPECT_EQ(odd.error().where.line, 1);
+    EXPECT_NE(odd.error().message.find("expected 3 (x y z), 4 (then w) or 6 (then r g b)"), std::string::npos)
+        << odd.error().message;
+  }
+  // A comment after the numbers is no number.
+  EXPECT_TRUE(load_obj_meshes(write_file("vx.obj", "v 0 0 0 # corner\nvn 0 0 1 #up\n" + tail)).ok());
   Result<std::vector<Mesh>> normal =
       load_obj_meshes(write_file("vx.obj", "vn 0 0 1 5\nv 0 0 0\n" + tail));
   ASSERT_FALSE(normal.ok());

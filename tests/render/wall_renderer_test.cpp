@@ -173,7 +173,7 @@ TEST(GlWallRenderer, RunsTheMirrorPassOnlyInTilesThatSeeTheMirror) {
   EXPECT_EQ(without, 2);
 }
 
-TEST(GlWallRenderer, DarkLightsTakeNoneOfTheSurfaceShadersLightSlots) {
+TEST(GlWallRenderer, DarkLightsChangeNothingInTheSurfaceShader) {
   // Eight dark lights first change nothing: they are left out of the sum.
   const config::Config c = testing::load_example("local-2x2.toml", 96, 54);
   Scene lit = courtyard();
