@@ -172,8 +172,10 @@ void check_eye(TableReader& root, const Config& cfg) {
   const glm::dvec3 half = cfg.viewer.right * (cfg.display.eye_separation_m * 0.5);
   std::vector<std::pair<glm::dvec3, const char*>> eyes{{cfg.viewer.eye_m, "viewer.eye_m"}};
   if (cfg.display.stereo == StereoMode::kQuad) {
-    eyes.emplace_back(cfg.viewer.eye_m - half, "the left eye (viewer.eye_m less half the eye separation)");
-    eyes.emplace_back(cfg.viewer.eye_m + half, "the right eye (viewer.eye_m plus half the eye separation)");
+    eyes.emplace_back(cfg.viewer.eye_m - half,
+                      "the left eye (viewer.eye_m less half the eye separation)");
+    eyes.emplace_back(cfg.viewer.eye_m + half,
+                      "the right eye (viewer.eye_m plus half the eye separation)");
   }
   SourceLocation where = root.diag().start();
   if (const toml::table* viewer = root.table("viewer")) {
@@ -187,8 +189,8 @@ void check_eye(TableReader& root, const Config& cfg) {
       if (!(distance > 1e-9)) {
         char metres[32];  // a computed distance: six digits, not a float's every digit
         std::snprintf(metres, sizeof metres, "%.6g", distance);
-        root.diag().add(where, std::string(which) + " is behind or in the plane of tile '" + tile.name +
-                                   "' (" + metres +
+        root.diag().add(where, std::string(which) + " is behind or in the plane of tile '" +
+                                   tile.name + "' (" + metres +
                                    " m from it), expected every eye in front of every tile");
         return;
       }
@@ -233,8 +235,8 @@ Result<Config> build_config(const toml::table& table, const std::string& source)
   } else {
     layout_canvas(cfg.wall, cfg.display);
     // A tile placed near the limit reaches past it by its own size.
-    for (std::size_t i = 0; cfg.wall.canvas_width_px > kMaxCanvasPx || cfg.wall.canvas_height_px > kMaxCanvasPx;
-         ++i) {
+    for (std::size_t i = 0;
+         cfg.wall.canvas_width_px > kMaxCanvasPx || cfg.wall.canvas_height_px > kMaxCanvasPx; ++i) {
       const TileConfig& t = cfg.wall.tiles[i];
       const std::int64_t right = t.canvas_x_px + cfg.display.width_px;
       const std::int64_t bottom = t.canvas_y_px + cfg.display.height_px;
@@ -242,9 +244,11 @@ Result<Config> build_config(const toml::table& table, const std::string& source)
       const std::string tile = "wall.tile[" + std::to_string(i) + "]";
       const toml::node* at = table.at_path(tile + ".canvas_px").node();
       diag.add(at ? root.diag().at(at->source()) : t.where,
-               (at ? tile + ".canvas_px puts" : tile + ", placed after the tile before it (no canvas_px), puts") +
-                   " the tile's far corner at (" + std::to_string(right) + ", " + std::to_string(bottom) +
-                   ") px, expected the canvas at most " + std::to_string(kMaxCanvasPx) + " px per side");
+               (at ? tile + ".canvas_px puts"
+                   : tile + ", placed after the tile before it (no canvas_px), puts") +
+                   " the tile's far corner at (" + std::to_string(right) + ", " +
+                   std::to_string(bottom) + ") px, expected the canvas at most " +
+                   std::to_string(kMaxCanvasPx) + " px per side");
       return diag.first();
     }
   }

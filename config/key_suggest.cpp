@@ -36,7 +36,8 @@ std::vector<std::string_view> parts(std::string_view s) {
   std::vector<std::string_view> out;
   for (std::size_t start = 0;;) {
     const std::size_t at = s.find('_', start);
-    out.push_back(s.substr(start, at == std::string_view::npos ? std::string_view::npos : at - start));
+    out.push_back(
+        s.substr(start, at == std::string_view::npos ? std::string_view::npos : at - start));
     if (at == std::string_view::npos) return out;
     start = at + 1;
   }

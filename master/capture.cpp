@@ -25,7 +25,8 @@ Result<Captured> run_capturing(const std::vector<std::string>& argv, bool with_s
   for (std::string& w : words) args.push_back(w.data());
   args.push_back(nullptr);
   pid_t pid = 0;
-  const int spawn_error = posix_spawn(&pid, words[0].c_str(), &actions, nullptr, args.data(), environ);
+  const int spawn_error =
+      posix_spawn(&pid, words[0].c_str(), &actions, nullptr, args.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   close(fds[1]);
   Captured c;

@@ -151,12 +151,15 @@ struct SceneCheck {
 
 // Empty when there is nothing to check (the null renderer draws nothing) or it
 // cannot be checked (then `warning` says why).
-std::optional<SceneCheck> check_scene(const std::string& path, const Config& cfg, std::string& warning) {
+std::optional<SceneCheck> check_scene(const std::string& path, const Config& cfg,
+                                      std::string& warning) {
   if (cfg.render.backend != config::RenderBackend::kGl) return std::nullopt;
   // The child reads the config again: a pipe's text is gone by then.
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
-    warning = "the scene is not checked: the config is not a regular file that wallsync-node can read again";
+    warning =
+        "the scene is not checked: the config is not a regular file that wallsync-node can read "
+        "again";
     return std::nullopt;
   }
   const Result<std::string> node_exe = find_node_exe();
@@ -193,8 +196,9 @@ int run_check(const std::string& config_path, std::ostream& out, std::ostream& e
   }
   std::string scene_warning;
   const std::optional<SceneCheck> scene = check_scene(config_path, *cfg, scene_warning);
-  const bool all_local = std::all_of(cfg->nodes.begin(), cfg->nodes.end(),
-                                     [](const config::NodeConfig& n) { return is_local_host(n.host); });
+  const bool all_local =
+      std::all_of(cfg->nodes.begin(), cfg->nodes.end(),
+                  [](const config::NodeConfig& n) { return is_local_host(n.host); });
   if (scene && scene->code != 0 && all_local) {
     err << last_line(scene->text) << '\n';  // the model's error, as a node here would meet it
     return scene->code;
@@ -205,7 +209,8 @@ int run_check(const std::string& config_path, std::ostream& out, std::ostream& e
   if (scene && scene->code != 0) {
     // The model may be only on the node hosts.
     const std::string why = last_line(scene->text);
-    scene_warning = "the scene does not load on this machine (" + why + "); it must on every node host";
+    scene_warning =
+        "the scene does not load on this machine (" + why + "); it must on every node host";
   }
   if (!scene_warning.empty()) err << config_path << ": warning: " << scene_warning << '\n';
   return 0;

@@ -65,7 +65,8 @@ std::string last_log_line(const std::string& path, const std::string& node) {
   std::string line = last_line(tail);
   const std::string prefix = "wallsync-node: node '" + node + "': ";
   if (line.rfind(prefix, 0) == 0) line.erase(0, prefix.size());
-  if (line.rfind("error: ", 0) == 0) line.erase(0, 7);  // launch's line says it exited with an error
+  if (line.rfind("error: ", 0) == 0)
+    line.erase(0, 7);  // launch's line says it exited with an error
   return line;
 }
 

@@ -222,7 +222,8 @@ std::string exec_form(const std::string& command) {
 bool runs_as_exec(const std::string& command) {
   if (exec_form(command) != command) return true;
   const std::size_t i = command_word_start(command);
-  return is_simple_command(command) && i != std::string::npos && command.compare(i, 5, "exec ") == 0;
+  return is_simple_command(command) && i != std::string::npos &&
+         command.compare(i, 5, "exec ") == 0;
 }
 
 Result<std::string> executable_dir() {

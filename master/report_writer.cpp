@@ -147,8 +147,8 @@ RunSummary RunStats::summary(std::size_t max_events) const {
   s.cluster.swap_skew_us = swap_skew_us_.summary();
   s.cluster.barrier_latency_us = barrier_latency_us_.summary();
   s.cluster.split_swaps = split_swaps_;
-  s.cluster.events.assign(events_.begin(),
-                          events_.begin() + static_cast<std::ptrdiff_t>(std::min(max_events, events_.size())));
+  s.cluster.events.assign(events_.begin(), events_.begin() + static_cast<std::ptrdiff_t>(std::min(
+                                                                 max_events, events_.size())));
   s.cluster.events_total = events_.size();
   s.true_time_source = true_time_source_;
   return s;
@@ -351,8 +351,8 @@ Result<ReportWriter> ReportWriter::open(const std::filesystem::path& out_dir,
   for (const char* stale : {"summary.json", "summary.json.tmp", "report.html"}) {
     std::filesystem::remove(out_dir / stale, ec);
     if (ec)
-      return make_error(ErrorCode::kIo, "cannot remove " + (out_dir / stale).string() + ": " +
-                                            ec.message());
+      return make_error(ErrorCode::kIo,
+                        "cannot remove " + (out_dir / stale).string() + ": " + ec.message());
   }
   ReportWriter w(out_dir, std::move(node_names));
   const std::pair<File*, std::string> files[] = {{&w.frames_, frames_csv_header()},

@@ -14,10 +14,9 @@
 // summary.json (schema "wallsync.summary/1", with "true_time_source" saying
 // which clock the true present times behind swap_skew_us, split and retrace
 // are on, and "complete": false while the run goes on, when cluster.events
-// holds only the first kInterimSummaryEvents of cluster.events_total). Nodes are named in the files by their config name
-// (node_names[NodeId]).
-// Number formatting is fixed and locale-independent (std::to_chars): `ms_`
-// columns with 4 decimals, `_us` with 3, t_s with 3; a NaN metric ("does not
+// holds only the first kInterimSummaryEvents of cluster.events_total). Nodes are named in the files
+// by their config name (node_names[NodeId]). Number formatting is fixed and locale-independent
+// (std::to_chars): `ms_` columns with 4 decimals, `_us` with 3, t_s with 3; a NaN metric ("does not
 // apply") is an empty cell. Identical records give byte-identical files.
 // RunStats and the functions below are pure: a summary is a function of the
 // records alone, so the simulator, the master and the tests share them.

@@ -34,8 +34,9 @@ int run_check(const std::string& config_path) {
   std::size_t triangles = 0;
   for (const render::MeshInstance& inst : scene->instances)
     triangles += scene->meshes.at(inst.mesh).indices.size() / 3;
-  const std::string source = loaded->scene.model_path.empty() ? "built-in scene " + loaded->scene.builtin
-                                                              : loaded->scene.model_path;
+  const std::string source = loaded->scene.model_path.empty()
+                                 ? "built-in scene " + loaded->scene.builtin
+                                 : loaded->scene.model_path;
   std::cout << "scene     " << source << ": " << count(scene->instances.size(), "object", "objects")
             << ", " << count(triangles, "triangle", "triangles") << ", "
             << count(scene->lights.size(), "light", "lights") << ", "

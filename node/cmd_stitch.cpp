@@ -116,7 +116,8 @@ int run_stitch(const StitchArgs& a) {
                                    ? stitch_frame(*c, a.pattern, chosen)
                                    : render::stitch_tile_files(*c, a.pattern);
   if (!wall) {
-    if (wall.error().where.file.empty()) std::cerr << "wallsync-node stitch: ";  // say who, where no file does
+    if (wall.error().where.file.empty())
+      std::cerr << "wallsync-node stitch: ";  // say who, where no file does
     std::cerr << wall.error().to_string() << '\n';
     return exit_status_for(wall.error());
   }

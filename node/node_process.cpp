@@ -129,7 +129,9 @@ struct NodeProcess::Impl {
       push(PresentJob{*out.present, local.to_base(out.present->submit_local)});
     }
     if (out.wake_at) arm_wake(*out.wake_at);
-    if (out.quit) end(out.quit_failed ? 1 : quit_code, *out.quit + " (" + std::to_string(presented) + " frames presented)");
+    if (out.quit)
+      end(out.quit_failed ? 1 : quit_code,
+          *out.quit + " (" + std::to_string(presented) + " frames presented)");
   }
 
   // Keeps the earliest requested wake-up (on_wake early is harmless): the

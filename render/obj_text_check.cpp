@@ -25,15 +25,18 @@ Status check_reference(const std::string& token, const int counts[3], const std:
   std::vector<std::string> fields;
   for (std::size_t start = 0;;) {
     const std::size_t slash = token.find('/', start);
-    fields.push_back(token.substr(start, slash == std::string::npos ? std::string::npos : slash - start));
+    fields.push_back(
+        token.substr(start, slash == std::string::npos ? std::string::npos : slash - start));
     if (slash == std::string::npos) break;
     start = slash + 1;
   }
-  if (fields[0].empty()) return obj_error(path, line, "face reference '" + token + "' has no vertex index");
+  if (fields[0].empty())
+    return obj_error(path, line, "face reference '" + token + "' has no vertex index");
   // v, v/vt, v//vn or v/vt/vn: only a texture index may be left out, between two slashes.
   if (fields.size() > 3 || fields.back().empty())
-    return obj_error(path, line,
-                     "face reference '" + token + "' is malformed, expected v, v/vt, v//vn or v/vt/vn");
+    return obj_error(
+        path, line,
+        "face reference '" + token + "' is malformed, expected v, v/vt, v//vn or v/vt/vn");
   for (std::size_t part = 0; part < fields.size(); ++part) {
     const std::string& field = fields[part];
     if (field.empty()) continue;  // "v//vn"
@@ -86,16 +89,18 @@ Status check_coordinate(const std::string& token, const char* what, double limit
 // The numbers of a v, vt or vn line up to a '#' comment, each checked; how
 // many there may be is in `counts` (tinyobjloader would read a missing one as
 // 0: a vertex somewhere else).
-Status check_coordinates(std::istringstream& ls, std::initializer_list<int> counts, const char* what,
-                         const char* expected, double limit, const std::string& path, int line) {
+Status check_coordinates(std::istringstream& ls, std::initializer_list<int> counts,
+                         const char* what, const char* expected, double limit,
+                         const std::string& path, int line) {
   std::string token;
   int axis = 0;
   for (; ls >> token && token[0] != '#'; ++axis) {
     if (Status s = check_coordinate(token, what, limit, path, line); !s) return s;
   }
   if (std::find(counts.begin(), counts.end(), axis) == counts.end())
-    return obj_error(path, line, std::string(what) + " has " + std::to_string(axis) + " coordinate" +
-                                     (axis == 1 ? "" : "s") + ", expected " + expected);
+    return obj_error(path, line,
+                     std::string(what) + " has " + std::to_string(axis) + " coordinate" +
+                         (axis == 1 ? "" : "s") + ", expected " + expected);
   return {};
 }
 
@@ -115,18 +120,21 @@ Status check_obj_text(const std::string& text, const std::string& path, LargeObj
     if (tag == "v") {
       ++counts[0];
       // x y z, then a weight w or a colour r g b (an extension many exporters write).
-      if (Status s = check_coordinates(ls, {3, 4, 6}, "vertex", "3 (x y z), 4 (then w) or 6 (then r g b)",
-                                       kMaxObjPositionMagnitude, path, line);
+      if (Status s =
+              check_coordinates(ls, {3, 4, 6}, "vertex", "3 (x y z), 4 (then w) or 6 (then r g b)",
+                                kMaxObjPositionMagnitude, path, line);
           !s)
         return s;
     } else if (tag == "vt") {
       ++counts[1];
-      if (Status s = check_coordinates(ls, {1, 2, 3}, "texture", "1 to 3", kMaxObjTextureMagnitude, path, line);
+      if (Status s = check_coordinates(ls, {1, 2, 3}, "texture", "1 to 3", kMaxObjTextureMagnitude,
+                                       path, line);
           !s)
         return s;
     } else if (tag == "vn") {
       ++counts[2];
-      if (Status s = check_coordinates(ls, {3}, "normal", "3", kMaxObjNormalMagnitude, path, line); !s)
+      if (Status s = check_coordinates(ls, {3}, "normal", "3", kMaxObjNormalMagnitude, path, line);
+          !s)
         return s;
     } else if (tag == "f") {
       std::size_t n = 0;

@@ -139,8 +139,8 @@ void SceneGpu::upload_lights(const std::vector<glm::vec4>& texels) const {
   glBufferData(GL_TEXTURE_BUFFER, static_cast<GLsizeiptr>(n * sizeof(glm::vec4)), nullptr,
                GL_DYNAMIC_DRAW);
   if (!texels.empty())
-    glBufferSubData(GL_TEXTURE_BUFFER, 0, static_cast<GLsizeiptr>(texels.size() * sizeof(glm::vec4)),
-                    texels.data());
+    glBufferSubData(GL_TEXTURE_BUFFER, 0,
+                    static_cast<GLsizeiptr>(texels.size() * sizeof(glm::vec4)), texels.data());
   glBindBuffer(GL_TEXTURE_BUFFER, 0);
   glActiveTexture(GL_TEXTURE0 + kLightTextureUnit);
   glBindTexture(GL_TEXTURE_BUFFER, light_texture_);

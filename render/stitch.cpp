@@ -7,8 +7,8 @@
 
 namespace wallsync::render {
 
-Result<Image> stitch_tiles(const config::Config& config, const std::vector<Image>& tiles, Rgba8 bezel,
-                           const std::vector<std::string>& files) {
+Result<Image> stitch_tiles(const config::Config& config, const std::vector<Image>& tiles,
+                           Rgba8 bezel, const std::vector<std::string>& files) {
   if (tiles.size() != config.wall.tiles.size()) {
     return make_error(ErrorCode::kInvalidInput, "stitch: " + std::to_string(tiles.size()) +
                                                     " tile images for a wall of " +
@@ -20,12 +20,13 @@ Result<Image> stitch_tiles(const config::Config& config, const std::vector<Image
     const config::PixelRect r = config::tile_pixel_rect(config, config::TileId{i});
     const Image& img = tiles[i];
     const std::string& name = config.wall.tiles[i].name;
-    const SourceLocation from = i < files.size() ? SourceLocation{files[i], 0, 0} : SourceLocation{};
+    const SourceLocation from =
+        i < files.size() ? SourceLocation{files[i], 0, 0} : SourceLocation{};
     if (img.width != r.width || img.height != r.height) {
       return make_error(ErrorCode::kInvalidInput,
                         "stitch: tile " + name + " image is " + std::to_string(img.width) + "x" +
-                            std::to_string(img.height) + ", expected " + std::to_string(r.width) + "x" +
-                            std::to_string(r.height),
+                            std::to_string(img.height) + ", expected " + std::to_string(r.width) +
+                            "x" + std::to_string(r.height),
                         from);
     }
     if (r.x < 0 || r.y < 0 || r.x + r.width > canvas.width || r.y + r.height > canvas.height) {

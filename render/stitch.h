@@ -18,7 +18,8 @@ namespace wallsync::render {
 // `tiles[i]` is the image of config tile i; `files[i]`, when given, the
 // file it came from, which an error about that image names.
 Result<Image> stitch_tiles(const config::Config& config, const std::vector<Image>& tiles,
-                           Rgba8 bezel = {0, 0, 0, 255}, const std::vector<std::string>& files = {});
+                           Rgba8 bezel = {0, 0, 0, 255},
+                           const std::vector<std::string>& files = {});
 
 // Ok when `pattern` contains "{tile}"; otherwise a kInvalidInput Error saying
 // it must (without it every tile would show the same image, quietly).

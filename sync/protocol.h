@@ -32,7 +32,7 @@
 namespace wallsync::sync {
 
 inline constexpr std::uint32_t kProtocolMagic = 0x4E595357u;  // "WSYN" read as LE u32
-inline constexpr std::uint16_t kProtocolVersion = 3;  // 2: FrameStart.drain; 3: Quit.failed
+inline constexpr std::uint16_t kProtocolVersion = 3;          // 2: FrameStart.drain; 3: Quit.failed
 inline constexpr std::size_t kHeaderBytes = 12;
 inline constexpr std::size_t kMaxMessageBytes = 64 * 1024;  // header + body
 inline constexpr std::size_t kMaxBodyBytes = kMaxMessageBytes - kHeaderBytes;

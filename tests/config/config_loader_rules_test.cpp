@@ -156,12 +156,14 @@ TEST(ConfigLoaderTest, EyeBehindTheWallIsAnError) {
 
 TEST(ConfigLoaderTest, AStereoEyeBehindTheWallIsNamedAsThatEye) {
   // The eyes lie along viewer.right: turned towards the wall, the left one is behind it.
-  const std::string text = replace_line(kBase, 6, "resolution = [480, 270]\nstereo = \"quad\"\neye_separation_m = 0.5") +
-                           "[viewer]\neye_m = [0.0, 1.5, 0.1]\nright = [0.6, 0.0, 0.8]\n";
+  const std::string text =
+      replace_line(kBase, 6, "resolution = [480, 270]\nstereo = \"quad\"\neye_separation_m = 0.5") +
+      "[viewer]\neye_m = [0.0, 1.5, 0.1]\nright = [0.6, 0.0, 0.8]\n";
   const std::string e = error_of(text);
-  EXPECT_NE(e.find("error: the left eye (viewer.eye_m less half the eye separation) is behind or in the "
-                   "plane of tile 'r0c0'"),
-            std::string::npos)
+  EXPECT_NE(
+      e.find("error: the left eye (viewer.eye_m less half the eye separation) is behind or in the "
+             "plane of tile 'r0c0'"),
+      std::string::npos)
       << e;
 }
 

@@ -171,7 +171,8 @@ canvas_px = [4194304, 0])");
   EXPECT_NE(cfg.error().message.find("wall.tile[1].canvas_px puts the tile's far corner at (4194"),
             std::string::npos)
       << cfg.error().to_string();
-  EXPECT_NE(cfg.error().message.find("expected the canvas at most 4194304 px per side"), std::string::npos);
+  EXPECT_NE(cfg.error().message.find("expected the canvas at most 4194304 px per side"),
+            std::string::npos);
 }
 
 TEST(ConfigLoaderTest, EveryExampleConfigLoads) {
@@ -266,11 +267,13 @@ TEST(ConfigLoaderTest, DirectoryIsNotAConfigFile) {
 
 TEST(ConfigLoaderTest, AFifoNobodyWritesToIsAnEmptyFileNotAHang) {
   // Opening it used to block for ever.
-  const std::string path = testing::TempDir() + "wallsync_fifo_" + std::to_string(getpid()) + ".toml";
+  const std::string path =
+      testing::TempDir() + "wallsync_fifo_" + std::to_string(getpid()) + ".toml";
   ASSERT_EQ(mkfifo(path.c_str(), 0600), 0);
   const Result<Config> cfg = load_config(path);
   ASSERT_FALSE(cfg.ok());
-  EXPECT_EQ(cfg.error().to_string(), path + ":1:1: error: the file is empty, expected a TOML cluster config");
+  EXPECT_EQ(cfg.error().to_string(),
+            path + ":1:1: error: the file is empty, expected a TOML cluster config");
   std::remove(path.c_str());
 }
 

@@ -23,7 +23,8 @@ TEST(KeySuggestTest, ASwapCaseAndAbbreviationsStillGetTheirKey) {
   EXPECT_EQ(closest_match("sycn", {"cluster", "display", "sync", "scene"}), "sync");
   EXPECT_EQ(closest_match("GL", {"null", "gl"}), "gl");
   EXPECT_EQ(closest_match("at", {"kind", "node", "at_s", "duration_s"}), "at_s");
-  EXPECT_EQ(closest_match("eye_sep_m", {"refresh_hz", "eye_separation_m", "stereo"}), "eye_separation_m");
+  EXPECT_EQ(closest_match("eye_sep_m", {"refresh_hz", "eye_separation_m", "stereo"}),
+            "eye_separation_m");
   EXPECT_EQ(closest_match("e", {"eye_separation_m"}), std::nullopt);
   // Two keys it could shorten: no guess.
   EXPECT_EQ(closest_match("clock", {"name", "clock_offset_ms", "clock_drift_ppm"}), std::nullopt);

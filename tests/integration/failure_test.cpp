@@ -197,7 +197,8 @@ TEST(MasterStartTest, ARunLeavesNoSummaryOrReportOfAnEarlierRunInItsFolder) {
   // No node joins: the master stops at its SIGINT, with the folder just started.
   ChildProcess master({wallsync_exe(), "master", config, "--out", out, "--frames", "10"},
                       dir.str("master.log"));
-  ASSERT_TRUE(wait_until([&] { return read_file(out + "/frames.csv").rfind("node,", 0) == 0; }, 20s))
+  ASSERT_TRUE(
+      wait_until([&] { return read_file(out + "/frames.csv").rfind("node,", 0) == 0; }, 20s))
       << master.log();
   EXPECT_FALSE(std::filesystem::exists(out + "/report.html"));
   EXPECT_EQ(read_file(out + "/summary.json").find("earlier"), std::string::npos);

@@ -85,8 +85,9 @@ TEST(GlLaunchTest, ABadModelIsNamedWithFileAndLineForEachNodeAndTheLaunchExitsTw
   spec.nodes = default_nodes(2);
   std::ofstream(dir.str("bad.obj")) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n";
   const std::string config = dir.str("cluster.toml");
-  std::ofstream(config) << config_toml(spec)
-                        << "\n[scene]\nmodel = \"bad.obj\"\n[render]\nbackend = \"gl\"\nsave_every_frames = 5\n";
+  std::ofstream(config)
+      << config_toml(spec)
+      << "\n[scene]\nmodel = \"bad.obj\"\n[render]\nbackend = \"gl\"\nsave_every_frames = 5\n";
   ChildProcess launch({wallsync_exe(), "launch", config, "--out", dir.str("out"), "--frames", "20", "--no-progress"},
                       dir.str("launch.log"));
   ASSERT_TRUE(launch.wait_for(60s)) << launch.log();

@@ -155,7 +155,8 @@ TEST(LaunchCommandTest, RunsAsExecOnlyWhereItsProgramReplacesTheShell) {
   // A builtin as the command word used to pass for one simple command, with no warning.
   for (const std::string yes : {"ssh -n h c", "FAKE=1 ssh h c", "exec ssh h c", "A=1 exec ssh h"})
     EXPECT_TRUE(master::runs_as_exec(yes)) << yes;
-  for (const std::string no : {"eval ssh h c", "command ssh h c", ". ./env h c", "cd /x && ssh h c"})
+  for (const std::string no :
+       {"eval ssh h c", "command ssh h c", ". ./env h c", "cd /x && ssh h c"})
     EXPECT_FALSE(master::runs_as_exec(no)) << no;
 }
 

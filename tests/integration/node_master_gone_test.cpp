@@ -56,8 +56,9 @@ TEST_F(NodeMasterGone, KilledMasterEndsEveryNodeWithStatusOneAndTheReason) {
     std::string log = node->log();
     while (!log.empty() && log.back() == '\n') log.pop_back();
     const std::string last = log.substr(log.rfind('\n') + 1);
-    EXPECT_NE(last.find("master 127.0.0.1:" + std::to_string(spec_.port) + " gone (connection closed)"),
-              std::string::npos)
+    EXPECT_NE(
+        last.find("master 127.0.0.1:" + std::to_string(spec_.port) + " gone (connection closed)"),
+        std::string::npos)
         << node->log();
     EXPECT_NE(log.find(" frames presented; wake-up error mean"), std::string::npos) << log;
   }

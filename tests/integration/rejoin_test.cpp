@@ -62,7 +62,8 @@ TEST_F(RejoinTest, RestartOfAStoppedNodeReplacesItsSilentConnection) {
   EXPECT_TRUE(log_has(out + "/logs/n1.log", "replaced by a new connection from", 1s))
       << read_file(out + "/logs/n1.log");
   // Its run failed: the launcher names it with status 1 (it used to exit 0).
-  EXPECT_TRUE(log_has(launch.log_path(), "exited with status 1: the master ended the run: replaced", 2s))
+  EXPECT_TRUE(
+      log_has(launch.log_path(), "exited with status 1: the master ended the run: replaced", 2s))
       << launch.log();
 
   ASSERT_TRUE(launch.wait_for(90s)) << launch.log();

@@ -124,9 +124,10 @@ TEST(CheckCommandTest, ABuiltinAsTheLaunchTemplatesCommandWordIsAWarning) {
   std::ofstream(path) << remote_wall_toml("eval ssh -n {host} {command}");
   const Outcome run = wallsync("check '" + path + "'");
   EXPECT_EQ(run.status, 0) << run.err;
-  EXPECT_NE(run.err.find(": warning: cluster.launch_command is not one simple command (or its command "
-                         "word is a shell builtin)"),
-            std::string::npos)
+  EXPECT_NE(
+      run.err.find(": warning: cluster.launch_command is not one simple command (or its command "
+                   "word is a shell builtin)"),
+      std::string::npos)
       << run.err;
   std::remove(path.c_str());
 }
@@ -192,10 +193,12 @@ TEST(CheckCommandTest, AModelThatDoesNotLoadHereIsAWarningWhenTheNodesAreRemote)
   const Outcome run = wallsync("check '" + model_wall(stem, "render-1", "-1 0 0") + "'");
   EXPECT_EQ(run.status, 0) << run.err;
   // One warning line, holding the error a node here would meet.
-  EXPECT_EQ(run.err, testing::TempDir() + stem + ".toml: warning: the scene does not load on this machine (" +
-                         testing::TempDir() + stem +
-                         ".mtl:2: error: Kd value '-1' is not a number in [0, 1000]); it must on every "
-                         "node host\n");
+  EXPECT_EQ(run.err,
+            testing::TempDir() + stem +
+                ".toml: warning: the scene does not load on this machine (" + testing::TempDir() +
+                stem +
+                ".mtl:2: error: Kd value '-1' is not a number in [0, 1000]); it must on every "
+                "node host\n");
   EXPECT_NE(run.out.find(": ok\n"), std::string::npos) << run.out;
   scene_files_remove(stem);
 }
@@ -216,11 +219,13 @@ TEST(CheckCommandTest, AGlConfigFromAPipeIsCheckedButNotItsScene) {
   const std::string absolute = testing::TempDir() + stem + "_abs.toml";
   std::ofstream(absolute) << text.replace(text.find(stem + ".obj"), stem.size() + 4, obj);
   const std::string err = testing::TempDir() + stem + "_err.txt";
-  const int raw = std::system(("cat '" + absolute + "' | '" + WALLSYNC_EXE + "' check /dev/stdin >/dev/null 2>'" +
-                               err + "'").c_str());
+  const int raw = std::system(("cat '" + absolute + "' | '" + WALLSYNC_EXE +
+                               "' check /dev/stdin >/dev/null 2>'" + err + "'")
+                                  .c_str());
   EXPECT_EQ(WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, 0);
-  EXPECT_EQ(slurp(err), "/dev/stdin: warning: the scene is not checked: the config is not a regular file that "
-                        "wallsync-node can read again\n");
+  EXPECT_EQ(slurp(err),
+            "/dev/stdin: warning: the scene is not checked: the config is not a regular file that "
+            "wallsync-node can read again\n");
   for (const std::string& f : {absolute, err}) std::remove(f.c_str());
   scene_files_remove(stem);
 }

@@ -332,10 +332,12 @@ TEST_F(ReportCommandTest, AnInterpreterThatFailsSilentlyOrWithATracebackEndsInOn
             std::string::npos)
       << silent.err;
   const fs::path tb = scratch() / "traceback.sh";
-  write(tb, "#!/bin/sh\necho 'Traceback (most recent call last):' >&2\necho '  File x' >&2\n"
-            "echo 'ValueError: boom' >&2\nexit 1\n");
+  write(tb,
+        "#!/bin/sh\necho 'Traceback (most recent call last):' >&2\necho '  File x' >&2\n"
+        "echo 'ValueError: boom' >&2\nexit 1\n");
   fs::permissions(tb, fs::perms::owner_all);
-  const Outcome traced = wallsync("report " + quoted(records_dir()), "WALLSYNC_PYTHON=" + quoted(tb));
+  const Outcome traced =
+      wallsync("report " + quoted(records_dir()), "WALLSYNC_PYTHON=" + quoted(tb));
   EXPECT_EQ(traced.status, 1);
   EXPECT_EQ(traced.err, "wallsync report: error: plot_report.py failed: ValueError: boom\n");
 }

@@ -227,7 +227,8 @@ TEST(ReportWriterTest, ASummaryWrittenWhileTheRunGoesOnListsTheFirstEventsOnlyAn
   ASSERT_TRUE(w.ok()) << w.error().message;
   const std::size_t n = ReportWriter::kInterimSummaryEvents + 44;
   for (std::size_t i = 0; i < n; ++i)
-    w->append(sync::Event{sync::FrameNumber{static_cast<std::int64_t>(i)}, config::NodeId{0}, "late", ""});
+    w->append(sync::Event{sync::FrameNumber{static_cast<std::int64_t>(i)}, config::NodeId{0},
+                          "late", ""});
   ASSERT_TRUE(w->write_summary(false).ok());
   auto j = nlohmann::json::parse(read_text(dir / "summary.json"));
   EXPECT_EQ(j.at("complete"), false);

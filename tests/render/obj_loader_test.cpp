@@ -223,14 +223,17 @@ TEST(ObjLoaderTest, AConvexQuadIsSplitAlongItsShorterDiagonal) {
 TEST(ObjLoaderTest, AMalformedFaceReferenceIsRefusedAtItsLine) {
   // tinyobjloader's own message for these buried the line in its text.
   const std::string head = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvn 0 0 1\n";
-  for (const std::string face : {"f 1/ 2/ 3/", "f 1// 2 3", "f 1/1/ 2 3", "f 1/1/1/1 2 3", "f 1/// 2 3"}) {
+  for (const std::string face :
+       {"f 1/ 2/ 3/", "f 1// 2 3", "f 1/1/ 2 3", "f 1/1/1/1 2 3", "f 1/// 2 3"}) {
     Result<std::vector<Mesh>> m = load_obj_meshes(write_file("fr.obj", head + face + "\n"));
     ASSERT_FALSE(m.ok()) << face;
     EXPECT_EQ(m.error().where.line, 6) << face;
-    EXPECT_NE(m.error().message.find("is malformed, expected v, v/vt, v//vn or v/vt/vn"), std::string::npos)
+    EXPECT_NE(m.error().message.find("is malformed, expected v, v/vt, v//vn or v/vt/vn"),
+              std::string::npos)
         << face << ": " << m.error().message;
   }
-  for (const std::string face : {"f 1 2 3", "f 1/1 2/1 3/1", "f 1//1 2//1 3//1", "f 1/1/1 2/1/1 3/1/1"})
+  for (const std::string face :
+       {"f 1 2 3", "f 1/1 2/1 3/1", "f 1//1 2//1 3//1", "f 1/1/1 2/1/1 3/1/1"})
     EXPECT_TRUE(load_obj_meshes(write_file("fr.obj", head + face + "\n")).ok()) << face;
 }
 
@@ -246,11 +249,13 @@ TEST(ObjLoaderTest, ExtraNumbersOnAVertexLineAreCheckedAndTooManyRefused) {
     Result<std::vector<Mesh>> odd = load_obj_meshes(write_file("vx.obj", v + tail));
     ASSERT_FALSE(odd.ok()) << v;
     EXPECT_EQ(odd.error().where.line, 1);
-    EXPECT_NE(odd.error().message.find("expected 3 (x y z), 4 (then w) or 6 (then r g b)"), std::string::npos)
+    EXPECT_NE(odd.error().message.find("expected 3 (x y z), 4 (then w) or 6 (then r g b)"),
+              std::string::npos)
         << odd.error().message;
   }
   // A comment after the numbers is no number.
-  EXPECT_TRUE(load_obj_meshes(write_file("vx.obj", "v 0 0 0 # corner\nvn 0 0 1 #up\n" + tail)).ok());
+  EXPECT_TRUE(
+      load_obj_meshes(write_file("vx.obj", "v 0 0 0 # corner\nvn 0 0 1 #up\n" + tail)).ok());
   Result<std::vector<Mesh>> normal =
       load_obj_meshes(write_file("vx.obj", "vn 0 0 1 5\nv 0 0 0\n" + tail));
   ASSERT_FALSE(normal.ok());

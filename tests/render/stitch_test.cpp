@@ -61,7 +61,8 @@ TEST(StitchTest, ReadsTileFilesByPattern) {
   ASSERT_TRUE(write_png(Image(3, 2, {4, 5, 6, 255}), dir + "/r0c1.png").ok());
   Result<Image> small = stitch_tile_files(c, dir + "/{tile}.png");
   ASSERT_FALSE(small.ok());
-  EXPECT_EQ(small.error().to_string(), dir + "/r0c1.png: error: stitch: tile r0c1 image is 3x2, expected 4x2");
+  EXPECT_EQ(small.error().to_string(),
+            dir + "/r0c1.png: error: stitch: tile r0c1 image is 3x2, expected 4x2");
 }
 
 // Without {tile} every tile read the same file: a wall of one image, quietly.

@@ -179,7 +179,8 @@ TEST(NodeCoreTest, AFreeDisplayFlipsOnItsNextRetraceAfterTheSwapNotAfterTheTarge
   core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
   const TimePoint rendered = t + std::chrono::milliseconds(1);
   core.on_rendered(FrameNumber{0}, rendered, 0.0);
-  const std::int64_t target = core.house().index_at_or_after(rendered + std::chrono::milliseconds(2));
+  const std::int64_t target =
+      core.house().index_at_or_after(rendered + std::chrono::milliseconds(2));
   const TimePoint swap_at = rendered + std::chrono::microseconds(100);
   const auto out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, swap_at);
   ASSERT_TRUE(out.present.has_value());
