@@ -61,7 +61,17 @@ void FrameRows::abandoned(config::NodeId node, std::int64_t frame) { nodes_[node
 void FrameRows::dropped(config::NodeId node, TimePoint now) { nodes_[node.value].dropped_at = now; }
 void FrameRows::readmitted(config::NodeId node) { nodes_[node.value].dropped_at.reset(); }
 void FrameRows::given_frame(config::NodeId node, TimePoint now) { nodes_[node.value].last_progress = now; }
-void FrameRows::left(config::NodeId node) { nodes_[node.value] = NodeRows{}; }
+void FrameRows::left(config::NodeId node) {
+  NodeRows& n = nodes_[node.value];
+  // Swaplock off: the waiting rows of its frames lack it, as they would a node that hung.
+  for (auto& [frame, p] : pending_) {
+    if (options_.swaplock || !n.released_from || frame < *n.released_from) continue;
+    if (node.value < p.got.size() && p.got[node.value]) continue;
+    auto& late = p.facts.late_nodes;
+    if (std::find(late.begin(), late.end(), node) == late.end()) late.push_back(node);
+  }
+  n = NodeRows{};
+}
 void FrameRows::done(config::NodeId node) { nodes_[node.value].running = false; }
 
 void FrameRows::take(const std::vector<NodeFrameRecord>& records, config::NodeId from,
@@ -154,8 +164,11 @@ void FrameRows::emit(TimePoint now, bool all, std::vector<ClusterFrameRecord>& r
         for (std::uint32_t i = 0; i < nodes_.size(); ++i) {
           const NodeRows& n = nodes_[i];
           const bool presented = i < p.got.size() && p.got[i];
-          if (!presented && n.released_from && *n.released_from <= frame)
-            p.facts.late_nodes.push_back(config::NodeId{i});
+          auto& late = p.facts.late_nodes;
+          const config::NodeId id{i};
+          if (!presented && n.released_from && *n.released_from <= frame &&
+              std::find(late.begin(), late.end(), id) == late.end())
+            late.push_back(id);
         }
       }
       std::sort(p.records.begin(), p.records.end(),

@@ -153,6 +153,25 @@ TEST(FrameRowsTest, WithSwaplockOffARowNamesTheNodesThatNeverPresentedItAsLate) 
   EXPECT_EQ(rows[2].late_nodes, std::vector<NodeId>{kB});
 }
 
+TEST(FrameRowsTest, WithSwaplockOffANodeThatLeftIsLateInTheWaitingRowsOfItsFrames) {
+  Rows r(false);
+  r.rows.release_one(0, kA);
+  r.rows.release_one(0, kB);
+  r.rows.release_one(1, kB);
+  r.take(kB, 0);
+  r.rows.left(kB);  // crashed in frame 1
+  r.take(kA, 0);
+  r.rows.release_one(1, kA);
+  r.take(kA, 1);
+  r.rows.release_one(2, kA);
+  r.take(kA, 2);
+  const auto rows = r.emit(at_ms(1));
+  ASSERT_EQ(rows.size(), 3u);
+  EXPECT_TRUE(rows[0].late_nodes.empty());
+  EXPECT_EQ(rows[1].late_nodes, std::vector<NodeId>{kB});
+  EXPECT_TRUE(rows[2].late_nodes.empty());  // frame 2 was not yet anyone's when it left
+}
+
 TEST(FrameRowsTest, WithSwaplockOffANodeThatTalksButSendsNoReadyIsNotWaitedForPastTheStallWait) {
   Rows r(false);
   r.rows.release_one(0, kA);
