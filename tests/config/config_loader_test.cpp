@@ -127,8 +127,9 @@ duration_s = 0.5
   EXPECT_EQ(cfg->simulation.faults[0].node, NodeId{1});
 }
 
-TEST(ConfigLoaderTest, ExplicitTilesKeepTheirCornersAndCanvasPlaces) {
-  const std::string text = replace_line(replace_line(kBase, 9, ""), 10, R"(
+// kBase with two explicit tiles for its grid; the second at `canvas_px`.
+std::string two_explicit_tiles(const std::string& canvas_px) {
+  return replace_line(replace_line(kBase, 9, ""), 10, R"(
 [[wall.tile]]
 name = "r0c0"
 lower_left = [-1.0, 0.0, -1.0]
@@ -140,7 +141,11 @@ name = "r0c1"
 lower_left = [1.0, 0.0, -1.0]
 lower_right = [1.0, 0.0, 1.0]
 upper_left = [1.0, 2.0, -1.0]
-canvas_px = [480, 10])");
+canvas_px = )" + canvas_px);
+}
+
+TEST(ConfigLoaderTest, ExplicitTilesKeepTheirCornersAndCanvasPlaces) {
+  const std::string text = two_explicit_tiles("[480, 10]");
   const Result<Config> cfg = parse_config(text, "t.toml");
   ASSERT_TRUE(cfg.ok()) << cfg.error().to_string();
   EXPECT_FALSE(cfg->wall.is_grid);
@@ -152,19 +157,7 @@ canvas_px = [480, 10])");
 
 TEST(ConfigLoaderTest, AnExplicitTileReachingPastTheCanvasLimitIsRefusedAtItsCanvasPx) {
   // Each coordinate was checked alone: a tile at the limit made a wider canvas.
-  const std::string text = replace_line(replace_line(kBase, 9, ""), 10, R"(
-[[wall.tile]]
-name = "r0c0"
-lower_left = [-1.0, 0.0, -1.0]
-lower_right = [1.0, 0.0, -1.0]
-upper_left = [-1.0, 2.0, -1.0]
-
-[[wall.tile]]
-name = "r0c1"
-lower_left = [1.0, 0.0, -1.0]
-lower_right = [1.0, 0.0, 1.0]
-upper_left = [1.0, 2.0, -1.0]
-canvas_px = [4194304, 0])");
+  const std::string text = two_explicit_tiles("[4194304, 0]");
   const Result<Config> cfg = parse_config(text, "t.toml");
   ASSERT_FALSE(cfg.ok());
   EXPECT_EQ(cfg.error().where.line, 22);  // the second tile's canvas_px

@@ -156,17 +156,31 @@ TEST_F(FailureTest, EveryNodeExitsWithinOneSecondWhenTheMasterIsKilled) {
   EXPECT_NE(read_file(out_ + "/report.html").find("This run did not finish"), std::string::npos);
 }
 
+// A one-node wall whose output folder holds an earlier run's files, each
+// reading "earlier run".
+struct EarlierRun {
+  TempDir dir{"wallsync-start"};
+  ClusterSpec spec;
+  std::string config, out;
+  EarlierRun() {
+    spec.nodes = default_nodes(1);
+    config = write_config(dir, spec);
+    out = dir.str("out");
+    std::filesystem::create_directories(out);
+    for (const char* f : kFiles) std::ofstream(out + "/" + f) << "earlier run\n";
+  }
+  static constexpr const char* kFiles[] = {"frames.csv", "cluster.csv", "timing.csv",
+                                           "summary.json", "report.html"};
+};
+
 TEST(MasterStartTest, AMasterThatCannotListenLeavesTheFoldersEarlierRunAsItWas) {
   // It used to cut the CSVs to their headers and keep the old summary.json,
   // which `wallsync report` then read as one run.
-  TempDir dir("wallsync-start");
-  ClusterSpec spec;
-  spec.nodes = default_nodes(1);
-  const std::string config = write_config(dir, spec);
-  const std::string out = dir.str("out");
-  std::filesystem::create_directories(out);
-  for (const char* f : {"frames.csv", "cluster.csv", "timing.csv", "summary.json", "report.html"})
-    std::ofstream(out + "/" + f) << "earlier run\n";
+  EarlierRun e;
+  const ClusterSpec& spec = e.spec;
+  const std::string& config = e.config;
+  const std::string& out = e.out;
+  TempDir& dir = e.dir;
   const int taken = socket(AF_INET, SOCK_STREAM, 0);
   ASSERT_GE(taken, 0);
   sockaddr_in a{};
@@ -181,19 +195,14 @@ TEST(MasterStartTest, AMasterThatCannotListenLeavesTheFoldersEarlierRunAsItWas) 
   close(taken);
   EXPECT_EQ(master.exit_code(), 1) << master.log();
   EXPECT_NE(master.log().find("Address already in use"), std::string::npos) << master.log();
-  for (const char* f : {"frames.csv", "cluster.csv", "timing.csv", "summary.json", "report.html"})
-    EXPECT_EQ(read_file(out + "/" + f), "earlier run\n") << f;
+  for (const char* f : EarlierRun::kFiles) EXPECT_EQ(read_file(out + "/" + f), "earlier run\n") << f;
 }
 
 TEST(MasterStartTest, ARunLeavesNoSummaryOrReportOfAnEarlierRunInItsFolder) {
-  TempDir dir("wallsync-start");
-  ClusterSpec spec;
-  spec.nodes = default_nodes(1);
-  const std::string config = write_config(dir, spec);
-  const std::string out = dir.str("out");
-  std::filesystem::create_directories(out);
-  std::ofstream(out + "/summary.json") << "{\"earlier\": true}\n";
-  std::ofstream(out + "/report.html") << "earlier run\n";
+  EarlierRun e;
+  const std::string& config = e.config;
+  const std::string& out = e.out;
+  TempDir& dir = e.dir;
   // No node joins: the master stops at its SIGINT, with the folder just started.
   ChildProcess master({wallsync_exe(), "master", config, "--out", out, "--frames", "10"},
                       dir.str("master.log"));
