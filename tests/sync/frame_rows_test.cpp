@@ -132,6 +132,15 @@ TEST(FrameRowsTest, WithSwaplockOffANodeGivenItsLastFrameIsNotWaitedForPastIt) {
   EXPECT_EQ(r.emit(at_ms(1)).size(), 2u);
 }
 
+// Swaplock off, A runs on through frames 1 and 2 alone; the rows that come out.
+std::vector<ClusterFrameRecord> a_presents_frames_1_and_2(Rows& r) {
+  for (std::int64_t f : {1, 2}) {
+    r.rows.release_one(f, kA);
+    r.take(kA, f);
+  }
+  return r.emit(at_ms(1));
+}
+
 TEST(FrameRowsTest, WithSwaplockOffARowNamesTheNodesThatNeverPresentedItAsLate) {
   // A slow node drained at the end had frames the fast one showed alone:
   // those rows said skew 0, no split, as if the wall had been in step.
@@ -142,11 +151,7 @@ TEST(FrameRowsTest, WithSwaplockOffARowNamesTheNodesThatNeverPresentedItAsLate) 
   r.rows.heard(kB, at_ms(0), true);
   r.take(kB, 1);
   r.rows.done(kB);  // drained after frame 1
-  r.rows.release_one(1, kA);
-  r.take(kA, 1);
-  r.rows.release_one(2, kA);
-  r.take(kA, 2);
-  const auto rows = r.emit(at_ms(1));
+  const auto rows = a_presents_frames_1_and_2(r);
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_TRUE(rows[0].late_nodes.empty());
   EXPECT_TRUE(rows[1].late_nodes.empty());
@@ -161,11 +166,7 @@ TEST(FrameRowsTest, WithSwaplockOffANodeThatLeftIsLateInTheWaitingRowsOfItsFrame
   r.take(kB, 0);
   r.rows.left(kB);  // crashed in frame 1
   r.take(kA, 0);
-  r.rows.release_one(1, kA);
-  r.take(kA, 1);
-  r.rows.release_one(2, kA);
-  r.take(kA, 2);
-  const auto rows = r.emit(at_ms(1));
+  const auto rows = a_presents_frames_1_and_2(r);
   ASSERT_EQ(rows.size(), 3u);
   EXPECT_TRUE(rows[0].late_nodes.empty());
   EXPECT_EQ(rows[1].late_nodes, std::vector<NodeId>{kB});

@@ -145,23 +145,29 @@ TEST(NodeCoreTest, FrameFlowRendersSendsReadyAndPresentsOnTheTargetRetrace) {
   EXPECT_TRUE(std::isnan(r.ms_between_presents));
 }
 
-TEST(NodeCoreTest, ASwapThatArrivesAfterItsRetracePresentsOnTheNextAndCountsTheMiss) {
-  Flow f;
-  NodeCore core(f.config, kSelf);
-  TimePoint t = join(core, at_us(0));
+// A Swap that arrives 100 ms into the run, its target's house retrace three
+// before the one it arrives in: the present, then the record's missed_retraces.
+std::int64_t misses_of_a_late_swap(const config::Config& c) {
+  NodeCore core(c, kSelf);
+  const TimePoint t = join(core, at_us(0));
   core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
   core.on_rendered(FrameNumber{0}, t + std::chrono::milliseconds(5), 0.0);
-  // The target's retrace passed 3 periods before the Swap arrives.
   const TimePoint late = t + std::chrono::milliseconds(100);
   const std::int64_t target = core.house().index_at_or_after(late) - 3;
   const auto out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, late);
-  ASSERT_TRUE(out.present.has_value());
+  EXPECT_TRUE(out.present.has_value());
+  if (!out.present) return -1;
   EXPECT_GE(out.present->at_local, late);
-  core.on_presented(FrameNumber{0}, out.present->at_local);
+  core.on_presented(FrameNumber{0}, out.present->submit_local, out.present->at_local);
   core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, out.present->at_local);
-  const auto ready = sent<msg::Ready>(core.on_rendered(FrameNumber{1}, out.present->at_local + std::chrono::milliseconds(5), 0.0));
-  ASSERT_EQ(ready.at(0).records.size(), 1u);
-  EXPECT_GE(ready[0].records[0].missed_retraces, 3);
+  const auto ready = sent<msg::Ready>(
+      core.on_rendered(FrameNumber{1}, out.present->at_local + std::chrono::milliseconds(5), 0.0));
+  EXPECT_EQ(ready.at(0).records.size(), 1u);
+  return ready.at(0).records.empty() ? -1 : ready[0].records[0].missed_retraces;
+}
+
+TEST(NodeCoreTest, ASwapThatArrivesAfterItsRetracePresentsOnTheNextAndCountsTheMiss) {
+  EXPECT_GE(misses_of_a_late_swap(Flow().config), 3);
 }
 
 // Genlock off, the display's retraces 16 ms after the house's: just before
@@ -191,22 +197,10 @@ TEST(NodeCoreTest, AFreeDisplayFlipsOnItsNextRetraceAfterTheSwapNotAfterTheTarge
 }
 
 TEST(NodeCoreTest, AFreeDisplayCountsTheRetracesItsLateSwapMissedAgainstTheTarget) {
-  NodeCore core(free_display(), kSelf);
-  const TimePoint t = join(core, at_us(0));
-  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
-  core.on_rendered(FrameNumber{0}, t + std::chrono::milliseconds(5), 0.0);
-  // The target's house retrace passed 2-3 periods before the Swap arrives.
-  const TimePoint late = t + std::chrono::milliseconds(100);
-  const std::int64_t target = core.house().index_at_or_after(late) - 3;
-  const auto out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, late);
-  ASSERT_TRUE(out.present.has_value());
-  core.on_presented(FrameNumber{0}, out.present->submit_local, out.present->at_local);
-  core.on_message(msg::FrameStart{FrameNumber{1}, 0, {}}, out.present->at_local);
-  const auto ready = sent<msg::Ready>(
-      core.on_rendered(FrameNumber{1}, out.present->at_local + std::chrono::milliseconds(5), 0.0));
-  ASSERT_EQ(ready.at(0).records.size(), 1u);
-  EXPECT_GE(ready[0].records[0].missed_retraces, 2);
-  EXPECT_LE(ready[0].records[0].missed_retraces, 3);
+  // The target's house retrace passed 2-3 of its own retraces before the Swap.
+  const std::int64_t missed = misses_of_a_late_swap(free_display());
+  EXPECT_GE(missed, 2);
+  EXPECT_LE(missed, 3);
 }
 
 TEST(NodeCoreTest, NextFrameWaitsForTheBackBufferUntilThePresent) {
