@@ -31,8 +31,9 @@ std::string replace_all(std::string s, const std::string& from, const std::strin
   return s;
 }
 
-// The frames of which `file_pattern` ("{frame}" in its file name) has a file.
-Result<std::set<std::int64_t>> frames_on_disk(const std::string& file_pattern) {
+// The frames of which `file_pattern` ("{frame}" in its file name) has a file,
+// and that file: "0030" is frame 30 too, and a node's own "30" wins over it.
+Result<std::map<std::int64_t, std::string>> frames_on_disk(const std::string& file_pattern) {
   const std::filesystem::path p(file_pattern);
   const std::string name = p.filename().string();
   const std::size_t at = name.find("{frame}");
@@ -40,7 +41,7 @@ Result<std::set<std::int64_t>> frames_on_disk(const std::string& file_pattern) {
       p.parent_path().string().find("{frame}") != std::string::npos)
     return make_error(ErrorCode::kInvalidInput, "{frame} must appear once, in the file name", {file_pattern, 0, 0});
   const std::string prefix = name.substr(0, at), suffix = name.substr(at + 7);
-  std::set<std::int64_t> frames;
+  std::map<std::int64_t, std::string> frames;
   std::error_code ec;
   const std::filesystem::path dir = p.has_parent_path() ? p.parent_path() : ".";
   for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
@@ -50,11 +51,12 @@ Result<std::set<std::int64_t>> frames_on_disk(const std::string& file_pattern) {
       continue;
     const char* first = n.data() + prefix.size();
     const char* last = n.data() + n.size() - suffix.size();
-    // A node writes frame numbers unpadded: "007" names no frame of its.
-    if (last - first > 1 && *first == '0') continue;
     std::int64_t f = 0;
     const auto [ptr, err] = std::from_chars(first, last, f);
-    if (err == std::errc() && ptr == last && f >= 0 && *first != '+') frames.insert(f);
+    if (err != std::errc() || ptr != last || f < 0 || *first == '+') continue;
+    const bool padded = last - first > 1 && *first == '0';
+    const std::string file = (dir / n).string();
+    if (!padded || frames.count(f) == 0) frames[f] = file;
   }
   return frames;
 }
@@ -62,15 +64,15 @@ Result<std::set<std::int64_t>> frames_on_disk(const std::string& file_pattern) {
 // One file per tile for a "{frame}" pattern; `warning` says when they are of different frames.
 Result<std::vector<std::string>> pick_frame(const config::Config& c, const std::string& pattern,
                                             std::string& chosen, std::string& warning) {
-  std::vector<std::set<std::int64_t>> per_tile;
+  std::vector<std::map<std::int64_t, std::string>> per_tile;
   std::map<std::int64_t, std::size_t> tiles_with;
   for (const auto& tile : c.wall.tiles) {
     const std::string file_pattern = replace_all(pattern, "{tile}", tile.name);
-    Result<std::set<std::int64_t>> frames = frames_on_disk(file_pattern);
+    Result<std::map<std::int64_t, std::string>> frames = frames_on_disk(file_pattern);
     if (!frames) return frames.error();
     if (frames->empty())
       return make_error(ErrorCode::kInvalidInput, "no saved frame of tile " + tile.name, {file_pattern, 0, 0});
-    for (const std::int64_t f : *frames) ++tiles_with[f];
+    for (const auto& [f, file] : *frames) ++tiles_with[f];
     per_tile.push_back(std::move(frames).value());
   }
   std::optional<std::int64_t> common;
@@ -78,9 +80,9 @@ Result<std::vector<std::string>> pick_frame(const config::Config& c, const std::
     if (n == per_tile.size()) common = f;
   std::vector<std::string> files;
   for (std::size_t i = 0; i < per_tile.size(); ++i) {
-    const std::int64_t f = common ? *common : *per_tile[i].rbegin();
+    const std::int64_t f = common ? *common : per_tile[i].rbegin()->first;
     if (!common) warning += (warning.empty() ? "" : ", ") + c.wall.tiles[i].name + " " + std::to_string(f);
-    files.push_back(replace_all(replace_all(pattern, "{tile}", c.wall.tiles[i].name), "{frame}", std::to_string(f)));
+    files.push_back(per_tile[i].at(f));
   }
   chosen = common ? "frame " + std::to_string(*common) : "mixed frames";
   if (!common) warning = "no frame was saved by every tile; each tile's newest: " + warning;

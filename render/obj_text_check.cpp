@@ -74,7 +74,8 @@ Status check_coordinate(const std::string& token, const char* what, double limit
   errno = 0;
   const double value = std::strtod(token.c_str(), &end);
   const bool overflowed = errno == ERANGE && std::isinf(value);
-  if (end != token.c_str() + token.size())
+  // strtod also reads hexadecimal ("0x10"), which an OBJ reader need not.
+  if (end != token.c_str() + token.size() || token.find_first_of("xX") != std::string::npos)
     return obj_error(path, line, std::string(what) + " coordinate '" + token + "' is not a number");
   if (std::isnan(value) || (std::isinf(value) && !overflowed))
     return obj_error(path, line, std::string(what) + " coordinate '" + token + "' is not a finite number");
@@ -86,15 +87,14 @@ Status check_coordinate(const std::string& token, const char* what, double limit
   return {};
 }
 
-// The numbers of a v, vt or vn line up to a '#' comment, each checked; how
-// many there may be is in `counts` (tinyobjloader would read a missing one as
-// 0: a vertex somewhere else).
+// The numbers of a v, vt or vn line, each checked; how many there may be is
+// in `counts` (tinyobjloader would read a missing one as 0: a vertex somewhere else).
 Status check_coordinates(std::istringstream& ls, std::initializer_list<int> counts,
                          const char* what, const char* expected, double limit,
                          const std::string& path, int line) {
   std::string token;
   int axis = 0;
-  for (; ls >> token && token[0] != '#'; ++axis) {
+  for (; ls >> token; ++axis) {
     if (Status s = check_coordinate(token, what, limit, path, line); !s) return s;
   }
   if (std::find(counts.begin(), counts.end(), axis) == counts.end())
@@ -106,17 +106,26 @@ Status check_coordinates(std::istringstream& ls, std::initializer_list<int> coun
 
 }  // namespace
 
-Status check_obj_text(const std::string& text, const std::string& path, LargeObjFaces& large) {
+Status check_obj_text(std::string& text, const std::string& path, LargeObjFaces& large) {
   int counts[3] = {0, 0, 0};  // v, vt, vn
   std::size_t faces = 0;
   std::size_t start = 0;
   for (int line = 1; start < text.size(); ++line) {
     std::size_t stop = text.find('\n', start);
     if (stop == std::string::npos) stop = text.size();
-    std::istringstream ls(text.substr(start, stop - start));
-    start = stop + 1;
+    // A '#' starts a comment, after the numbers too ("f 1 2 3 # quad").
+    std::string content = text.substr(start, stop - start);
+    const std::size_t hash = content.find('#');
+    if (hash != std::string::npos) content.resize(hash);
+    std::istringstream ls(content);
     std::string tag;
-    if (!(ls >> tag)) continue;
+    if (ls >> tag && hash != std::string::npos && (tag == "v" || tag == "vt" || tag == "vn" || tag == "f")) {
+      // tinyobjloader would read it as one more number: blanked, the lines keep their numbers.
+      std::fill(text.begin() + static_cast<std::ptrdiff_t>(start + hash),
+                text.begin() + static_cast<std::ptrdiff_t>(stop), ' ');
+    }
+    start = stop + 1;
+    if (tag.empty()) continue;
     if (tag == "v") {
       ++counts[0];
       // x y z, then a weight w or a colour r g b (an extension many exporters write).

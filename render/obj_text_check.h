@@ -30,7 +30,9 @@ inline constexpr double kMaxObjTextureMagnitude = std::numeric_limits<float>::ma
 // count): tinyobjloader keeps a face's corner count in one byte.
 using LargeObjFaces = std::vector<std::pair<std::size_t, std::size_t>>;
 
-// Checks `text` (the contents of `path`); fills `large` on success.
-Status check_obj_text(const std::string& text, const std::string& path, LargeObjFaces& large);
+// Checks `text` (the contents of `path`); fills `large` on success. A trailing
+// '#' comment on a v, vt, vn or f line is blanked (tinyobjloader would read
+// it as a number).
+Status check_obj_text(std::string& text, const std::string& path, LargeObjFaces& large);
 
 }  // namespace wallsync::render

@@ -118,8 +118,8 @@ TEST(GlNodeCli, StitchingAFramePatternTakesTheNewestFrameEveryTileHas) {
                              dir);
   EXPECT_EQ(one.status, 2);  // one tile's files for every tile
   EXPECT_NE(one.err.find("must contain {tile}"), std::string::npos) << one.err;
-  // A zero-padded name is no node's save: it used to be read as frame 7 and
-  // then opened under a name rebuilt without the zeros.
+  // A zero-padded name is its frame: it used to be read as frame 70 and then
+  // opened under a name rebuilt without the zeros.
   for (const char* tile : {"r0c0", "r0c1", "r1c0", "r1c1"})
     std::filesystem::copy_file(dir + "/r0c0.20.png", dir + "/" + tile + ".0070.png",
                                std::filesystem::copy_options::overwrite_existing);
@@ -127,7 +127,8 @@ TEST(GlNodeCli, StitchingAFramePatternTakesTheNewestFrameEveryTileHas) {
                                     "/{tile}.{frame}.png' --out " + dir + "/wall.png",
                                 dir);
   ASSERT_EQ(padded.status, 0) << padded.err;
-  EXPECT_NE(padded.err.find("r0c0 20, r0c1 20, r1c0 20, r1c1 30"), std::string::npos) << padded.err;
+  EXPECT_EQ(padded.err, "");
+  EXPECT_NE(padded.out.find(", frame 70)"), std::string::npos) << padded.out;
 }
 
 TEST(GlNodeCli, AnUnknownTileIsOneLineAndExitStatusTwo) {

@@ -255,7 +255,12 @@ TEST(ObjLoaderTest, ExtraNumbersOnAVertexLineAreCheckedAndTooManyRefused) {
   }
   // A comment after the numbers is no number.
   EXPECT_TRUE(
-      load_obj_meshes(write_file("vx.obj", "v 0 0 0 # corner\nvn 0 0 1 #up\n" + tail)).ok());
+      load_obj_meshes(write_file("vx.obj", "v 0 0 0 # corner\nvn 0 0 1 #up\nv 1 0 0\n"
+                                           "v 0 1 0\nf 1 2 3 # tri\nf 1 2 3#c\n"))
+          .ok());
+  Result<std::vector<Mesh>> hex = load_obj_meshes(write_file("vx.obj", "v 0x10 0 0\n" + tail));
+  ASSERT_FALSE(hex.ok());
+  EXPECT_EQ(hex.error().message, "vertex coordinate '0x10' is not a number");
   Result<std::vector<Mesh>> normal =
       load_obj_meshes(write_file("vx.obj", "vn 0 0 1 5\nv 0 0 0\n" + tail));
   ASSERT_FALSE(normal.ok());

@@ -277,15 +277,19 @@ TEST(NodeCoreTest, AHandOverLateButBeforeTheRetraceStillFlipsOnTheTarget) {
 }
 
 TEST(NodeCoreTest, AHandOverAfterTheRetraceSlipsToTheNextOneAndCountsIt) {
-  Flow f;
-  NodeCore core(f.config, kSelf);
-  const PresentRequest p = swap_frame_zero(core, join(core, at_us(0)));
-  const TimePoint late = p.at_local + std::chrono::microseconds(1);
-  const TimePoint after_flip = p.at_local + p.period + std::chrono::microseconds(1);
-  core.on_presented(FrameNumber{0}, late, after_flip);
-  const NodeFrameRecord r = record_of_frame_zero(core, after_flip);
-  EXPECT_EQ(r.missed_retraces, 1);
-  EXPECT_NEAR(static_cast<double>(r.t_present_ns - to_ns(p.at_local)), kPeriodNs, 1000.0);
+  // A free display too: it aims at its next retrace, well before the
+  // target's, and a slip from it is a miss (it used to count none).
+  for (const config::Config& c : {Flow().config, free_display()}) {
+    SCOPED_TRACE(c.sync.genlock ? "genlock" : "free");
+    NodeCore core(c, kSelf);
+    const PresentRequest p = swap_frame_zero(core, join(core, at_us(0)));
+    const TimePoint late = p.at_local + std::chrono::microseconds(1);
+    const TimePoint after_flip = p.at_local + p.period + std::chrono::microseconds(1);
+    core.on_presented(FrameNumber{0}, late, after_flip);
+    const NodeFrameRecord r = record_of_frame_zero(core, after_flip);
+    EXPECT_EQ(r.missed_retraces, 1);
+    EXPECT_NEAR(static_cast<double>(r.t_present_ns - to_ns(p.at_local)), kPeriodNs, 1000.0);
+  }
 }
 
 TEST(NodeCoreTest, AFrameAfterASlipStartsAtTheFlipAndNeverTargetsItsRetrace) {
