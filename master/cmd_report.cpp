@@ -108,6 +108,9 @@ int run_report(const std::string& dir) {
   const std::string dir_arg = dir.front() == '-' ? "./" + dir : dir;
   const std::vector<std::string> args = {python, script, dir_arg};
 
+  // Made anew: a report.html after the run is this run's, or there is none.
+  const fs::path html = fs::path(dir) / "report.html";
+  fs::remove(html, ec);
   const Result<Captured> run = run_capturing(args, /*with_stdout=*/false);
   if (!run) return fail(run.error().message, 1);
   const int status = run->status;
@@ -117,8 +120,14 @@ int run_report(const std::string& dir) {
   }
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
   if (code == 0) {
-    std::cerr << run->tail;  // warnings, if any
-    return 0;
+    if (fs::is_regular_file(html, ec)) {
+      std::cerr << run->tail;  // warnings, if any
+      return 0;
+    }
+    const std::string said = last_line(run->tail);
+    return fail(std::string(kScriptName) + " ended without writing " + html.string() +
+                    (said.empty() ? "" : " (" + said + ")"),
+                1);
   }
   // A failure says why in its last line (the script's one line, a traceback's exception).
   const std::string last = last_line(run->tail);

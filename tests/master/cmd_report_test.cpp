@@ -340,6 +340,15 @@ TEST_F(ReportCommandTest, AnInterpreterThatFailsSilentlyOrWithATracebackEndsInOn
       wallsync("report " + quoted(records_dir()), "WALLSYNC_PYTHON=" + quoted(tb));
   EXPECT_EQ(traced.status, 1);
   EXPECT_EQ(traced.err, "wallsync report: error: plot_report.py failed: ValueError: boom\n");
+  // Status 0 but no report written is no success either.
+  const fs::path quiet = scratch() / "quiet.sh";
+  write(quiet, "#!/bin/sh\necho 'ValueError: boom' >&2\nexit 0\n");
+  fs::permissions(quiet, fs::perms::owner_all);
+  const fs::path dir = copy_of_records("no-html");
+  const Outcome none = wallsync("report " + quoted(dir), "WALLSYNC_PYTHON=" + quoted(quiet));
+  EXPECT_EQ(none.status, 1);
+  EXPECT_EQ(none.err, "wallsync report: error: plot_report.py ended without writing " +
+                          (dir / "report.html").string() + " (ValueError: boom)\n");
 }
 
 TEST_F(ReportCommandTest, MissingMatplotlibExitsOneWithOneLine) {
