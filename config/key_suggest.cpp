@@ -43,13 +43,13 @@ std::vector<std::string_view> parts(std::string_view s) {
   }
 }
 
-// `word` shortens `key`: each of its parts begins the key's part ("eye_sep_m"
-// for "eye_separation_m"), or it is the key's first parts ("at" for "at_s").
+// `word` shortens `key`: each of its parts begins the key's part there, the
+// key's last parts may be left out ("eye_sep_m" for "eye_separation_m",
+// "res" for "resolution", "swap_p" for "swap_poll_us").
 bool abbreviates(std::string_view word, std::string_view key) {
   if (word.size() < 2 || word.size() >= key.size()) return false;
-  if (key.substr(0, word.size()) == word && key[word.size()] == '_') return true;
   const auto w = parts(word), k = parts(key);
-  if (w.size() != k.size() || w.size() < 2) return false;
+  if (w.size() > k.size()) return false;
   for (std::size_t i = 0; i < w.size(); ++i)
     if (w[i].empty() || k[i].substr(0, w[i].size()) != w[i]) return false;
   return true;

@@ -4,8 +4,8 @@
 // neighbours as one edit. A candidate is suggested only when it is close
 // enough that the suggestion is likely right: at most a third of the longer
 // word's length, and at least one edit allowed, case aside; failing that,
-// when the word abbreviates it, and no other, part by part ("eye_sep_m", "at"
-// for "at_s").
+// when the word abbreviates it, and no other, part by part, its last parts
+// perhaps left out ("eye_sep_m", "res" for "resolution", "at" for "at_s").
 // Thread safety: pure functions.
 #pragma once
 

@@ -26,7 +26,12 @@ TEST(KeySuggestTest, ASwapCaseAndAbbreviationsStillGetTheirKey) {
   EXPECT_EQ(closest_match("eye_sep_m", {"refresh_hz", "eye_separation_m", "stereo"}),
             "eye_separation_m");
   EXPECT_EQ(closest_match("e", {"eye_separation_m"}), std::nullopt);
+  EXPECT_EQ(closest_match("res", {"refresh_hz", "resolution", "stereo"}), "resolution");
+  EXPECT_EQ(closest_match("swap_p", {"swaplock", "swap_margin_us", "swap_poll_us"}), "swap_poll_us");
+  EXPECT_EQ(closest_match("bar_time_ms", {"barrier_timeout_ms", "late_policy"}), "barrier_timeout_ms");
+  EXPECT_EQ(closest_match("head", {"window", "headless"}), "headless");
   // Two keys it could shorten: no guess.
+  EXPECT_EQ(closest_match("swap", {"swaplock", "swap_margin_us", "swap_poll_us"}), std::nullopt);
   EXPECT_EQ(closest_match("clock", {"name", "clock_offset_ms", "clock_drift_ppm"}), std::nullopt);
 }
 
