@@ -110,7 +110,7 @@ int run_stitch(const StitchArgs& a) {
     return 2;
   }
   if (Status s = render::check_tile_pattern(a.pattern); !s) {
-    std::cerr << s.error().to_string() << '\n';
+    std::cerr << "wallsync-node stitch: " << s.error().to_string() << '\n';
     return exit_status_for(s.error());
   }
   std::string chosen;

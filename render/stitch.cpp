@@ -10,7 +10,7 @@ namespace wallsync::render {
 Result<Image> stitch_tiles(const config::Config& config, const std::vector<Image>& tiles,
                            Rgba8 bezel, const std::vector<std::string>& files) {
   if (tiles.size() != config.wall.tiles.size()) {
-    return make_error(ErrorCode::kInvalidInput, "stitch: " + std::to_string(tiles.size()) +
+    return make_error(ErrorCode::kInvalidInput, std::to_string(tiles.size()) +
                                                     " tile images for a wall of " +
                                                     std::to_string(config.wall.tiles.size()) + " tiles");
   }
@@ -24,13 +24,13 @@ Result<Image> stitch_tiles(const config::Config& config, const std::vector<Image
         i < files.size() ? SourceLocation{files[i], 0, 0} : SourceLocation{};
     if (img.width != r.width || img.height != r.height) {
       return make_error(ErrorCode::kInvalidInput,
-                        "stitch: tile " + name + " image is " + std::to_string(img.width) + "x" +
+                        "tile " + name + " image is " + std::to_string(img.width) + "x" +
                             std::to_string(img.height) + ", expected " + std::to_string(r.width) +
                             "x" + std::to_string(r.height),
                         from);
     }
     if (r.x < 0 || r.y < 0 || r.x + r.width > canvas.width || r.y + r.height > canvas.height) {
-      return make_error(ErrorCode::kInvalidInput, "stitch: tile " + name + " lies outside the canvas");
+      return make_error(ErrorCode::kInvalidInput, "tile " + name + " lies outside the canvas");
     }
     for (int y = 0; y < img.height; ++y) {
       std::memcpy(&canvas.rgba[4 * (std::size_t(r.y + y) * canvas.width + r.x)],
@@ -43,7 +43,7 @@ Result<Image> stitch_tiles(const config::Config& config, const std::vector<Image
 Status check_tile_pattern(const std::string& pattern) {
   if (pattern.find("{tile}") != std::string::npos) return {};
   return make_error(ErrorCode::kInvalidInput,
-                    "stitch: tile image pattern '" + pattern +
+                    "tile image pattern '" + pattern +
                         "' must contain {tile} (replaced by each tile's name, e.g. out/{tile}.png)");
 }
 

@@ -62,7 +62,7 @@ TEST(StitchTest, ReadsTileFilesByPattern) {
   Result<Image> small = stitch_tile_files(c, dir + "/{tile}.png");
   ASSERT_FALSE(small.ok());
   EXPECT_EQ(small.error().to_string(),
-            dir + "/r0c1.png: error: stitch: tile r0c1 image is 3x2, expected 4x2");
+            dir + "/r0c1.png: error: tile r0c1 image is 3x2, expected 4x2");
 }
 
 // Without {tile} every tile read the same file: a wall of one image, quietly.
@@ -73,7 +73,7 @@ TEST(StitchTest, APatternWithoutTileIsRefusedBeforeAnyFileIsRead) {
   Result<Image> wall = stitch_tile_files(c, dir + "/r0c0.png");
   ASSERT_FALSE(wall.ok());
   EXPECT_EQ(wall.error().code, ErrorCode::kInvalidInput);  // exit 2 in wallsync-node
-  EXPECT_EQ(wall.error().to_string(), "error: stitch: tile image pattern '" + dir +
+  EXPECT_EQ(wall.error().to_string(), "error: tile image pattern '" + dir +
                                           "/r0c0.png' must contain {tile} (replaced by each tile's "
                                           "name, e.g. out/{tile}.png)");
   EXPECT_TRUE(check_tile_pattern("st/{tile}.png").ok());
