@@ -31,7 +31,9 @@ bool starts_with_tag(const std::string& text, std::size_t at, std::initializer_l
   if (at == std::string::npos) return false;
   for (const std::string_view tag : tags) {
     const std::size_t end = at + tag.size();
-    if (text.compare(at, tag.size(), tag) == 0 && end < text.size() && (text[end] == ' ' || text[end] == '\t'))
+    // The tag alone on its line counts too: "usemtl" with no name is an error, not nothing.
+    if (text.compare(at, tag.size(), tag) == 0 &&
+        (end == text.size() || std::string_view(" \t\r\n").find(text[end]) != std::string_view::npos))
       return true;
   }
   return false;
@@ -113,6 +115,7 @@ Status parse_library(const std::string& text, const std::string& path, ObjMateri
       double ns = 0.0;
       if (!(ls >> token) || !number(token, ns) || ns < 0.0 || ns > kMaxShininess)
         return at(path, line, "Ns '" + token + "' is not a number in [0, 10000]");
+      if (std::string more; ls >> more) return at(path, line, "Ns has more than one value");
       m.shininess = static_cast<float>(std::max(ns, 1.0));  // 0 would light every angle alike
       return {};
     }
@@ -134,6 +137,8 @@ Result<std::string> read_library(const fs::path& file) {
   std::ostringstream text;
   text << in.rdbuf();
   if (!in && !in.eof()) return make_error(ErrorCode::kInvalidInput, std::strerror(errno));
+  if (text.str().find('\0') != std::string::npos)
+    return make_error(ErrorCode::kInvalidInput, "it holds a NUL byte, expected a text file");
   return text.str();
 }
 
@@ -160,6 +165,7 @@ Result<ObjMaterials> load_obj_materials(const std::string& obj_text, const std::
     // Several names, or one with spaces (exporters write the file's name as it is).
     std::vector<std::string> names;
     for (std::string name; ls >> name;) names.push_back(name);
+    if (names.empty()) return at(obj_path, line, "mtllib names no material library file");
     std::string whole;
     for (const auto& n : names) whole += (whole.empty() ? "" : " ") + n;
     std::error_code ec;

@@ -158,6 +158,33 @@ TEST(ObjMaterialsTest, AUsemtlAboveTheMtllibThatDefinesItIsAnErrorAtItsLine) {
       << model.error().message;
 }
 
+TEST(ObjMaterialsTest, ANamelessUsemtlOrMtllibAnNsWithTwoValuesAndANulByteAreErrors) {
+  // Each used to load: a bare tag (no space after it) was not read at all.
+  Files f;
+  f.write("colours.mtl", "newmtl red\nKd 1 0 0\n");
+  const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+  struct Case {
+    std::string obj;
+    std::string mtl;
+    int line;
+    std::string says;
+  };
+  const Case cases[] = {
+      {"mtllib colours.mtl\n" + tri + "usemtl\nf 1 2 3\n", "", 5, "usemtl has no material name"},
+      {"mtllib\n" + tri + "f 1 2 3\n", "", 1, "mtllib names no material library file"},
+      {"mtllib two.mtl\n" + tri + "f 1 2 3\n", "newmtl red\nNs 1 2\n", 2, "Ns has more than one value"},
+      {"mtllib two.mtl\n" + tri + "f 1 2 3\n", std::string("newmtl red\nKd 1 0 0\0\n", 21), 1,
+       "it holds a NUL byte"},
+  };
+  for (const Case& c : cases) {
+    if (!c.mtl.empty()) f.write("two.mtl", c.mtl);
+    Result<ObjModel> m = load_obj_model(f.write("bad.obj", c.obj));
+    ASSERT_FALSE(m.ok()) << c.says;
+    EXPECT_EQ(m.error().where.line, c.line) << c.says;
+    EXPECT_NE(m.error().message.find(c.says), std::string::npos) << m.error().message;
+  }
+}
+
 TEST(ObjMaterialsTest, AVertexOrNormalWithoutThreeCoordinatesIsAnErrorAtItsLine) {
   Files f;
   Result<ObjModel> v = load_obj_model(f.write("v2.obj", "v 0 0 0\nv -0.5 1\nv 0 1 0\nf 1 2 3\n"));
