@@ -182,9 +182,11 @@ struct NodeCore::Impl {
       // A display that runs free has no retrace for the house's target: it
       // flips on its next one, as a wall without genlock does. Waiting for the
       // first one after the target cost up to a period more, and every other
-      // retrace once the Ready it delayed missed the next target. Misses count
-      // from the retrace it aims at, or from the target's when the Swap came late.
-      schedule_present(display.index_at_or_after(now), now, out);
+      // retrace once the Ready it delayed missed the next target. One closer
+      // than the hand-over guard it cannot make: it aims at the one after.
+      // Misses count from the retrace it aims at, or from the target's when
+      // the Swap came late.
+      schedule_present(display.index_at_or_after(now + kHandOverGuard), now, out);
       current->target_local = std::min(current->target_local, display.index_at_or_after(t_local));
       return;
     }

@@ -190,10 +190,28 @@ TEST(NodeCoreTest, AFreeDisplayFlipsOnItsNextRetraceAfterTheSwapNotAfterTheTarge
   const TimePoint swap_at = rendered + std::chrono::microseconds(100);
   const auto out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, swap_at);
   ASSERT_TRUE(out.present.has_value());
-  EXPECT_EQ(out.present->local_retrace, core.display().index_at_or_after(swap_at));
+  EXPECT_EQ(out.present->local_retrace,
+            core.display().index_at_or_after(swap_at + NodeCore::kHandOverGuard));
   // The first retrace after the target would be up to a period later.
   const TimePoint target_local = core.clock_sync().to_local(core.house().time_of(target));
   EXPECT_LE(out.present->local_retrace, core.display().index_at_or_after(target_local));
+}
+
+TEST(NodeCoreTest, AFreeDisplayAimsPastARetraceCloserThanTheHandOverGuard) {
+  // 50 us before its next retrace a hand-over cannot make it: aiming there
+  // would count a miss for every Swap that lands just before a retrace.
+  NodeCore core(free_display(), kSelf);
+  const TimePoint t = join(core, at_us(0));
+  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+  const TimePoint rendered = t + std::chrono::milliseconds(1);
+  core.on_rendered(FrameNumber{0}, rendered, 0.0);
+  const std::int64_t next = core.display().index_at_or_after(rendered + std::chrono::milliseconds(1));
+  const TimePoint swap_at = core.display().retrace_time(next) - std::chrono::microseconds(50);
+  const std::int64_t target = core.house().index_at_or_after(swap_at + std::chrono::milliseconds(2));
+  const auto out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, swap_at);
+  ASSERT_TRUE(out.present.has_value());
+  EXPECT_EQ(out.present->local_retrace, next + 1);
+  EXPECT_GT(out.present->submit_local, core.display().retrace_time(next));
 }
 
 TEST(NodeCoreTest, AFreeDisplayCountsTheRetracesItsLateSwapMissedAgainstTheTarget) {
