@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 
 #include "sim_test_util.h"
 #include "sync/clock_sync.h"
@@ -179,39 +180,44 @@ config::Config free_display() {
   return c;
 }
 
+// A free display's node with frame 0 rendered; swap() sends its Swap, the
+// target the house retrace 2 ms on, as a master would.
+struct FreeNode {
+  NodeCore core{free_display(), kSelf};
+  TimePoint rendered;
+  std::int64_t target = 0;
+  FreeNode() {
+    const TimePoint t = join(core, at_us(0));
+    core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
+    rendered = t + std::chrono::milliseconds(1);
+    core.on_rendered(FrameNumber{0}, rendered, 0.0);
+  }
+  std::optional<PresentRequest> swap(TimePoint at) {
+    target = core.house().index_at_or_after(at + std::chrono::milliseconds(2));
+    return core.on_message(msg::Swap{FrameNumber{0}, target, 0}, at).present;
+  }
+};
+
 TEST(NodeCoreTest, AFreeDisplayFlipsOnItsNextRetraceAfterTheSwapNotAfterTheTarget) {
-  NodeCore core(free_display(), kSelf);
-  const TimePoint t = join(core, at_us(0));
-  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
-  const TimePoint rendered = t + std::chrono::milliseconds(1);
-  core.on_rendered(FrameNumber{0}, rendered, 0.0);
-  const std::int64_t target =
-      core.house().index_at_or_after(rendered + std::chrono::milliseconds(2));
-  const TimePoint swap_at = rendered + std::chrono::microseconds(100);
-  const auto out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, swap_at);
-  ASSERT_TRUE(out.present.has_value());
-  EXPECT_EQ(out.present->local_retrace,
-            core.display().index_at_or_after(swap_at + NodeCore::kHandOverGuard));
+  FreeNode n;
+  const TimePoint swap_at = n.rendered + std::chrono::microseconds(100);
+  const auto p = n.swap(swap_at);
+  ASSERT_TRUE(p.has_value());
+  EXPECT_EQ(p->local_retrace, n.core.display().index_at_or_after(swap_at + NodeCore::kHandOverGuard));
   // The first retrace after the target would be up to a period later.
-  const TimePoint target_local = core.clock_sync().to_local(core.house().time_of(target));
-  EXPECT_LE(out.present->local_retrace, core.display().index_at_or_after(target_local));
+  const TimePoint target_local = n.core.clock_sync().to_local(n.core.house().time_of(n.target));
+  EXPECT_LE(p->local_retrace, n.core.display().index_at_or_after(target_local));
 }
 
 TEST(NodeCoreTest, AFreeDisplayAimsPastARetraceCloserThanTheHandOverGuard) {
   // 50 us before its next retrace a hand-over cannot make it: aiming there
   // would count a miss for every Swap that lands just before a retrace.
-  NodeCore core(free_display(), kSelf);
-  const TimePoint t = join(core, at_us(0));
-  core.on_message(msg::FrameStart{FrameNumber{0}, 0, {}}, t);
-  const TimePoint rendered = t + std::chrono::milliseconds(1);
-  core.on_rendered(FrameNumber{0}, rendered, 0.0);
-  const std::int64_t next = core.display().index_at_or_after(rendered + std::chrono::milliseconds(1));
-  const TimePoint swap_at = core.display().retrace_time(next) - std::chrono::microseconds(50);
-  const std::int64_t target = core.house().index_at_or_after(swap_at + std::chrono::milliseconds(2));
-  const auto out = core.on_message(msg::Swap{FrameNumber{0}, target, 0}, swap_at);
-  ASSERT_TRUE(out.present.has_value());
-  EXPECT_EQ(out.present->local_retrace, next + 1);
-  EXPECT_GT(out.present->submit_local, core.display().retrace_time(next));
+  FreeNode n;
+  const std::int64_t next = n.core.display().index_at_or_after(n.rendered + std::chrono::milliseconds(1));
+  const auto p = n.swap(n.core.display().retrace_time(next) - std::chrono::microseconds(50));
+  ASSERT_TRUE(p.has_value());
+  EXPECT_EQ(p->local_retrace, next + 1);
+  EXPECT_GT(p->submit_local, n.core.display().retrace_time(next));
 }
 
 TEST(NodeCoreTest, AFreeDisplayCountsTheRetracesItsLateSwapMissedAgainstTheTarget) {
