@@ -67,9 +67,11 @@ int run_simulate(const SimulateArgs& args) {
     std::uint64_t seed = 0;
     const std::string& text = *args.seed;
     const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), seed);
-    if (ec != std::errc{} || end != text.data() + text.size()) {
+    // The config's simulation.seed range (TOML integers), so a run's seed can go into its config.
+    constexpr auto kMaxSeed = static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max());
+    if (ec != std::errc{} || end != text.data() + text.size() || seed > kMaxSeed) {
       std::cerr << "wallsync simulate: error: --seed '" << text << "' is not a whole number in 0.."
-                << std::numeric_limits<std::uint64_t>::max() << "\n";
+                << kMaxSeed << "\n";
       return 2;
     }
     options.seed = seed;

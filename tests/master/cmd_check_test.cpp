@@ -266,7 +266,8 @@ TEST(CheckCommandTest, OutOfRangeOptionValuesOfEveryCommandAreOneLineAndExitTwo)
         "simulate " + wall + " --topology tree --fanout 18446744073709551615",
         "simulate " + wall + " --frames 9223372036854775807", "simulate " + wall + " --seconds 1e12",
         "simulate " + wall + " --seconds nan", "simulate " + wall + " --seed -1",
-        "simulate " + wall + " --seed 18446744073709551616", "simulate " + wall + " --nodes 0",
+        "simulate " + wall + " --seed 18446744073709551616",
+        "simulate " + wall + " --seed 9223372036854775808", "simulate " + wall + " --nodes 0",
         "simulate " + wall + " --out ''"}) {
     const Outcome run = wallsync(args);
     EXPECT_EQ(run.status, 2) << args << ": " << run.err;
