@@ -43,7 +43,7 @@ TimePoint HouseSync::time_of(std::int64_t index) const {
 }
 
 std::int64_t HouseSync::index_at_or_after(TimePoint t) const {
-  const Wide rel_fs = static_cast<Wide>(to_ns(t) - epoch_ns) * kFsPerNs;
+  const Wide rel_fs = (static_cast<Wide>(to_ns(t)) - epoch_ns) * kFsPerNs;
   // First guess from the exact fs arithmetic, then settle on the rounded ns times.
   auto k = static_cast<std::int64_t>(floor_div(rel_fs, period_fs));
   while (time_of(k) < t) ++k;

@@ -72,7 +72,13 @@ class Reader {
     v = static_cast<std::int64_t>(u);
     return true;
   }
-  bool frame(FrameNumber& f, const char* field) { return i64(f.value, field); }
+  // A time, retrace index or frame number: within ±kMaxWireValue.
+  bool value(std::int64_t& v, const char* field) {
+    if (!i64(v, field)) return false;
+    if (v > kMaxWireValue || v < -kMaxWireValue) return fail(field, "is out of range");
+    return true;
+  }
+  bool frame(FrameNumber& f, const char* field) { return value(f.value, field); }
   // finite: reject NaN and infinities; otherwise only infinities.
   bool f64(double& v, const char* field, bool allow_nan = false) {
     std::uint64_t u = 0;
@@ -169,8 +175,8 @@ bool metrics_in_range(Reader& r, const NodeFrameRecord& x) {
 bool read_record(Reader& r, NodeFrameRecord& x) {
   constexpr bool kNan = true;  // record metrics may say "does not apply"
   return r.uint(x.node.value, "record.node") && r.frame(x.frame, "record.frame") &&
-         r.i64(x.retrace, "record.retrace") && r.i64(x.t_present_ns, "record.t_present_ns") &&
-         r.i64(x.t_present_true_ns, "record.t_present_true_ns") &&
+         r.value(x.retrace, "record.retrace") && r.value(x.t_present_ns, "record.t_present_ns") &&
+         r.value(x.t_present_true_ns, "record.t_present_true_ns") &&
          r.f64(x.ms_render, "record.ms_render", kNan) && r.f64(x.ms_gpu, "record.ms_gpu", kNan) &&
          r.f64(x.ms_barrier_wait, "record.ms_barrier_wait", kNan) &&
          r.f64(x.ms_vsync_wait, "record.ms_vsync_wait", kNan) &&
@@ -178,7 +184,7 @@ bool read_record(Reader& r, NodeFrameRecord& x) {
          r.f64(x.ms_until_displayed, "record.ms_until_displayed", kNan) &&
          r.i64(x.missed_retraces, "record.missed_retraces") && missed_retraces_in_range(r, x) &&
          r.f64(x.wake_error_us, "record.wake_error_us", kNan) &&
-         r.i64(x.t_swap_received_true_ns, "record.t_swap_received_true_ns") && metrics_in_range(r, x);
+         r.value(x.t_swap_received_true_ns, "record.t_swap_received_true_ns") && metrics_in_range(r, x);
 }
 
 void write_body(Writer& w, const msg::Hello& m) {
@@ -213,8 +219,8 @@ void write_body(Writer& w, const msg::Welcome& m) {
 }
 bool read_body(Reader& r, msg::Welcome& m) {
   if (!(r.uint(m.node_id.value, "Welcome.node_id") &&
-        r.i64(m.house_epoch_ns, "Welcome.house_epoch_ns") &&
-        r.i64(m.house_period_fs, "Welcome.house_period_fs") &&
+        r.value(m.house_epoch_ns, "Welcome.house_epoch_ns") &&
+        r.value(m.house_period_fs, "Welcome.house_period_fs") &&
         r.frame(m.join_frame, "Welcome.join_frame")))
     return false;
   if (m.house_period_fs <= 0) return r.fail("Welcome.house_period_fs", "is not positive");
@@ -232,7 +238,7 @@ void write_body(Writer& w, const msg::FrameStart& m) {
 }
 bool read_body(Reader& r, msg::FrameStart& m) {
   std::uint8_t drain = 0;
-  if (!(r.frame(m.frame, "FrameStart.frame") && r.i64(m.scene_time_ns, "FrameStart.scene_time_ns") &&
+  if (!(r.frame(m.frame, "FrameStart.frame") && r.value(m.scene_time_ns, "FrameStart.scene_time_ns") &&
         r.f64(m.head_offset_m[0], "FrameStart.head_offset_m") &&
         r.f64(m.head_offset_m[1], "FrameStart.head_offset_m") &&
         r.f64(m.head_offset_m[2], "FrameStart.head_offset_m") && r.uint(drain, "FrameStart.drain")))
@@ -264,12 +270,12 @@ void write_body(Writer& w, const msg::Swap& m) {
   w.i64(m.release_ns);
 }
 bool read_body(Reader& r, msg::Swap& m) {
-  return r.frame(m.frame, "Swap.frame") && r.i64(m.target_retrace, "Swap.target_retrace") &&
-         r.i64(m.release_ns, "Swap.release_ns");
+  return r.frame(m.frame, "Swap.frame") && r.value(m.target_retrace, "Swap.target_retrace") &&
+         r.value(m.release_ns, "Swap.release_ns");
 }
 
 void write_body(Writer& w, const msg::TimeRequest& m) { w.i64(m.t1_ns); }
-bool read_body(Reader& r, msg::TimeRequest& m) { return r.i64(m.t1_ns, "TimeRequest.t1_ns"); }
+bool read_body(Reader& r, msg::TimeRequest& m) { return r.value(m.t1_ns, "TimeRequest.t1_ns"); }
 
 void write_body(Writer& w, const msg::TimeResponse& m) {
   w.i64(m.t1_ns);
@@ -277,8 +283,8 @@ void write_body(Writer& w, const msg::TimeResponse& m) {
   w.i64(m.t3_ns);
 }
 bool read_body(Reader& r, msg::TimeResponse& m) {
-  return r.i64(m.t1_ns, "TimeResponse.t1_ns") && r.i64(m.t2_ns, "TimeResponse.t2_ns") &&
-         r.i64(m.t3_ns, "TimeResponse.t3_ns");
+  return r.value(m.t1_ns, "TimeResponse.t1_ns") && r.value(m.t2_ns, "TimeResponse.t2_ns") &&
+         r.value(m.t3_ns, "TimeResponse.t3_ns");
 }
 
 void write_body(Writer& w, const msg::GenlockReport& m) {
@@ -289,11 +295,11 @@ void write_body(Writer& w, const msg::GenlockReport& m) {
   w.i64(m.clock_error_bound_ns);
 }
 bool read_body(Reader& r, msg::GenlockReport& m) {
-  if (!(r.i64(m.t_local_ns, "GenlockReport.t_local_ns") &&
-        r.i64(m.phase_error_ns, "GenlockReport.phase_error_ns") &&
+  if (!(r.value(m.t_local_ns, "GenlockReport.t_local_ns") &&
+        r.value(m.phase_error_ns, "GenlockReport.phase_error_ns") &&
         r.uint(m.state, "GenlockReport.state") &&
-        r.i64(m.clock_offset_estimate_ns, "GenlockReport.clock_offset_estimate_ns") &&
-        r.i64(m.clock_error_bound_ns, "GenlockReport.clock_error_bound_ns")))
+        r.value(m.clock_offset_estimate_ns, "GenlockReport.clock_offset_estimate_ns") &&
+        r.value(m.clock_error_bound_ns, "GenlockReport.clock_error_bound_ns")))
     return false;
   if (!genlock_state_from_wire(m.state)) return r.fail("GenlockReport.state", "is not a genlock state");
   return true;

@@ -44,6 +44,10 @@ inline constexpr std::size_t kNodeFrameRecordWireBytes = 108;
 inline constexpr std::int64_t kMaxMissedRetraces = std::int64_t{1} << 31;
 // Its ms and µs metrics are NaN or at most 1e15 in magnitude (31 years in µs).
 inline constexpr double kMaxRecordMetric = 1e15;
+// Every time (ns), retrace index and frame number on the wire is within ±2^61
+// (73 years of ns): a sum of three of them (a time, an offset, a clock's
+// mapping) fits int64, so a wild peer cannot overflow the master's arithmetic.
+inline constexpr std::int64_t kMaxWireValue = std::int64_t{1} << 61;
 inline constexpr std::size_t kMaxRecordsPerReady = (kMaxBodyBytes - 8 - 2) / kNodeFrameRecordWireBytes;
 
 namespace msg {

@@ -23,7 +23,11 @@ std::string random_string(std::mt19937_64& rng, std::size_t max_len) {
   return s;
 }
 
-std::int64_t random_i64(std::mt19937_64& rng) { return static_cast<std::int64_t>(rng()); }
+// A time, index or frame the wire carries: within ±kMaxWireValue.
+std::int64_t random_i64(std::mt19937_64& rng) {
+  return static_cast<std::int64_t>(rng() % (2 * static_cast<std::uint64_t>(sync::kMaxWireValue) + 1)) -
+         sync::kMaxWireValue;
+}
 
 double random_double(std::mt19937_64& rng) {
   std::uniform_real_distribution<double> d(-1e6, 1e6);
@@ -69,7 +73,7 @@ sync::Message random_message(std::mt19937_64& rng) {
     }
     case 3:
       return msg::Welcome{config::NodeId{static_cast<std::uint32_t>(rng())}, random_i64(rng),
-                          static_cast<std::int64_t>(rng() >> 1) + 1, sync::FrameNumber{random_i64(rng)}};
+                          static_cast<std::int64_t>(rng() % sync::kMaxWireValue) + 1, sync::FrameNumber{random_i64(rng)}};
     case 4: return msg::Refuse{random_string(rng, 80)};
     case 5:
       return msg::FrameStart{sync::FrameNumber{random_i64(rng)}, random_i64(rng),
@@ -166,9 +170,9 @@ TEST(ProtocolFuzzCorpusTest, RandomBytesBehindAValidHeaderAreChecked) {
     decoded += outcome.messages;
     errors += outcome.error ? 1 : 0;
   }
-  // Both paths are exercised: fixed-size bodies of the right length decode,
-  // most random bodies do not.
-  EXPECT_GT(decoded, 50u);
+  // Both paths are exercised: fixed-size bodies of the right length with
+  // values in range decode (27 with this seed), most random bodies do not.
+  EXPECT_GT(decoded, 15u);
   EXPECT_GT(errors, 10000u);
 }
 

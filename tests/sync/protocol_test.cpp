@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <limits>
 #include <set>
 
@@ -10,8 +11,8 @@
 namespace wallsync::sync {
 namespace {
 
-constexpr std::int64_t kMin = std::numeric_limits<std::int64_t>::min();
-constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max();
+constexpr std::int64_t kMin = -kMaxWireValue;  // the widest times the wire carries
+constexpr std::int64_t kMax = kMaxWireValue;
 
 NodeFrameRecord sample_record(std::uint32_t node, std::int64_t frame) {
   NodeFrameRecord r;
@@ -315,7 +316,8 @@ TEST(ProtocolTest, InfiniteRecordMetricIsRejected) {
 }
 
 TEST(ProtocolTest, MissedRetracesOutOfRangeAreRejected) {
-  for (const std::int64_t bad : {std::int64_t{-1}, kMaxMissedRetraces + 1, kMax}) {
+  for (const std::int64_t bad :
+       {std::int64_t{-1}, kMaxMissedRetraces + 1, std::numeric_limits<std::int64_t>::max()}) {
     auto rec = sample_record(0, 1);
     rec.missed_retraces = bad;
     const auto d = decode(encode(msg::Ready{FrameNumber{2}, {rec}}));
@@ -340,6 +342,48 @@ TEST(ProtocolTest, HugeRecordMetricsAreRejected) {
   EXPECT_TRUE(decode(encode(msg::Ready{FrameNumber{2}, {rec}})).ok());
 }
 
+// A GenlockReport time near INT64_MIN once sent the master's house-retrace
+// search into a 2^63-step loop; wild times overflowed its offset arithmetic.
+TEST(ProtocolTest, TimesIndicesAndFramesBeyondTheWireRangeAreRejectedByField) {
+  using Set = std::function<Message(std::int64_t)>;
+  const auto ready = [](auto set) {
+    return [set](std::int64_t v) {
+      NodeFrameRecord r = sample_record(0, 1);
+      set(r, v);
+      return Message{msg::Ready{FrameNumber{2}, {r}}};
+    };
+  };
+  const std::vector<std::pair<const char*, Set>> fields = {
+      {"GenlockReport.t_local_ns", [](std::int64_t v) { return Message{msg::GenlockReport{v, 0, 2, 0, 0}}; }},
+      {"GenlockReport.phase_error_ns", [](std::int64_t v) { return Message{msg::GenlockReport{0, v, 2, 0, 0}}; }},
+      {"GenlockReport.clock_offset_estimate_ns",
+       [](std::int64_t v) { return Message{msg::GenlockReport{0, 0, 2, v, 0}}; }},
+      {"GenlockReport.clock_error_bound_ns", [](std::int64_t v) { return Message{msg::GenlockReport{0, 0, 2, 0, v}}; }},
+      {"TimeRequest.t1_ns", [](std::int64_t v) { return Message{msg::TimeRequest{v}}; }},
+      {"TimeResponse.t2_ns", [](std::int64_t v) { return Message{msg::TimeResponse{0, v, 0}}; }},
+      {"Swap.target_retrace", [](std::int64_t v) { return Message{msg::Swap{FrameNumber{1}, v, 0}}; }},
+      {"Swap.frame", [](std::int64_t v) { return Message{msg::Swap{FrameNumber{v}, 0, 0}}; }},
+      {"Welcome.house_epoch_ns", [](std::int64_t v) { return Message{msg::Welcome{config::NodeId{0}, v, 1, FrameNumber{0}}}; }},
+      {"FrameStart.scene_time_ns", [](std::int64_t v) { return Message{msg::FrameStart{FrameNumber{1}, v, {}}}; }},
+      {"Ready.frame", [](std::int64_t v) { return Message{msg::Ready{FrameNumber{v}, {}}}; }},
+      {"record.t_present_true_ns", ready([](NodeFrameRecord& r, std::int64_t v) { r.t_present_true_ns = v; })},
+      {"record.t_swap_received_true_ns", ready([](NodeFrameRecord& r, std::int64_t v) { r.t_swap_received_true_ns = v; })},
+      {"record.retrace", ready([](NodeFrameRecord& r, std::int64_t v) { r.retrace = v; })},
+      {"record.frame", ready([](NodeFrameRecord& r, std::int64_t v) { r.frame = FrameNumber{v}; })},
+  };
+  constexpr std::int64_t kLowest = std::numeric_limits<std::int64_t>::min();
+  for (const auto& [field, make] : fields) {
+    for (const std::int64_t bad : {kMaxWireValue + 1, -kMaxWireValue - 1, kMax + kMax / 2, kLowest}) {
+      const auto d = decode(encode(make(bad)));
+      ASSERT_FALSE(d.ok()) << field << " " << bad;
+      EXPECT_NE(d.error().message.find(std::string(field) + " is out of range"), std::string::npos)
+          << d.error().message;
+    }
+    for (const std::int64_t fine : {kMaxWireValue, -kMaxWireValue})
+      EXPECT_TRUE(decode(encode(make(fine))).ok()) << field << " " << fine;
+  }
+}
+
 TEST(ProtocolTest, UnknownGenlockStateIsRejected) {
   msg::GenlockReport report;
   report.state = 3;
@@ -349,7 +393,7 @@ TEST(ProtocolTest, UnknownGenlockStateIsRejected) {
 }
 
 TEST(ProtocolTest, NonPositiveHousePeriodIsRejected) {
-  for (std::int64_t fs : {std::int64_t{0}, std::int64_t{-1}, kMin}) {
+  for (std::int64_t fs : {std::int64_t{0}, std::int64_t{-1}, kMin, std::numeric_limits<std::int64_t>::min()}) {
     EXPECT_FALSE(decode(encode(msg::Welcome{config::NodeId{0}, 0, fs, FrameNumber{0}})).ok());
   }
 }
