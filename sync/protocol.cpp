@@ -184,7 +184,8 @@ bool read_record(Reader& r, NodeFrameRecord& x) {
          r.f64(x.ms_until_displayed, "record.ms_until_displayed", kNan) &&
          r.i64(x.missed_retraces, "record.missed_retraces") && missed_retraces_in_range(r, x) &&
          r.f64(x.wake_error_us, "record.wake_error_us", kNan) &&
-         r.value(x.t_swap_received_true_ns, "record.t_swap_received_true_ns") && metrics_in_range(r, x);
+         r.value(x.t_swap_received_true_ns, "record.t_swap_received_true_ns") &&
+         metrics_in_range(r, x);
 }
 
 void write_body(Writer& w, const msg::Hello& m) {
@@ -238,7 +239,8 @@ void write_body(Writer& w, const msg::FrameStart& m) {
 }
 bool read_body(Reader& r, msg::FrameStart& m) {
   std::uint8_t drain = 0;
-  if (!(r.frame(m.frame, "FrameStart.frame") && r.value(m.scene_time_ns, "FrameStart.scene_time_ns") &&
+  if (!(r.frame(m.frame, "FrameStart.frame") &&
+        r.value(m.scene_time_ns, "FrameStart.scene_time_ns") &&
         r.f64(m.head_offset_m[0], "FrameStart.head_offset_m") &&
         r.f64(m.head_offset_m[1], "FrameStart.head_offset_m") &&
         r.f64(m.head_offset_m[2], "FrameStart.head_offset_m") && r.uint(drain, "FrameStart.drain")))
@@ -275,7 +277,9 @@ bool read_body(Reader& r, msg::Swap& m) {
 }
 
 void write_body(Writer& w, const msg::TimeRequest& m) { w.i64(m.t1_ns); }
-bool read_body(Reader& r, msg::TimeRequest& m) { return r.value(m.t1_ns, "TimeRequest.t1_ns"); }
+bool read_body(Reader& r, msg::TimeRequest& m) {
+  return r.value(m.t1_ns, "TimeRequest.t1_ns");
+}
 
 void write_body(Writer& w, const msg::TimeResponse& m) {
   w.i64(m.t1_ns);

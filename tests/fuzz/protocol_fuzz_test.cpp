@@ -25,7 +25,8 @@ std::string random_string(std::mt19937_64& rng, std::size_t max_len) {
 
 // A time, index or frame the wire carries: within ±kMaxWireValue.
 std::int64_t random_i64(std::mt19937_64& rng) {
-  return static_cast<std::int64_t>(rng() % (2 * static_cast<std::uint64_t>(sync::kMaxWireValue) + 1)) -
+  return static_cast<std::int64_t>(rng() %
+                                   (2 * static_cast<std::uint64_t>(sync::kMaxWireValue) + 1)) -
          sync::kMaxWireValue;
 }
 
@@ -73,7 +74,8 @@ sync::Message random_message(std::mt19937_64& rng) {
     }
     case 3:
       return msg::Welcome{config::NodeId{static_cast<std::uint32_t>(rng())}, random_i64(rng),
-                          static_cast<std::int64_t>(rng() % sync::kMaxWireValue) + 1, sync::FrameNumber{random_i64(rng)}};
+                          static_cast<std::int64_t>(rng() % sync::kMaxWireValue) + 1,
+                          sync::FrameNumber{random_i64(rng)}};
     case 4: return msg::Refuse{random_string(rng, 80)};
     case 5:
       return msg::FrameStart{sync::FrameNumber{random_i64(rng)}, random_i64(rng),

@@ -354,26 +354,58 @@ TEST(ProtocolTest, TimesIndicesAndFramesBeyondTheWireRangeAreRejectedByField) {
     };
   };
   const std::vector<std::pair<const char*, Set>> fields = {
-      {"GenlockReport.t_local_ns", [](std::int64_t v) { return Message{msg::GenlockReport{v, 0, 2, 0, 0}}; }},
-      {"GenlockReport.phase_error_ns", [](std::int64_t v) { return Message{msg::GenlockReport{0, v, 2, 0, 0}}; }},
+      {"GenlockReport.t_local_ns",
+       [](std::int64_t v) {
+         return Message{msg::GenlockReport{v, 0, 2, 0, 0}};
+       }},
+      {"GenlockReport.phase_error_ns",
+       [](std::int64_t v) {
+         return Message{msg::GenlockReport{0, v, 2, 0, 0}};
+       }},
       {"GenlockReport.clock_offset_estimate_ns",
-       [](std::int64_t v) { return Message{msg::GenlockReport{0, 0, 2, v, 0}}; }},
-      {"GenlockReport.clock_error_bound_ns", [](std::int64_t v) { return Message{msg::GenlockReport{0, 0, 2, 0, v}}; }},
+       [](std::int64_t v) {
+         return Message{msg::GenlockReport{0, 0, 2, v, 0}};
+       }},
+      {"GenlockReport.clock_error_bound_ns",
+       [](std::int64_t v) {
+         return Message{msg::GenlockReport{0, 0, 2, 0, v}};
+       }},
       {"TimeRequest.t1_ns", [](std::int64_t v) { return Message{msg::TimeRequest{v}}; }},
-      {"TimeResponse.t2_ns", [](std::int64_t v) { return Message{msg::TimeResponse{0, v, 0}}; }},
-      {"Swap.target_retrace", [](std::int64_t v) { return Message{msg::Swap{FrameNumber{1}, v, 0}}; }},
-      {"Swap.frame", [](std::int64_t v) { return Message{msg::Swap{FrameNumber{v}, 0, 0}}; }},
-      {"Welcome.house_epoch_ns", [](std::int64_t v) { return Message{msg::Welcome{config::NodeId{0}, v, 1, FrameNumber{0}}}; }},
-      {"FrameStart.scene_time_ns", [](std::int64_t v) { return Message{msg::FrameStart{FrameNumber{1}, v, {}}}; }},
-      {"Ready.frame", [](std::int64_t v) { return Message{msg::Ready{FrameNumber{v}, {}}}; }},
-      {"record.t_present_true_ns", ready([](NodeFrameRecord& r, std::int64_t v) { r.t_present_true_ns = v; })},
-      {"record.t_swap_received_true_ns", ready([](NodeFrameRecord& r, std::int64_t v) { r.t_swap_received_true_ns = v; })},
+      {"TimeResponse.t2_ns",
+       [](std::int64_t v) {
+         return Message{msg::TimeResponse{0, v, 0}};
+       }},
+      {"Swap.target_retrace",
+       [](std::int64_t v) {
+         return Message{msg::Swap{FrameNumber{1}, v, 0}};
+       }},
+      {"Swap.frame",
+       [](std::int64_t v) {
+         return Message{msg::Swap{FrameNumber{v}, 0, 0}};
+       }},
+      {"Welcome.house_epoch_ns",
+       [](std::int64_t v) {
+         return Message{msg::Welcome{config::NodeId{0}, v, 1, FrameNumber{0}}};
+       }},
+      {"FrameStart.scene_time_ns",
+       [](std::int64_t v) {
+         return Message{msg::FrameStart{FrameNumber{1}, v, {}}};
+       }},
+      {"Ready.frame",
+       [](std::int64_t v) {
+         return Message{msg::Ready{FrameNumber{v}, {}}};
+       }},
+      {"record.t_present_true_ns",
+       ready([](NodeFrameRecord& r, std::int64_t v) { r.t_present_true_ns = v; })},
+      {"record.t_swap_received_true_ns",
+       ready([](NodeFrameRecord& r, std::int64_t v) { r.t_swap_received_true_ns = v; })},
       {"record.retrace", ready([](NodeFrameRecord& r, std::int64_t v) { r.retrace = v; })},
       {"record.frame", ready([](NodeFrameRecord& r, std::int64_t v) { r.frame = FrameNumber{v}; })},
   };
   constexpr std::int64_t kLowest = std::numeric_limits<std::int64_t>::min();
   for (const auto& [field, make] : fields) {
-    for (const std::int64_t bad : {kMaxWireValue + 1, -kMaxWireValue - 1, kMax + kMax / 2, kLowest}) {
+    for (const std::int64_t bad :
+         {kMaxWireValue + 1, -kMaxWireValue - 1, kMax + kMax / 2, kLowest}) {
       const auto d = decode(encode(make(bad)));
       ASSERT_FALSE(d.ok()) << field << " " << bad;
       EXPECT_NE(d.error().message.find(std::string(field) + " is out of range"), std::string::npos)
@@ -393,7 +425,8 @@ TEST(ProtocolTest, UnknownGenlockStateIsRejected) {
 }
 
 TEST(ProtocolTest, NonPositiveHousePeriodIsRejected) {
-  for (std::int64_t fs : {std::int64_t{0}, std::int64_t{-1}, kMin, std::numeric_limits<std::int64_t>::min()}) {
+  for (std::int64_t fs :
+       {std::int64_t{0}, std::int64_t{-1}, kMin, std::numeric_limits<std::int64_t>::min()}) {
     EXPECT_FALSE(decode(encode(msg::Welcome{config::NodeId{0}, 0, fs, FrameNumber{0}})).ok());
   }
 }
