@@ -6,9 +6,29 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <csignal>
 #include <cstring>
 
 namespace wallsync::master {
+
+int spawn_program(pid_t& pid, const std::vector<std::string>& argv,
+                  const posix_spawn_file_actions_t* actions) {
+  if (argv.empty()) return EINVAL;
+  std::vector<std::string> words = argv;
+  std::vector<char*> args;
+  for (std::string& w : words) args.push_back(w.data());
+  args.push_back(nullptr);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  sigset_t defaults;
+  sigemptyset(&defaults);
+  sigaddset(&defaults, SIGPIPE);
+  posix_spawnattr_setsigdefault(&attr, &defaults);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGDEF);
+  const int error = posix_spawn(&pid, words[0].c_str(), actions, &attr, args.data(), environ);
+  posix_spawnattr_destroy(&attr);
+  return error;
+}
 
 Result<Captured> run_capturing(const std::vector<std::string>& argv, bool with_stdout,
                                std::size_t keep) {
@@ -20,13 +40,8 @@ Result<Captured> run_capturing(const std::vector<std::string>& argv, bool with_s
   posix_spawn_file_actions_init(&actions);
   if (with_stdout) posix_spawn_file_actions_adddup2(&actions, fds[1], STDOUT_FILENO);
   posix_spawn_file_actions_adddup2(&actions, fds[1], STDERR_FILENO);
-  std::vector<std::string> words = argv;
-  std::vector<char*> args;
-  for (std::string& w : words) args.push_back(w.data());
-  args.push_back(nullptr);
   pid_t pid = 0;
-  const int spawn_error =
-      posix_spawn(&pid, words[0].c_str(), &actions, nullptr, args.data(), environ);
+  const int spawn_error = spawn_program(pid, argv, &actions);
   posix_spawn_file_actions_destroy(&actions);
   close(fds[1]);
   Captured c;

@@ -3,6 +3,9 @@
 // Thread safety: call from one thread (it waits for the child).
 #pragma once
 
+#include <spawn.h>
+#include <sys/types.h>
+
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -15,6 +18,12 @@ struct Captured {
   int status = 0;    // as from waitpid
   std::string tail;  // the last bytes it wrote to the captured streams
 };
+
+// Starts argv[0] (no shell) with `actions` (may be null), with SIGPIPE back
+// to its default (wallsync ignores it, and an ignored signal stays ignored
+// across exec). Returns posix_spawn's error number, 0 on success.
+int spawn_program(pid_t& pid, const std::vector<std::string>& argv,
+                  const posix_spawn_file_actions_t* actions);
 
 // Starts argv[0] (no shell) with stderr, and stdout too when `with_stdout`,
 // into a pipe read to its end, keeping the last `keep` bytes; waits for it.

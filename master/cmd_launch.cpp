@@ -36,13 +36,10 @@ void stitch_wall(const config::Config& config, const std::string& node_exe,
     // The newest frame every tile kept: nodes that ran apart end on different frames.
     const std::string pattern = out_dir + "/tiles/frames/{tile}" + suffix + ".{frame}.png";
     const std::string wall = out_dir + "/" + file;
-    std::vector<std::string> words = {node_exe, "stitch", config_path, "--in", pattern, "--out", wall};
-    std::vector<char*> argv;
-    for (std::string& w : words) argv.push_back(w.data());
-    argv.push_back(nullptr);
     pid_t pid = 0;
     int status = 0;
-    if (posix_spawn(&pid, node_exe.c_str(), nullptr, nullptr, argv.data(), environ) != 0 ||
+    if (spawn_program(pid, {node_exe, "stitch", config_path, "--in", pattern, "--out", wall},
+                      nullptr) != 0 ||
         waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
       std::fprintf(stderr, "launch: could not stitch the tiles in %s/tiles into %s\n", out_dir.c_str(),
                    wall.c_str());

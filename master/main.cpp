@@ -1,4 +1,5 @@
 // `wallsync`: validate configs, run the master, launch or simulate a cluster, write reports.
+#include <csignal>
 #include <exception>
 #include <iostream>
 
@@ -33,6 +34,9 @@ bool reject_unknown_command(CLI::App& app, int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A log or terminal pipe that closes (`| head`, a restarted log shipper)
+  // must not kill a run before it writes its records: writes just fail.
+  std::signal(SIGPIPE, SIG_IGN);
   CLI::App app{"wallsync: drive a tiled display wall from a cluster of PCs", "wallsync"};
   app.require_subcommand(1);
   int exit_code = 0;

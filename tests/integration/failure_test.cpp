@@ -235,6 +235,30 @@ TEST_F(FailureTest, KillingTheLauncherLeavesNoProcessOfTheRun) {
   EXPECT_FALSE(group_alive(group));
 }
 
+// `wallsync launch … 2>&1 | head -1`: the pipe closes at once, and the run
+// goes on to its end and its reports (SIGPIPE killed it with status 141).
+TEST(OutputPipeTest, ALaunchWhoseOutputPipeClosesStillRunsToItsEndAndWritesItsReports) {
+  TempDir dir("wallsync-pipe");
+  ClusterSpec spec;
+  spec.nodes = default_nodes(2);
+  const std::string config = write_config(dir, spec);
+  const std::string out = dir.str("out");
+  const std::string status_file = dir.str("status");
+  ChildProcess shell(
+      {"/bin/bash", "-c",
+       R"("$0" launch "$1" --out "$2" --frames 120 2>&1 | true; echo "${PIPESTATUS[0]}" > "$3")",
+       wallsync_exe(), config, out, status_file},
+      dir.str("shell.log"));
+  ASSERT_TRUE(shell.wait_for(60s)) << shell.log();
+  EXPECT_EQ(read_file(status_file), "0\n");
+  const RunReport r = read_report(out);
+  EXPECT_EQ(r.summary["complete"], true) << r.summary.dump(2);
+  for (const auto& n : spec.nodes) {
+    EXPECT_EQ(r.summary["nodes"][n.name]["frames_presented"], 120) << n.name;
+    EXPECT_EQ(r.missing(n.name), std::vector<std::int64_t>{}) << n.name;
+  }
+}
+
 // Two nodes, n1 with a fixed render cost; the rest as the harness has it.
 ClusterSpec slow_pair(double render_ms, bool swaplock = true) {
   ClusterSpec spec;
