@@ -93,20 +93,6 @@ std::optional<Error> check_text(std::string_view text, const std::string& source
   return std::nullopt;
 }
 
-// An address in 127.0.0.0/8 or ::1 (or v4-mapped 127/8), or the name localhost:
-// parsed, not matched by prefix, so "127.evil.com" is a name like any other.
-bool is_loopback(const std::string& host) {
-  std::string lower = host;
-  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (lower == "localhost") return true;
-  in_addr v4{};  // inet_aton, as the resolver reads numbers: "127.1" is 127.0.0.1
-  if (inet_aton(host.c_str(), &v4) != 0) return (ntohl(v4.s_addr) >> 24) == 127;
-  in6_addr v6{};
-  if (inet_pton(AF_INET6, host.c_str(), &v6) != 1) return false;
-  if (IN6_IS_ADDR_LOOPBACK(&v6)) return true;
-  return IN6_IS_ADDR_V4MAPPED(&v6) && v6.s6_addr[12] == 127;
-}
-
 void assign_tiles(TableReader& root, Config& cfg, const NameRefs& refs) {
   Diagnostics& diag = root.diag();
   std::vector<std::string_view> tile_names;
@@ -282,6 +268,20 @@ Result<Config> build_config(const toml::table& table, const std::string& source)
 }
 
 }  // namespace
+
+// An address in 127.0.0.0/8 or ::1 (or v4-mapped 127/8), or the name localhost:
+// parsed, not matched by prefix, so "127.evil.com" is a name like any other.
+bool is_loopback(const std::string& host) {
+  std::string lower = host;
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (lower == "localhost") return true;
+  in_addr v4{};  // inet_aton, as the resolver reads numbers: "127.1" is 127.0.0.1
+  if (inet_aton(host.c_str(), &v4) != 0) return (ntohl(v4.s_addr) >> 24) == 127;
+  in6_addr v6{};
+  if (inet_pton(AF_INET6, host.c_str(), &v6) != 1) return false;
+  if (IN6_IS_ADDR_LOOPBACK(&v6)) return true;
+  return IN6_IS_ADDR_V4MAPPED(&v6) && v6.s6_addr[12] == 127;
+}
 
 Result<Config> parse_config(std::string_view text, const std::string& source_name) {
   // Nothing may escape this boundary: toml++ throws, and so can allocation.

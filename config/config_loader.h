@@ -19,6 +19,11 @@ namespace wallsync::config {
 // where some node runs on another machine, absent here).
 Result<Config> load_config(const std::string& path);
 
+// An address in 127.0.0.0/8 or ::1 (or v4-mapped 127/8), or the name
+// localhost in any case: the rule for "this machine" everywhere (a node
+// started locally, a master that may listen without a token).
+bool is_loopback(const std::string& host);
+
 // Validates TOML text as if it had been read from `source_name`.
 Result<Config> parse_config(std::string_view text, const std::string& source_name);
 

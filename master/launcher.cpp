@@ -16,6 +16,8 @@
 #include <string_view>
 #include <thread>
 
+#include "config/config_loader.h"
+
 namespace wallsync::master {
 
 namespace {
@@ -57,7 +59,7 @@ void child_common_setup(pid_t pgid, pid_t launcher) {
 }  // namespace
 
 bool is_local_host(const std::string& host) {
-  return host == "127.0.0.1" || host == "localhost" || host == "::1" || host.empty();
+  return host.empty() || config::is_loopback(host);
 }
 
 std::string shell_quote(const std::string& s) {

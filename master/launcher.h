@@ -44,7 +44,8 @@ struct LaunchOptions {
   std::FILE* notice_out = stderr;            // one-line notices about the run; nullptr: none
 };
 
-// True for the hosts that are started as local child processes.
+// True for the hosts that are started as local child processes: no host, or
+// a loopback one (config::is_loopback).
 bool is_local_host(const std::string& host);
 
 // `sh`-safe single-quoted form of `s`.

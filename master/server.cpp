@@ -15,6 +15,7 @@
 #include <set>
 #include <vector>
 
+#include "config/config_loader.h"
 #include "master/handshake.h"
 #include "sync/master_core.h"
 #include "sync/node_core.h"
@@ -514,7 +515,8 @@ Status Server::start() {
                           (ec ? ec.message() : std::string("no address")));
   }
   const asio::ip::tcp::endpoint ep = results.begin()->endpoint();
-  if (!ep.address().is_loopback() && cc.token.empty()) {
+  // The config's rule on the address itself (asio calls v4-mapped 127.0.0.1 not loopback).
+  if (!config::is_loopback(ep.address().to_string()) && cc.token.empty()) {
     return make_error(ErrorCode::kInvalidInput,
                       "refusing to listen on non-loopback address " + endpoint_text(ep) +
                           " without a cluster token (set cluster.token)");

@@ -126,7 +126,13 @@ TEST(LaunchCommandTest, LoopbackNamesAreLocal) {
   EXPECT_TRUE(master::is_local_host("127.0.0.1"));
   EXPECT_TRUE(master::is_local_host("localhost"));
   EXPECT_TRUE(master::is_local_host("::1"));
+  EXPECT_TRUE(master::is_local_host(""));
+  // What the config calls loopback is launched here, not through ssh.
+  for (const char* host : {"LOCALHOST", "127.0.0.2", "127.1", "::ffff:127.0.0.1"})
+    EXPECT_TRUE(master::is_local_host(host)) << host;
   EXPECT_FALSE(master::is_local_host("wall-node-1"));
+  EXPECT_FALSE(master::is_local_host("10.0.0.7"));
+  EXPECT_FALSE(master::is_local_host("127.evil.example"));
 }
 
 TEST(LaunchCommandTest, ExecFormPutsExecAfterLeadingAssignments) {

@@ -276,5 +276,29 @@ TEST(ServerStartTest, NonLoopbackAddressWithoutTokenRefusesToListen) {
   EXPECT_TRUE(with_token.start());
 }
 
+// The loader calls every 127/8 address loopback, v4-mapped ones included; the
+// server once refused ::ffff:127.0.0.1 (asio: not loopback) after check passed it.
+TEST(ServerStartTest, EveryAddressTheLoaderCallsLoopbackListensWithoutAToken) {
+  ClusterSpec spec;
+  spec.nodes = default_nodes(1);
+  for (const std::string host :
+       {"127.0.0.1", "127.0.0.2", "127.1", "localhost", "::ffff:127.0.0.1"}) {
+    spec.name = "t";
+    std::string toml = config_toml(spec);
+    const std::string from = "master_host = \"127.0.0.1\"";
+    ASSERT_NE(toml.find(from), std::string::npos) << toml;
+    toml.replace(toml.find(from), from.size(), "master_host = \"" + host + "\"");
+    auto loaded = config::parse_config(toml, "loopback_test.toml");
+    ASSERT_TRUE(loaded) << host << ": " << loaded.error().to_string();
+    asio::io_context io;
+    NullListener listener;
+    master::ServerOptions options;
+    options.any_port = true;
+    master::Server server(io, loaded.value(), listener, options);
+    const Status s = server.start();
+    EXPECT_TRUE(s) << host << ": " << (s ? "" : s.error().message);
+  }
+}
+
 }  // namespace
 }  // namespace wallsync::integration
