@@ -46,8 +46,12 @@ struct NodeFrameRecord {
 // What the master's swap barrier knows about one frame, beside the nodes' records.
 struct BarrierFacts {
   // True time the last Ready of the frame arrived at the master; empty when the
-  // frame had no barrier (swaplock off).
+  // frame had no barrier (swaplock off) or was released by no Ready (at the
+  // barrier timeout, or by a member leaving).
   std::optional<std::int64_t> last_ready_true_ns;
+  // The nodes sent Swap at the release, ascending: barrier latency is theirs
+  // (a node dropped from the frame gets its Swap with its late Ready).
+  std::vector<config::NodeId> released;
   std::uint32_t nodes_in_barrier = 0;
   // Missed the barrier timeout this frame; swaplock off: ran free since before
   // it but its record is not in the row (FrameRows::emit).
@@ -58,8 +62,8 @@ struct ClusterFrameRecord {
   FrameNumber frame;
   double swap_skew_us = 0.0;  // max - min of t_present_true_ns over the nodes
   bool split = false;         // the nodes presented it on different retraces
-  // Last Ready at the master -> last node receiving Swap (true time); empty
-  // without a barrier or without any node that received Swap.
+  // Last Ready at the master -> last node sent Swap at the release receiving
+  // it (true time); empty without a barrier or without such a node's record.
   std::optional<double> barrier_latency_us;
   std::uint32_t nodes_in_barrier = 0;
   std::vector<config::NodeId> late_nodes;

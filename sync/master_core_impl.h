@@ -224,7 +224,10 @@ struct MasterCore::Impl {
                            to_ns(now)};
       for (const auto n : step.arrived) out.send.push_back({n, swap});
       BarrierFacts facts;
-      if (step.last_arrival) facts.last_ready_true_ns = to_ns(*step.last_arrival);
+      // A release at the timeout or at a departure waited for what never came.
+      if (step.last_arrival && step.by_ready) facts.last_ready_true_ns = to_ns(*step.last_arrival);
+      facts.released = step.arrived;
+      std::sort(facts.released.begin(), facts.released.end());
       facts.nodes_in_barrier = step.nodes_in_barrier;
       facts.late_nodes = step.late;
       for (const auto n : waited_for)

@@ -69,7 +69,9 @@ BarrierStep SwapBarrier::arrive(config::NodeId node, FrameNumber frame, TimePoin
   arrived_[node.value] = true;
   ++arrived_count_;
   last_arrival_ = now;
-  return maybe_release(now);
+  BarrierStep step = maybe_release(now);
+  step.by_ready = step.kind == BarrierStep::Kind::kReleased;
+  return step;
 }
 
 BarrierStep SwapBarrier::poll(TimePoint now) {

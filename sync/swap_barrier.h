@@ -41,6 +41,9 @@ struct BarrierStep {
   std::vector<config::NodeId> late;     // ascending; under kDrop these were removed
   std::optional<TimePoint> last_arrival;  // time of the last counted Ready
   bool timed_out = false;
+  // Released by the Ready it last waited for (not by a timeout or a member
+  // leaving): only such a release has a barrier latency.
+  bool by_ready = false;
   std::uint32_t nodes_in_barrier = 0;   // members when the frame opened (or when it released)
 };
 

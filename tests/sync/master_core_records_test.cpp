@@ -73,6 +73,8 @@ TEST(MasterCoreRecordsTest, ANodeDroppedFromAFrameThatPresentsItLateShowsInItsRo
   EXPECT_EQ(b.cluster[0].nodes_presented, 2u);
   EXPECT_TRUE(b.cluster[0].split);
   EXPECT_EQ(b.cluster[0].late_nodes, std::vector<NodeId>{kB});
+  // Released at the timeout: no barrier latency (it read the 150 ms kB's late Swap took).
+  EXPECT_FALSE(b.cluster[0].barrier_latency_us.has_value());
 }
 
 TEST(MasterCoreRecordsTest, AHungDroppedNodeHoldsItsFramesRowOnlyForTheDroppedRecordWait) {

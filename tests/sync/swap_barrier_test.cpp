@@ -32,6 +32,7 @@ TEST(SwapBarrierTest, ReleasesOnlyWhenEveryNodeIsReady) {
   EXPECT_EQ(step.arrived, (std::vector<NodeId>{kA, kB, kC}));
   EXPECT_TRUE(step.late.empty());
   EXPECT_EQ(step.last_arrival, at_ms(3));
+  EXPECT_TRUE(step.by_ready);
   EXPECT_EQ(step.nodes_in_barrier, 3u);
   EXPECT_FALSE(b.is_open());
 }
@@ -56,6 +57,7 @@ TEST(SwapBarrierTest, DropPolicyReleasesWithoutTheLateNodeAndRemovesIt) {
   const auto step = b.poll(at_ms(100));
   ASSERT_EQ(step.kind, BarrierStep::Kind::kReleased);
   EXPECT_TRUE(step.timed_out);
+  EXPECT_FALSE(step.by_ready);  // the timeout released it: no barrier latency
   EXPECT_EQ(step.arrived, (std::vector<NodeId>{kA, kB}));
   EXPECT_EQ(step.late, (std::vector<NodeId>{kC}));
   EXPECT_FALSE(b.is_member(kC));
@@ -81,6 +83,7 @@ TEST(SwapBarrierTest, WaitPolicyReportsLateOnceAndKeepsWaiting) {
   ASSERT_EQ(step.kind, BarrierStep::Kind::kReleased);
   EXPECT_EQ(step.arrived.size(), 3u);
   EXPECT_EQ(step.last_arrival, at_ms(1000));
+  EXPECT_TRUE(step.by_ready);  // late, but its Ready released the frame
 }
 
 TEST(SwapBarrierTest, StopPolicyEndsWithTheLateNodesNamed) {
@@ -103,6 +106,7 @@ TEST(SwapBarrierTest, DisconnectOfTheLastMissingNodeReleasesAtOnce) {
   ASSERT_EQ(step.kind, BarrierStep::Kind::kReleased);
   EXPECT_EQ(step.arrived, (std::vector<NodeId>{kA, kB}));
   EXPECT_FALSE(step.timed_out);
+  EXPECT_FALSE(step.by_ready);
 }
 
 TEST(SwapBarrierTest, AdmissionTakesEffectAtTheNextFrameBoundary) {
