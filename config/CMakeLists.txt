@@ -3,6 +3,7 @@ add_library(wallsync_config
   key_suggest.cpp
   section_readers.cpp
   section_readers_space.cpp
+  text_check.cpp
   toml_reader.cpp
   wall_geometry.cpp
 )

@@ -21,6 +21,7 @@
 
 #include "config/key_suggest.h"
 #include "config/section_readers.h"
+#include "config/text_check.h"
 #include "config/toml_reader.h"
 #include "config/wall_geometry.h"
 
@@ -30,68 +31,6 @@ namespace {
 
 // Config files are small; anything bigger is the wrong file.
 constexpr std::size_t kMaxConfigBytes = 16u << 20;
-
-// Length of the UTF-8 sequence starting at text[i], or 0 when it is invalid
-// (overlong forms, surrogates and code points past U+10FFFF included).
-std::size_t utf8_sequence(std::string_view text, std::size_t i) {
-  const auto byte = [&](std::size_t k) { return static_cast<unsigned char>(text[k]); };
-  const unsigned char b0 = byte(i);
-  if (b0 < 0x80) return 1;
-  std::size_t n = 0;
-  std::uint32_t cp = 0;
-  if ((b0 & 0xE0) == 0xC0) {
-    n = 2;
-    cp = b0 & 0x1Fu;
-  } else if ((b0 & 0xF0) == 0xE0) {
-    n = 3;
-    cp = b0 & 0x0Fu;
-  } else if ((b0 & 0xF8) == 0xF0) {
-    n = 4;
-    cp = b0 & 0x07u;
-  } else
-    return 0;
-  if (i + n > text.size()) return 0;
-  for (std::size_t k = 1; k < n; ++k) {
-    if ((byte(i + k) & 0xC0) != 0x80) return 0;
-    cp = (cp << 6) | (byte(i + k) & 0x3Fu);
-  }
-  static constexpr std::uint32_t kMin[] = {0, 0, 0x80, 0x800, 0x10000};
-  if (cp < kMin[n] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return 0;
-  return n;
-}
-
-// Rejects what is not text before toml++ sees it, naming the first bad byte.
-std::optional<Error> check_text(std::string_view text, const std::string& source) {
-  if (text.find_first_not_of(" \t\r\n") == std::string_view::npos) {
-    return make_error(ErrorCode::kInvalidInput, "the file is empty, expected a TOML cluster config",
-                      {source, 1, 1});
-  }
-  int line = 1, column = 1;
-  for (std::size_t i = 0; i < text.size();) {
-    const unsigned char c = static_cast<unsigned char>(text[i]);
-    if (c == 0) {
-      return make_error(ErrorCode::kInvalidInput,
-                        "the file contains a NUL byte (binary data?), expected UTF-8 text",
-                        {source, line, column});
-    }
-    const std::size_t n = utf8_sequence(text, i);
-    if (n == 0) {
-      char hex[8];
-      std::snprintf(hex, sizeof hex, "0x%02x", static_cast<unsigned>(c));
-      return make_error(ErrorCode::kInvalidInput,
-                        std::string("invalid UTF-8 byte ") + hex + ", expected UTF-8 text",
-                        {source, line, column});
-    }
-    if (c == '\n') {
-      ++line;
-      column = 1;
-    } else {
-      ++column;
-    }
-    i += n;
-  }
-  return std::nullopt;
-}
 
 void assign_tiles(TableReader& root, Config& cfg, const NameRefs& refs) {
   Diagnostics& diag = root.diag();
@@ -287,6 +226,7 @@ Result<Config> parse_config(std::string_view text, const std::string& source_nam
   // Nothing may escape this boundary: toml++ throws, and so can allocation.
   try {
     if (auto bad = check_text(text, source_name)) return *bad;
+    if (auto bad = check_key_depth(text, source_name)) return *bad;
     toml::table table;
     try {
       table = toml::parse(text, source_name);

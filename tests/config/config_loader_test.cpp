@@ -221,6 +221,43 @@ TEST(ConfigLoaderTest, BinaryFileIsNotText) {
   EXPECT_EQ(error_of(png), "t.toml:1:1: error: invalid UTF-8 byte 0x89, expected UTF-8 text");
 }
 
+std::string dotted(int parts) {
+  std::string key = "a";
+  for (int i = 1; i < parts; ++i) key += ".a";
+  return key;
+}
+
+// 35,000 levels of `a.a.….b = 1` or `[a.a.….b]` overflowed toml++'s stack (SIGSEGV).
+TEST(ConfigLoaderTest, KeysNestedDeeperThanTheLimitAreRefusedWhereTheyPassIt) {
+  const auto at = [](int column) {
+    return "t.toml:1:" + std::to_string(column) +
+           ": error: a key or table header of more than 64 dotted parts, expected at most 64";
+  };
+  // The 64th dot of "a.a.…" is at column 128.
+  EXPECT_EQ(error_of(dotted(40000) + " = 1\n" + kBase), at(128));
+  EXPECT_EQ(error_of("[" + dotted(40000) + "]\n" + kBase), at(129));
+  EXPECT_EQ(error_of("[[" + dotted(65) + "]]\n" + kBase), at(130));
+  EXPECT_EQ(error_of("x = { y = 1, " + dotted(65) + " = 2 }\n" + kBase), at(141));
+  // At the limit the key reaches toml++ and the loader, which names it.
+  EXPECT_NE(error_of(dotted(64) + " = 1\n" + kBase).find("unknown key 'a'"), std::string::npos);
+}
+
+TEST(ConfigLoaderTest, DotsInValuesStringsCommentsAndQuotedKeysAreNoKeyDepth) {
+  const std::string many_dots(200, '.');
+  const std::string text = replace_line(kBase, 3, "\"" + many_dots + "\" = 1 # " + many_dots);
+  EXPECT_NE(error_of(text).find("t.toml:3:1: error: unknown key 'cluster....."), std::string::npos)
+      << error_of(text);
+  std::string floats = "eye = [";
+  for (int i = 0; i < 100; ++i) floats += "1.5, ";
+  floats += "\n  2.5]";
+  const std::string multi = "s = \"\"\"\n" + many_dots + " = [\n\"\"\"\nt =  + many_dots + ";
+  for (const std::string& value : {floats, multi}) {
+    // Still scanned after the value: the deep key on the next line is found.
+    const std::string e = error_of(value + "\n" + dotted(65) + " = 1\n" + kBase);
+    EXPECT_NE(e.find("more than 64 dotted parts"), std::string::npos) << value << ": " << e;
+  }
+}
+
 TEST(ConfigLoaderTest, SyntaxErrorUsesTheParserPosition) {
   EXPECT_EQ(error_of(replace_line(kBase, 5, "refresh_hz = = 60")),
             "t.toml:5:14: error: invalid TOML: Error while parsing value: could not determine "
