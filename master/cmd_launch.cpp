@@ -102,6 +102,10 @@ int run_launch(const RunArgs& args) {
   };
   MasterProcess master(*config, options);
   master_ptr = &master;
+  if (Status s = launcher.check_logs(); !s) {
+    std::fprintf(stderr, "launch: %s\n", s.error().to_string().c_str());
+    return 1;
+  }
   if (Status s = master.start(); !s) return report_start_error(s.error());
   // An earlier run's stitched wall would read as this run's if this one saves nothing.
   for (const char* stale : {"wall.png", "wall.right.png"}) {

@@ -283,6 +283,20 @@ Status Launcher::ensure_group() {
   return {};
 }
 
+Status Launcher::check_logs() const {
+  std::error_code ec;
+  std::filesystem::create_directories(options_.log_dir, ec);
+  if (ec)
+    return make_error(ErrorCode::kIo, "cannot create " + options_.log_dir + ": " + ec.message());
+  for (const config::NodeConfig& n : config_->nodes) {
+    const std::string log_path = options_.log_dir + "/" + n.name + ".log";
+    const int fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    if (fd < 0) return io_error("cannot open " + log_path);
+    close(fd);
+  }
+  return {};
+}
+
 std::vector<std::string> Launcher::local_argv(config::NodeId node) const {
   std::vector<std::string> args = {options_.node_exe, options_.config_path, "--node",
                                    config_->node(node).name};

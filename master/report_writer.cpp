@@ -1,5 +1,8 @@
 #include "master/report_writer.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
@@ -346,14 +349,8 @@ Result<ReportWriter> ReportWriter::open(const std::filesystem::path& out_dir,
   if (ec)
     return make_error(ErrorCode::kIo, "cannot create report folder " + out_dir.string() + ": " +
                                           ec.message());
-  // What an earlier run left here would read as this run's (a run that fails
-  // before its end writes no summary).
-  for (const char* stale : {"summary.json", "summary.json.tmp", "report.html"}) {
-    std::filesystem::remove(out_dir / stale, ec);
-    if (ec)
-      return make_error(ErrorCode::kIo,
-                        "cannot remove " + (out_dir / stale).string() + ": " + ec.message());
-  }
+  // Every file opens before any is cut or removed: a run that cannot start
+  // (a CSV's name taken by a folder) leaves an earlier run's records whole.
   ReportWriter w(out_dir, std::move(node_names));
   const std::pair<File*, std::string> files[] = {{&w.frames_, frames_csv_header()},
                                                  {&w.cluster_, cluster_csv_header()},
@@ -363,12 +360,30 @@ Result<ReportWriter> ReportWriter::open(const std::filesystem::path& out_dir,
   for (std::size_t i = 0; i < 4; ++i) {
     File& f = *files[i].first;
     f.path = out_dir / names[i];
-    f.handle.reset(std::fopen(f.path.c_str(), "wb"));
+    const int fd = ::open(f.path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
+    if (fd >= 0) f.handle.reset(fdopen(fd, "wb"));
     if (!f.handle) {
-      return make_error(ErrorCode::kIo, "cannot open " + f.path.string() + " for writing: " +
-                                            std::error_code(errno, std::generic_category()).message());
+      const int error = errno;
+      if (fd >= 0) ::close(fd);
+      return make_error(ErrorCode::kIo,
+                        "cannot open " + f.path.string() + " for writing: " +
+                            std::error_code(error, std::generic_category()).message());
     }
-    f.pending = files[i].second;
+  }
+  // What an earlier run left here would read as this run's (a run that fails
+  // before its end writes no summary).
+  for (const char* stale : {"summary.json", "summary.json.tmp", "report.html"}) {
+    std::filesystem::remove(out_dir / stale, ec);
+    if (ec)
+      return make_error(ErrorCode::kIo,
+                        "cannot remove " + (out_dir / stale).string() + ": " + ec.message());
+  }
+  for (const auto& [f, header] : files) {
+    if (ftruncate(fileno(f->handle.get()), 0) != 0)
+      return make_error(ErrorCode::kIo,
+                        "cannot empty " + f->path.string() + ": " +
+                            std::error_code(errno, std::generic_category()).message());
+    f->pending = header;  // only now: the writer's destructor flushes what is pending
   }
   if (Status s = w.flush(); !s) return s.error();
   return w;
@@ -425,7 +440,7 @@ Status ReportWriter::write_summary(bool complete) {
   // loop once a second, and events.csv holds every one.
   const std::string text =
       summary_json(complete ? stats_.summary() : stats_.summary(kInterimSummaryEvents), complete);
-  std::unique_ptr<std::FILE, FileCloser> f(std::fopen(tmp.c_str(), "wb"));
+  std::unique_ptr<std::FILE, FileCloser> f(std::fopen(tmp.c_str(), "wbe"));
   if (!f) return make_error(ErrorCode::kIo, "cannot open " + tmp.string() + " for writing");
   if (std::fwrite(text.data(), 1, text.size(), f.get()) != text.size() || std::fflush(f.get()) != 0)
     return make_error(ErrorCode::kIo, "cannot write " + tmp.string());

@@ -198,6 +198,23 @@ TEST(MasterStartTest, AMasterThatCannotListenLeavesTheFoldersEarlierRunAsItWas) 
   for (const char* f : EarlierRun::kFiles) EXPECT_EQ(read_file(out + "/" + f), "earlier run\n") << f;
 }
 
+// A report file or a node's log that cannot be opened stops the start before
+// the folder is touched: it used to cut the CSVs and remove summary.json first.
+TEST(MasterStartTest, ARunThatCannotOpenItsFilesLeavesTheFoldersEarlierRunAsItWas) {
+  for (const std::string blocked : {"events.csv", "logs/n0.log"}) {
+    EarlierRun e;
+    std::filesystem::create_directories(e.out + "/" + blocked);  // a folder where the file goes
+    ChildProcess launch({wallsync_exe(), "launch", e.config, "--out", e.out, "--frames", "10"},
+                        e.dir.str("launch.log"));
+    ASSERT_TRUE(launch.wait_for(20s)) << blocked;
+    EXPECT_EQ(launch.exit_code(), 1) << launch.log();
+    EXPECT_NE(launch.log().find("cannot open " + e.out + "/" + blocked), std::string::npos)
+        << launch.log();
+    for (const char* f : EarlierRun::kFiles)
+      EXPECT_EQ(read_file(e.out + "/" + f), "earlier run\n") << blocked << ": " << f;
+  }
+}
+
 TEST(MasterStartTest, ARunLeavesNoSummaryOrReportOfAnEarlierRunInItsFolder) {
   EarlierRun e;
   const std::string& config = e.config;
