@@ -78,7 +78,7 @@ struct ServerCore {
   // The Hello check: the listener's, plus "a session mid-handshake already claims it".
   // A Hello for a node whose joined session has been silent past replace_after
   // passes here; join() decides once the challenge is answered.
-  Result<config::NodeId> check_hello(const Session* asking, const sync::msg::Hello& hello);
+  Result<config::NodeId> check_hello(const sync::msg::Hello& hello);
   // The node passed the challenge: registers it, replacing a silent old
   // session. Returns the refusal reason when it may not join.
   std::optional<std::string> join(const std::shared_ptr<Session>& s, config::NodeId node,
@@ -125,7 +125,7 @@ class Session : public std::enable_shared_from_this<Session> {
       : server_(server), socket_(std::move(socket)), timer_(server->io), peer_(std::move(peer)),
         handshake_(server->config.cluster.token, [this](const sync::msg::Hello& h) {
           hello_ = h;
-          return server_->check_hello(this, h);
+          return server_->check_hello(h);
         }),
         in_(kInitialInputBytes), last_rx_(SteadyClock::now()) {}
 
@@ -194,7 +194,6 @@ class Session : public std::enable_shared_from_this<Session> {
   void detach() { server_ = nullptr; }
 
   const std::optional<config::NodeId>& node() const { return node_; }
-  std::optional<config::NodeId> claimed() const { return claimed_; }
   std::size_t queued() const { return pending_.size() + in_flight_.size(); }
   const std::string& peer() const { return peer_; }
   SteadyClock::duration quiet_for() const { return SteadyClock::now() - last_rx_; }
@@ -285,18 +284,15 @@ class Session : public std::enable_shared_from_this<Session> {
     ServerHandshake::Step step = handshake_.on_message(m);
     switch (step.outcome) {
       case ServerHandshake::Outcome::kContinue:
-        claimed_ = step.node;
         send(*step.reply);
         return;
       case ServerHandshake::Outcome::kRefused:
         server_->log("refused " + who() + ": " + step.reason);
-        claimed_.reset();
         send(*step.reply);
         close_after_flush();
         return;
       case ServerHandshake::Outcome::kJoined:
         timer_.cancel();
-        claimed_.reset();
         if (auto refused = server_->join(shared_from_this(), step.node, hello_)) {
           if (!server_) return;  // the listener stopped the server
           server_->log("refused " + who() + ": " + *refused);
@@ -335,7 +331,6 @@ class Session : public std::enable_shared_from_this<Session> {
   std::string peer_;
   ServerHandshake handshake_;
   std::optional<config::NodeId> node_;     // joined
-  std::optional<config::NodeId> claimed_;  // accepted Hello, awaiting Auth
   sync::msg::Hello hello_;                 // the last Hello, checked again on a replacement
   std::vector<std::uint8_t> in_;
   std::size_t used_ = 0;
@@ -353,8 +348,7 @@ bool ServerCore::is_stale(config::NodeId node) const {
   return s && s->quiet_for() >= replace_after;
 }
 
-Result<config::NodeId> ServerCore::check_hello(const Session* asking,
-                                                 const sync::msg::Hello& hello) {
+Result<config::NodeId> ServerCore::check_hello(const sync::msg::Hello& hello) {
   const auto named = config.find_node(hello.node_name);
   // The listener counts a silent node (or one whose disconnect it has not
   // heard yet) as connected until join() drops it, so here only the config's
@@ -368,12 +362,9 @@ Result<config::NodeId> ServerCore::check_hello(const Session* asking,
   if (by_node[node->value] && !replacing) {
     return make_error(ErrorCode::kRefused, "node '" + hello.node_name + "' is already connected");
   }
-  for (const auto& s : sessions) {
-    if (s.get() != asking && s->claimed() == *node) {
-      return make_error(ErrorCode::kRefused,
-                        "node '" + hello.node_name + "' is already connected");
-    }
-  }
+  // Two Hellos for one node both go on to the challenge: the first to
+  // authenticate joins and join() refuses the other. Refusing here would let
+  // a connection that never authenticates lock the real node out.
   return node;
 }
 

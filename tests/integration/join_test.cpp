@@ -99,6 +99,19 @@ TEST_F(JoinTest, SecondConnectionForAConnectedNodeIsRefusedAsDuplicate) {
   EXPECT_TRUE(master_logged("already connected")) << master_->log();
 }
 
+// A Hello that never authenticates claims nothing: the real node joins
+// meanwhile (it was refused as "already connected" and exited 2).
+TEST_F(JoinTest, AConnectionThatNeverAuthenticatesDoesNotLockTheNodeOut) {
+  RawClient holder(port_, 5s);
+  ASSERT_TRUE(holder.connected());
+  ASSERT_TRUE(holder.send(hello("n0", "r0c0")));
+  sync::Message challenge;
+  ASSERT_EQ(holder.read(challenge, 2s), RawClient::Read::kMessage);
+  ASSERT_TRUE(std::holds_alternative<sync::msg::Challenge>(challenge));
+  const auto j = join(hello("n0", "r0c0"), kToken);  // within the 300 ms handshake timeout
+  EXPECT_TRUE(j.welcomed) << j.refused.value_or("(closed)");
+}
+
 TEST_F(JoinTest, TilesThatDoNotMatchTheConfigAreRefused) {
   const auto j = join(hello("n0", "r0c1"), kToken);
   ASSERT_TRUE(j.refused);
