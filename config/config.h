@@ -44,8 +44,9 @@ struct ClusterConfig {
   std::string master_host = "127.0.0.1";  // address the master binds and nodes connect to
   std::uint16_t master_port = 7400;
   std::string token;  // empty: no authentication (loopback only)
-  // {host}, {command} and {node} are substituted for remote nodes.
-  std::string launch_command = "ssh -n {host} {command}";
+  // {host}, {command}, {quoted_command} and {node} are substituted for remote
+  // nodes; ssh hands its arguments to the remote shell: {quoted_command}.
+  std::string launch_command = "ssh -n {host} {quoted_command}";
   std::int64_t handshake_timeout_ms = 2000;
 };
 

@@ -25,24 +25,27 @@ void check_host(TableReader& t, std::string_view key, const std::string& host) {
   }
 }
 
-// Only {host}, {command} and {node} are substituted, and {command} must appear.
+// Only {host}, {command}, {quoted_command} and {node} are substituted, and one
+// of the two command forms must appear.
 void check_launch_command(TableReader& t, const std::string& command) {
   bool has_command = false;
   for (std::size_t i = command.find('{'); i != std::string::npos; i = command.find('{', i + 1)) {
     const std::size_t end = command.find('}', i);
     const std::string field =
         end == std::string::npos ? command.substr(i) : command.substr(i, end - i + 1);
-    if (field == "{command}") {
+    if (field == "{command}" || field == "{quoted_command}") {
       has_command = true;
     } else if (field != "{host}" && field != "{node}") {
-      t.fail("launch_command", "cluster.launch_command has unknown placeholder '" + field +
-                                   "', expected only {host}, {command} and {node}");
+      t.fail("launch_command",
+             "cluster.launch_command has unknown placeholder '" + field +
+                 "', expected only {host}, {command}, {quoted_command} and {node}");
       return;
     }
   }
   if (!has_command) {
     t.fail("launch_command",
-           "cluster.launch_command has no {command}, expected a template that runs {command}");
+           "cluster.launch_command has no {command}, expected a template that runs {command} "
+           "or {quoted_command}");
   }
 }
 

@@ -83,10 +83,12 @@ std::string expand_launch_command(const std::string& tmpl, const std::string& ho
       const std::size_t close = tmpl.find('}', i);
       if (close != std::string::npos) {
         const std::string field = tmpl.substr(i + 1, close - i - 1);
-        const std::string* value = field == "host"      ? &host
-                                   : field == "command" ? &command
-                                   : field == "node"    ? &node
-                                                        : nullptr;
+        const std::string quoted = field == "quoted_command" ? shell_quote(command) : "";
+        const std::string* value = field == "host"             ? &host
+                                   : field == "command"        ? &command
+                                   : field == "quoted_command" ? &quoted
+                                   : field == "node"           ? &node
+                                                               : nullptr;
         if (value) {
           out += *value;
           i = close + 1;

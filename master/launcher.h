@@ -51,7 +51,9 @@ bool is_local_host(const std::string& host);
 // `sh`-safe single-quoted form of `s`.
 std::string shell_quote(const std::string& s);
 
-// The launch_command template with {host}, {command}, {node} replaced.
+// The launch_command template with {host}, {command}, {node} replaced, and
+// {quoted_command}: `command` quoted once more as one shell word, for a program
+// like ssh that joins its arguments into a line for another shell to split.
 std::string expand_launch_command(const std::string& tmpl, const std::string& host,
                                   const std::string& command, const std::string& node);
 

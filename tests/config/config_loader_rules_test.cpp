@@ -193,11 +193,13 @@ TEST(ConfigLoaderTest, RemoteNodeCannotReachALoopbackMaster) {
 TEST(ConfigLoaderTest, LaunchCommandMustRunTheCommand) {
   EXPECT_EQ(error_of(replace_line(kBase, 2, "name = \"t\"\nlaunch_command = \"ssh {host}\"")),
             "t.toml:3:18: error: cluster.launch_command has no {command}, expected a template "
-            "that runs {command}");
+            "that runs {command} or {quoted_command}");
   EXPECT_EQ(
       error_of(replace_line(kBase, 2, "name = \"t\"\nlaunch_command = \"ssh {hots} {command}\"")),
       "t.toml:3:18: error: cluster.launch_command has unknown placeholder '{hots}', "
-      "expected only {host}, {command} and {node}");
+      "expected only {host}, {command}, {quoted_command} and {node}");
+  const std::string ssh = "name = \"t\"\nlaunch_command = \"ssh {host} {quoted_command}\"";
+  EXPECT_TRUE(parse_config(replace_line(kBase, 2, ssh), "t.toml").ok());
 }
 
 TEST(ConfigLoaderTest, LaunchCommandMayBeAShellCommandList) {

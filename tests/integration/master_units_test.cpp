@@ -115,6 +115,9 @@ TEST(LaunchCommandTest, SubstitutesHostCommandAndNode) {
             "ssh -n wall-3 '/opt/wallsync-node' 'c.toml' # n3");
   // Unknown fields and lone braces are left alone.
   EXPECT_EQ(master::expand_launch_command("{x} {host", "h", "c", "n"), "{x} {host");
+  // Quoted once more, as one word: ssh joins its arguments for the remote shell.
+  EXPECT_EQ(master::expand_launch_command("ssh {host} {quoted_command}", "h", "'/a b/x' y", "n"),
+            R"(ssh h ''\''/a b/x'\'' y')");
 }
 
 TEST(LaunchCommandTest, ShellQuoteSurvivesQuotesAndSpaces) {
@@ -358,6 +361,29 @@ TEST_F(LauncherTest, RemoteTemplateProgramIsTheLaunchersDirectChild) {
   const pid_t group = launcher.process_group();
   launcher.stop_all(1s);
   EXPECT_FALSE(group_alive(group));
+}
+
+// ssh joins its arguments into one line for the remote shell, which splits it
+// again: {command} lost its quoting there, so a config path with a space broke.
+TEST_F(LauncherTest, AQuotedCommandReachesTheNodeWholeThroughASshLikeShell) {
+  const std::string spaced = dir_.str("my wall");
+  std::filesystem::create_directories(spaced);
+  const std::string script = spaced + "/fake node.sh";
+  std::filesystem::copy_file(script_, script);
+  const std::string ssh = dir_.str("joining_ssh");
+  std::ofstream(ssh)
+      << "#!/bin/sh\nshift\nexec /bin/sh -c \"$*\"\n";  // as ssh: args joined, a shell splits
+  std::filesystem::permissions(ssh, std::filesystem::perms::owner_all);
+  auto cfg = make_config("'" + ssh + "' {host} {quoted_command}");
+  ASSERT_TRUE(cfg);
+  master::LaunchOptions o = options();
+  o.config_path = script;
+  master::Launcher launcher(*cfg, o);
+  ASSERT_TRUE(launcher.start_node(config::NodeId{2}));
+  EXPECT_TRUE(wait_until(
+      [&] { return read_file(dir_.str("logs/n2.log")) == "node n2 host=local\n"; }, 3000ms))
+      << read_file(dir_.str("logs/n2.log"));
+  launcher.stop_all(1s);
 }
 
 TEST_F(LauncherTest, CompoundTemplateRunsWholeAndSaysThePidIsTheShells) {
