@@ -209,7 +209,8 @@ struct MasterProcess::Impl final : ServerListener {
     const auto now = clock.now();
     for (const auto& c : out.cluster) {
       writer->append(c);
-      recent_skews.emplace_back(now, c.swap_skew_us);
+      if (options.progress)
+        recent_skews.emplace_back(now, c.swap_skew_us);  // only its line reads them
     }
     for (const auto& t : out.timing) writer->append(t);
     for (const auto& e : out.events) {

@@ -122,7 +122,10 @@ void RunStats::add(const sync::ClusterFrameRecord& r) {
   if (r.barrier_latency_us) barrier_latency_us_.add(*r.barrier_latency_us);
 }
 
-void RunStats::add(const sync::Event& e) { events_.push_back(e); }
+void RunStats::add(const sync::Event& e) {
+  ++events_total_;
+  if (events_.size() < kMaxSummaryEvents) events_.push_back(e);
+}
 
 void RunStats::set_status(config::NodeId node, std::string status) {
   if (node.value < nodes_.size()) nodes_[node.value].status = std::move(status);
@@ -152,7 +155,7 @@ RunSummary RunStats::summary(std::size_t max_events) const {
   s.cluster.split_swaps = split_swaps_;
   s.cluster.events.assign(events_.begin(), events_.begin() + static_cast<std::ptrdiff_t>(std::min(
                                                                  max_events, events_.size())));
-  s.cluster.events_total = events_.size();
+  s.cluster.events_total = events_total_;
   s.true_time_source = true_time_source_;
   return s;
 }
@@ -321,7 +324,7 @@ std::string format_summary_table(const RunSummary& summary) {
                      static_cast<unsigned long long>(c.split_swaps), c.barrier_latency_us.p50,
                      c.barrier_latency_us.p99);
   constexpr std::size_t kShownEvents = 20;
-  out += format_line("events: %zu\n", c.events.size());
+  out += format_line("events: %llu\n", static_cast<unsigned long long>(c.events_total));
   std::vector<std::string> names;
   for (const auto& n : summary.nodes) names.push_back(n.name);
   for (std::size_t i = 0; i < c.events.size() && i < kShownEvents; ++i) {
@@ -330,8 +333,10 @@ std::string format_summary_table(const RunSummary& summary) {
                        e.node ? node_name(*e.node, names).c_str() : "-", e.kind.c_str(),
                        e.detail.empty() ? "" : ": ", e.detail.c_str());
   }
-  if (c.events.size() > kShownEvents)
-    out += format_line("  ... %zu more in events.csv\n", c.events.size() - kShownEvents);
+  const std::uint64_t shown = std::min<std::uint64_t>(c.events.size(), kShownEvents);
+  if (c.events_total > shown)
+    out += format_line("  ... %llu more in events.csv\n",
+                       static_cast<unsigned long long>(c.events_total - shown));
   return out;
 }
 

@@ -80,6 +80,10 @@ struct RunSummary {
 // Accumulates records into a RunSummary with bounded memory (events are kept).
 class RunStats {
  public:
+  // The summary holds at most this many events, the first ones (events.csv
+  // has every one): a node late every other frame for a month makes millions.
+  static constexpr std::size_t kMaxSummaryEvents = 10000;
+
   explicit RunStats(std::vector<std::string> node_names);
 
   void add(const sync::NodeFrameRecord& record);
@@ -89,7 +93,7 @@ class RunStats {
   void set_true_time_source(TrueTimeSource source) { true_time_source_ = source; }
 
   const std::vector<std::string>& node_names() const { return names_; }
-  // `max_events`: how many events to copy (the first ones); a run's event list is unbounded.
+  // `max_events`: how many of the kept events to copy (the first ones).
   RunSummary summary(std::size_t max_events = SIZE_MAX) const;
 
  private:
@@ -105,7 +109,8 @@ class RunStats {
   std::uint64_t frames_ = 0;
   std::uint64_t split_swaps_ = 0;
   sync::StreamingStats swap_skew_us_, barrier_latency_us_;
-  std::vector<sync::Event> events_;
+  std::vector<sync::Event> events_;  // the first kMaxSummaryEvents
+  std::uint64_t events_total_ = 0;
   TrueTimeSource true_time_source_ = TrueTimeSource::kSharedLocalClock;
 };
 

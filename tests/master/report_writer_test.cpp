@@ -313,6 +313,23 @@ TEST(ReportWriterTest, SummaryTableNamesEveryNodeAndTheClusterFigures) {
   EXPECT_NE(table.find("frame 2 right dropped: barrier timeout"), std::string::npos) << table;
 }
 
+// Events are kept up to kMaxSummaryEvents (all of them were: a node late every
+// other frame for a month is millions, held and serialized at the end).
+TEST(ReportWriterTest, TheSummaryKeepsTheFirstEventsAndCountsEveryOne) {
+  RunStats stats(kNames);
+  const std::size_t total = RunStats::kMaxSummaryEvents + 5;
+  for (std::size_t i = 0; i < total; ++i)
+    stats.add(sync::Event{FrameNumber{static_cast<std::int64_t>(i)}, NodeId{1}, "late", ""});
+  const auto s = stats.summary();
+  ASSERT_EQ(s.cluster.events.size(), RunStats::kMaxSummaryEvents);
+  EXPECT_EQ(s.cluster.events.front().frame, FrameNumber{0});
+  EXPECT_EQ(s.cluster.events_total, total);
+  const auto table = format_summary_table(s);
+  EXPECT_NE(table.find("events: " + std::to_string(total) + "\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("... " + std::to_string(total - 20) + " more in events.csv"),
+            std::string::npos);
+}
+
 TEST(ReportWriterTest, SummaryTableColumnsStayAlignedWithALongStatus) {
   RunStats stats(kNames);
   stats.add(frame_record(0, 1, 11.3));
