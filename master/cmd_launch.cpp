@@ -68,6 +68,18 @@ std::string last_log_line(const std::string& path, const std::string& node) {
 }
 
 int run_launch(const RunArgs& args) {
+  // Every node reads the config from its path: a pipe is read once, by whoever is first.
+  std::error_code ec;
+  const auto type = std::filesystem::status(args.config_path, ec).type();
+  if (!ec && type != std::filesystem::file_type::regular &&
+      type != std::filesystem::file_type::not_found) {
+    const Error e = make_error(ErrorCode::kInvalidInput,
+                               "not a regular file (a pipe?): every node reads the config from its "
+                               "path, expected a config file",
+                               {args.config_path, 0, 0});
+    std::fprintf(stderr, "%s\n", e.to_string().c_str());
+    return 2;
+  }
   const auto config = load_run_config(args);
   if (!config) return 2;
   const auto node_exe = find_node_exe();

@@ -230,6 +230,24 @@ TEST(CheckCommandTest, AGlConfigFromAPipeIsCheckedButNotItsScene) {
   scene_files_remove(stem);
 }
 
+// Launch hands the config's path to every node: from a pipe the first reader
+// took the text, and the nodes said the config was empty.
+TEST(CheckCommandTest, LaunchRefusesAConfigThatIsNotAFileInOneLine) {
+  const std::string err =
+      testing::TempDir() + "wallsync_launch_pipe_" + std::to_string(getpid()) + ".txt";
+  const int raw = std::system(("cat '" + example("local-2x2.toml") + "' | '" + WALLSYNC_EXE +
+                               "' launch /dev/stdin --frames 5 >/dev/null 2>'" + err + "'")
+                                  .c_str());
+  EXPECT_EQ(WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, 2);
+  EXPECT_EQ(slurp(err),
+            "/dev/stdin: error: not a regular file (a pipe?): every node reads the config from its "
+            "path, expected a config file\n");
+  std::remove(err.c_str());
+  const Outcome device = wallsync("launch /dev/null --frames 5");
+  EXPECT_EQ(device.status, 2);
+  EXPECT_EQ(device.err.rfind("/dev/null: error: not a regular file", 0), 0u) << device.err;
+}
+
 TEST(CheckCommandTest, MissingFileIsOneErrorLineAndExitTwo) {
   const Outcome run = wallsync("check /nonexistent/wall.toml");
   EXPECT_EQ(run.status, 2);
