@@ -365,15 +365,11 @@ Result<ReportWriter> ReportWriter::open(const std::filesystem::path& out_dir,
   for (std::size_t i = 0; i < 4; ++i) {
     File& f = *files[i].first;
     f.path = out_dir / names[i];
-    const int fd = ::open(f.path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644);
-    if (fd >= 0) f.handle.reset(fdopen(fd, "wb"));
-    if (!f.handle) {
-      const int error = errno;
-      if (fd >= 0) ::close(fd);
+    f.fd = Fd(::open(f.path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC, 0644));
+    if (f.fd.fd < 0)
       return make_error(ErrorCode::kIo,
                         "cannot open " + f.path.string() + " for writing: " +
-                            std::error_code(error, std::generic_category()).message());
-    }
+                            std::error_code(errno, std::generic_category()).message());
   }
   // What an earlier run left here would read as this run's (a run that fails
   // before its end writes no summary).
@@ -384,7 +380,7 @@ Result<ReportWriter> ReportWriter::open(const std::filesystem::path& out_dir,
                         "cannot remove " + (out_dir / stale).string() + ": " + ec.message());
   }
   for (const auto& [f, header] : files) {
-    if (ftruncate(fileno(f->handle.get()), 0) != 0)
+    if (ftruncate(f->fd.fd, 0) != 0)
       return make_error(ErrorCode::kIo,
                         "cannot empty " + f->path.string() + ": " +
                             std::error_code(errno, std::generic_category()).message());
@@ -416,14 +412,40 @@ void ReportWriter::append(const sync::Event& event) {
   stats_.add(event);
 }
 
+ReportWriter::Fd& ReportWriter::Fd::operator=(Fd&& other) noexcept {
+  if (this != &other) {
+    if (fd >= 0) ::close(fd);
+    fd = other.fd;
+    other.fd = -1;
+  }
+  return *this;
+}
+
+ReportWriter::Fd::~Fd() {
+  if (fd >= 0) ::close(fd);
+}
+
 Status ReportWriter::flush_file(File& file) {
-  if (!file.handle) return {};  // moved from
-  if (!file.pending.empty() &&
-      std::fwrite(file.pending.data(), 1, file.pending.size(), file.handle.get()) != file.pending.size())
-    return make_error(ErrorCode::kIo, "cannot write " + file.path.string());
-  file.pending.clear();
-  if (std::fflush(file.handle.get()) != 0)
-    return make_error(ErrorCode::kIo, "cannot write " + file.path.string());
+  if (file.fd.fd < 0) return {};  // moved from
+  // What was written leaves `pending` even when the rest could not be: a
+  // retry must not write those bytes twice (a full disk, then room again).
+  std::size_t written = 0;
+  int error = 0;
+  while (written < file.pending.size()) {
+    const ssize_t n =
+        ::write(file.fd.fd, file.pending.data() + written, file.pending.size() - written);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      error = n < 0 ? errno : EIO;
+      break;
+    }
+    written += static_cast<std::size_t>(n);
+  }
+  file.pending.erase(0, written);
+  if (error != 0)
+    return make_error(ErrorCode::kIo,
+                      "cannot write " + file.path.string() + ": " +
+                          std::error_code(error, std::generic_category()).message());
   return {};
 }
 
@@ -445,11 +467,13 @@ Status ReportWriter::write_summary(bool complete) {
   // loop once a second, and events.csv holds every one.
   const std::string text =
       summary_json(complete ? stats_.summary() : stats_.summary(kInterimSummaryEvents), complete);
-  std::unique_ptr<std::FILE, FileCloser> f(std::fopen(tmp.c_str(), "wbe"));
-  if (!f) return make_error(ErrorCode::kIo, "cannot open " + tmp.string() + " for writing");
-  if (std::fwrite(text.data(), 1, text.size(), f.get()) != text.size() || std::fflush(f.get()) != 0)
-    return make_error(ErrorCode::kIo, "cannot write " + tmp.string());
-  f.reset();
+  File f{tmp, Fd(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644)), text};
+  if (f.fd.fd < 0)
+    return make_error(ErrorCode::kIo,
+                      "cannot open " + tmp.string() + " for writing: " +
+                          std::error_code(errno, std::generic_category()).message());
+  if (Status s = flush_file(f); !s) return s;
+  f.fd = Fd();
   // Rename so a reader never sees half a summary.
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);

@@ -169,13 +169,20 @@ class ReportWriter {
   const std::filesystem::path& out_dir() const { return out_dir_; }
 
  private:
-  struct FileCloser {
-    void operator()(std::FILE* f) const { if (f) std::fclose(f); }
+  // A file descriptor, closed with its owner. Rows go out with write(2),
+  // whose counts are exact: stdio took bytes it then lost on a full disk.
+  struct Fd {
+    int fd = -1;
+    Fd() = default;
+    explicit Fd(int f) : fd(f) {}
+    Fd(Fd&& other) noexcept : fd(other.fd) { other.fd = -1; }
+    Fd& operator=(Fd&& other) noexcept;
+    ~Fd();
   };
   struct File {
     std::filesystem::path path;
-    std::unique_ptr<std::FILE, FileCloser> handle;
-    std::string pending;
+    Fd fd;
+    std::string pending;  // not yet written
   };
   ReportWriter(std::filesystem::path out_dir, std::vector<std::string> node_names);
   static Status flush_file(File& file);

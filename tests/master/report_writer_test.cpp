@@ -1,8 +1,10 @@
 #include "master/report_writer.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cmath>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -294,6 +296,36 @@ TEST(ReportWriterTest, OpeningUnderAFileFailsWithAnErrorNamingThePath) {
   EXPECT_EQ(w.error().code, ErrorCode::kIo);
   EXPECT_NE(w.error().message.find((dir / "file" / "run").string()), std::string::npos)
       << w.error().message;
+}
+
+// A full disk takes part of a flush; when there is room again the rest goes
+// out, and nothing twice (the whole buffer was written again, after the part).
+TEST(ReportWriterTest, AFlushCutShortWritesTheRestOnceWhenThereIsRoom) {
+  const fs::path dir = fresh_dir("short_write");
+  auto w = ReportWriter::open(dir, kNames);
+  ASSERT_TRUE(w) << w.error().to_string();
+  std::string expected = frames_csv_header();
+  for (std::int64_t f = 0; f < 100; ++f) {
+    w->append(frame_record(0, f, 11.0));
+    expected += frames_csv_row(frame_record(0, f, 11.0), kNames);
+  }
+  rlimit old{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  rlimit small = old;
+  small.rlim_cur = 2000;  // the file may grow to 2000 bytes: a few rows of the 100
+  const auto previous = std::signal(SIGXFSZ, SIG_IGN);
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  const Status cut = w->flush();
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, previous);
+  ASSERT_FALSE(cut);
+  EXPECT_NE(cut.error().message.find("frames.csv"), std::string::npos) << cut.error().message;
+  ASSERT_LT(fs::file_size(dir / "frames.csv"), expected.size());
+  ASSERT_TRUE(w->flush());
+  std::ifstream in(dir / "frames.csv", std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(), expected);
 }
 
 TEST(ReportWriterTest, SummaryTableNamesEveryNodeAndTheClusterFigures) {
