@@ -118,6 +118,9 @@ MasterOutput MasterCore::on_tick(TimePoint now) {
     s.end_run(now, s.end_reason, out);
   }
   if (!s.finished) s.ended_by_last_records(now, out);
+  // Nobody in the wall at a timed run's end: no frame is there to drain.
+  if (!s.finished && s.idle && s.timed_end() && now >= *s.timed_end())
+    s.end_run(now, "run complete: the run time is over with no node in the wall", out);
   // end_reached() notes a timed run's end (time_up), so the wake for it is not asked again.
   if (!s.finished && !s.config.sync.swaplock && s.started) s.end_reached(s.next_frame, now);
   if (!s.finished && !s.config.sync.swaplock && s.started) s.ended_free_run(now, out);

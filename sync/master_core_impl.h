@@ -66,6 +66,7 @@ struct MasterCore::Impl {
   bool started = false;
   bool finished = false;
   bool time_up = false;
+  bool idle = false;  // swaplock on, started: no node in the wall, no frame open
   std::optional<TimePoint> first_join;
   std::optional<TimePoint> first_frame_at;
   std::int64_t next_frame = 0;  // swaplock on: the next frame to open
@@ -136,6 +137,12 @@ struct MasterCore::Impl {
     start(now, out);
   }
 
+  // A timed run's end: run_duration after the first frame.
+  std::optional<TimePoint> timed_end() const {
+    if (!options.run_duration || !first_frame_at) return std::nullopt;
+    return *first_frame_at + *options.run_duration;
+  }
+
   bool end_reached(std::int64_t frame, TimePoint now) {
     if (options.frame_limit && frame >= *options.frame_limit) return true;
     if (options.run_duration && first_frame_at && now - *first_frame_at >= *options.run_duration)
@@ -161,7 +168,15 @@ struct MasterCore::Impl {
       }
       any = any || s.state == MasterNodeState::kActive;
     }
-    if (!any) return;  // idle until someone is admitted
+    if (!any) {
+      // Idle until someone is admitted; a timed run still ends on time (on_tick).
+      if (started && !idle)
+        out.events.push_back(
+            event(std::nullopt, "idle", "no node in the wall: frames wait for one to join"));
+      idle = started;
+      return;
+    }
+    idle = false;
     if (!first_frame_at) first_frame_at = now;
     if (!drain_frame && end_reached(next_frame, now)) drain_frame = next_frame;
     barrier.open(FrameNumber{next_frame}, now);
@@ -423,6 +438,7 @@ struct MasterCore::Impl {
     if (stop_deadline && (!wake || *stop_deadline < *wake)) wake = *stop_deadline;
     if (last_records_deadline && (!wake || *last_records_deadline < *wake))
       wake = *last_records_deadline;
+    if (idle && timed_end() && (!wake || *timed_end() < *wake)) wake = *timed_end();
     if (!config.sync.swaplock && started) {
       // The end of a timed run, then the moment each node still running counts as silent.
       std::optional<TimePoint> end;

@@ -240,6 +240,41 @@ TEST(MasterCoreEndTest, AStopDuringTheEndWaitWaitsAtMostTheStopsDrainWait) {
   EXPECT_EQ(sent<msg::Quit>(out)[0].second.reason, "master stopped by SIGINT");
 }
 
+// Every node gone from the wall: no frame opens, and the end check ran only
+// at a release, so a timed run went on for ever (reports unfinished).
+TEST(MasterCoreEndTest, ATimedRunWithNoNodeLeftInTheWallEndsOnTimeAndSaysItWasIdle) {
+  auto c = make_config(2, 60.0, 1.0);
+  MasterOptions o;
+  o.run_duration = std::chrono::milliseconds(500);
+  auto m = started_pair(c, o);  // the first frame opened at 200 us
+  m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+  m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(1100));
+  m.on_disconnected(kA, at_us(50'000));
+  const auto gone = m.on_disconnected(kB, at_us(60'000));
+  EXPECT_TRUE(has_event(gone, "idle", std::nullopt));
+  ASSERT_TRUE(gone.wake_at.has_value());
+  EXPECT_LE(*gone.wake_at, at_us(500'200));
+  EXPECT_FALSE(m.on_tick(at_us(500'199)).finished);
+  const auto end = m.on_tick(at_us(500'200));
+  EXPECT_TRUE(end.finished);
+  EXPECT_FALSE(has_event(end, "idle", std::nullopt));  // said once, when the wall emptied
+}
+
+// A run of N frames with an empty wall waits for a node to come back, as a
+// wall does: the idle event says why nothing happens, and a rejoin goes on.
+TEST(MasterCoreEndTest, AFrameCountedRunWithNoNodeLeftWaitsForOneToJoin) {
+  auto c = make_config(2, 60.0, 1.0);
+  MasterOptions o;
+  o.frame_limit = 100;
+  auto m = started_pair(c, o);
+  m.on_disconnected(kA, at_us(50'000));
+  EXPECT_TRUE(has_event(m.on_disconnected(kB, at_us(60'000)), "idle", std::nullopt));
+  EXPECT_FALSE(m.on_tick(at_us(60'000'000)).finished);
+  m.on_joined(kA, at_us(61'000'000));
+  const auto back = m.on_message(kA, locked_report(), at_us(61'000'100));
+  EXPECT_EQ(sent<msg::FrameStart>(back).size(), 1u);
+}
+
 TEST(MasterCoreEndTest, WithSwaplockOffTheEndWaitsForAStoppedNodeOnlyUntilItIsSilentFor1s) {
   auto c = make_config(2, 60.0, 1.0);
   c.sync.swaplock = false;
