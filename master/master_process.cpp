@@ -108,6 +108,7 @@ struct MasterProcess::Impl final : ServerListener {
     realtime_allowed = raise_to_realtime();
     signals.add(SIGINT);
     signals.add(SIGTERM);
+    signals.add(SIGHUP);  // the terminal closed: an orderly stop, as SIGTERM
     wait_signal();
     schedule_flush();
     schedule_poll();
@@ -156,7 +157,7 @@ struct MasterProcess::Impl final : ServerListener {
   void wait_signal() {
     signals.async_wait([this](const std::error_code& ec, int sig) {
       if (ec) return;
-      const std::string name = sig == SIGINT ? "SIGINT" : "SIGTERM";
+      const std::string name = sig == SIGINT ? "SIGINT" : sig == SIGHUP ? "SIGHUP" : "SIGTERM";
       if (finished) {
         log(name + " again: stopping now");
         shutdown_now();

@@ -207,7 +207,7 @@ struct NodeProcess::Impl {
 
   void on_signal(int signo) {
     if (exit_code >= 0) return;
-    const std::string what = signo == SIGINT ? "SIGINT" : "SIGTERM";
+    const std::string what = signo == SIGINT ? "SIGINT" : signo == SIGHUP ? "SIGHUP" : "SIGTERM";
     if (client->joined()) client->send(sync::msg::Quit{"node '" + name + "' stopped by " + what});
     end(0, "stopped by " + what + " after " + std::to_string(presented) + " frames");
   }
@@ -404,6 +404,7 @@ struct NodeProcess::Impl {
     if (options.handle_signals) {
       signals.add(SIGINT);
       signals.add(SIGTERM);
+      signals.add(SIGHUP);  // its terminal closed
       signals.async_wait([this](const asio::error_code& e, int signo) {
         if (!e) on_signal(signo);
       });

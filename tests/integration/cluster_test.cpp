@@ -172,6 +172,30 @@ TEST(ClusterTest, NodeWith22MsRenderAt60HzPresentsAt30HzWaiting11MsForVsync) {
   EXPECT_GE(intervals, 100u);  // excusing is for single frames, not for the run
 }
 
+// Closing the launcher's terminal sends SIGHUP: it ended the run as a crash
+// (status 129, nodes not told, summary unfinished).
+TEST(ClusterTest, SighupStopsTheRunInOrderAsSigtermDoes) {
+  TempDir dir("wallsync-sighup");
+  ClusterSpec spec;
+  spec.nodes = default_nodes(2);
+  const std::string out = dir.str("out");
+  ChildProcess launch(launch_args(write_config(dir, spec), out, {"--seconds", "60"}),
+                      dir.str("launch.log"));
+  ASSERT_TRUE(wait_until([&] { return max_frame_in(out + "/frames.csv") >= 30; }, 30s))
+      << launch.log();
+  launch.signal(SIGHUP);
+  ASSERT_TRUE(launch.wait_for(10s)) << launch.log();
+  EXPECT_EQ(launch.exit_code(), 0) << launch.log();
+  EXPECT_NE(launch.log().find("master: SIGHUP: stopping the run"), std::string::npos)
+      << launch.log();
+  const RunReport r = read_report(out);
+  EXPECT_EQ(r.summary["complete"], true);
+  for (const auto& n : spec.nodes)
+    EXPECT_NE(read_file(out + "/logs/" + n.name + ".log").find("master stopped by SIGHUP"),
+              std::string::npos)
+        << n.name;
+}
+
 TEST(ClusterTest, SigintStopsTheRunInOrderWithCompleteParsableFramesCsv) {
   TempDir dir("wallsync-sigint");
   ClusterSpec spec;
