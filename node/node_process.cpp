@@ -24,6 +24,7 @@
 #include "node/null_tile_renderer.h"
 #include "node/precise_wait.h"
 #include "node/system_clock.h"
+#include "sync/house_sync.h"
 #include "sync/node_core.h"
 #include "sync/sim_clock.h"
 
@@ -156,6 +157,20 @@ struct NodeProcess::Impl {
       } else {
         end(1, e.message);
       }
+      return;
+    }
+    // A copy of the config with another refresh rate joins and never locks:
+    // neither side would say why.
+    const std::int64_t own_period_fs =
+        sync::HouseSync::from_refresh(config.display.refresh_hz, {}).period_fs;
+    if (joined->house_period_fs != own_period_fs) {
+      char why[200];
+      std::snprintf(why, sizeof why,
+                    "the master's house sync runs at %.6g Hz, this node's config says "
+                    "display.refresh_hz = %.6g: start every node from the master's config",
+                    1e15 / static_cast<double>(joined->house_period_fs), config.display.refresh_hz);
+      client->send(sync::msg::Quit{std::string("node '") + name + "': " + why});
+      end(2, why);
       return;
     }
     log("joined cluster '" + config.cluster.name + "' at master " + client->peer() + " (node id " +

@@ -112,6 +112,25 @@ TEST_F(JoinTest, AConnectionThatNeverAuthenticatesDoesNotLockTheNodeOut) {
   EXPECT_TRUE(j.welcomed) << j.refused.value_or("(closed)");
 }
 
+// A node started from a copy of the config with another refresh rate joined
+// and never locked to the house sync, and neither side said why.
+TEST_F(JoinTest, ANodeWhoseConfigHasAnotherRefreshRateSaysSoAndExitsTwo) {
+  TempDir other("wallsync-join-120");
+  ClusterSpec spec;
+  spec.port = port_;
+  spec.token = kToken;
+  spec.refresh_hz = 120.0;
+  spec.nodes = default_nodes(2);
+  ChildProcess node({node_exe(), write_config(other, spec), "--node", "n0"}, other.str("n0.log"));
+  ASSERT_TRUE(node.wait_for(20s)) << node.log();
+  EXPECT_EQ(node.exit_code(), 2) << node.log();
+  EXPECT_NE(node.log().find("error: the master's house sync runs at 60 Hz, this node's config says "
+                            "display.refresh_hz = 120"),
+            std::string::npos)
+      << node.log();
+  EXPECT_TRUE(master_logged("display.refresh_hz = 120")) << master_->log();
+}
+
 TEST_F(JoinTest, TilesThatDoNotMatchTheConfigAreRefused) {
   const auto j = join(hello("n0", "r0c1"), kToken);
   ASSERT_TRUE(j.refused);
