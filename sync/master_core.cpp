@@ -60,6 +60,14 @@ MasterOutput MasterCore::on_message(config::NodeId from, const Message& message,
   if (s.finished || from.value >= s.slots.size() || !s.connected(from)) return out;
   s.rows.heard(from, now, std::holds_alternative<msg::Ready>(message));
   if (const auto* r = std::get_if<msg::Ready>(&message)) {
+    const std::string bad = s.ready_out_of_order(from, r->frame.value);
+    if (!bad.empty()) {
+      s.remove(from, now, "malformed input: " + bad, out);
+      out.disconnect.push_back(from);
+      s.set_wake(out, now);
+      return out;
+    }
+    s.slots[from.value].latest_ready = r->frame.value;
     s.on_ready(from, *r, now, out);
   } else if (const auto* t = std::get_if<msg::TimeRequest>(&message)) {
     s.on_time_request(from, *t, now, out);

@@ -37,6 +37,11 @@ struct NodeSlot {
   bool done = false;                        // swaplock off: drained
   bool told_late = false;                   // swaplock off: "late" at the end, once
   bool process_gone = false;                // its launched process exited: the start does not wait
+  // This connection's latest FrameStart and Ready: a Ready comes once per
+  // FrameStart, in order, so one for a frame it was not given, or again for
+  // an answered one, is malformed (it hung the node, or the wall under wait).
+  std::optional<std::int64_t> latest_start;
+  std::optional<std::int64_t> latest_ready;
 };
 
 }  // namespace master_core_detail
@@ -430,7 +435,26 @@ struct MasterCore::Impl {
     emit_complete(out, false, now);
   }
 
-  void set_wake(MasterOutput& out, TimePoint now) const {
+  // Why a Ready for `frame` from n breaks the order, or empty.
+  std::string ready_out_of_order(config::NodeId n, std::int64_t frame) const {
+    const NodeSlot& s = slots[n.value];
+    const std::string f = std::to_string(frame);
+    if (!s.latest_start || frame > *s.latest_start)
+      return "Ready for frame " + f + ", which it was not given (latest FrameStart " +
+             (s.latest_start ? std::to_string(*s.latest_start) : std::string("none")) + ")";
+    if (s.latest_ready && frame <= *s.latest_ready)
+      return "Ready for frame " + f + " after its Ready for frame " +
+             std::to_string(*s.latest_ready);
+    return "";
+  }
+
+  // Notes each node's latest FrameStart in `out`, then asks for the next wake-up.
+  void set_wake(MasterOutput& out, TimePoint now) {
+    for (const auto& o : out.send)
+      if (const auto* fs = std::get_if<msg::FrameStart>(&o.message);
+          fs && o.to.value < slots.size())
+        slots[o.to.value].latest_start =
+            std::max(slots[o.to.value].latest_start.value_or(fs->frame.value), fs->frame.value);
     if (finished) return;
     std::optional<TimePoint> wake;
     if (const auto d = barrier.deadline()) wake = *d;

@@ -27,9 +27,35 @@ TEST(MasterCoreRecordsTest, OnlyARecordOfAFrameReleasedToTheNodeCountsAndOnlyOnc
                           [](const Event& e) { return e.kind == "bad_record"; }),
             1);  // said once, not once per record
   EXPECT_TRUE(has_event(out, "bad_record", kA));
+  // Each FrameStart gets one Ready: a second one for frame 1 is malformed.
   const auto later = m.on_message(kA, msg::Ready{FrameNumber{1}, {mine}}, at_us(18'100));
   EXPECT_TRUE(later.frames.empty());
-  EXPECT_TRUE(later.events.empty());
+  EXPECT_EQ(later.disconnect, std::vector<NodeId>{kA});
+}
+
+// A Ready for a frame the node was not given, or again for one it answered,
+// left the node waiting for a Swap that never came (and the wall, under
+// late_policy wait): the connection closes instead, and the node may rejoin.
+TEST(MasterCoreRecordsTest, AReadyOutOfOrderClosesTheConnectionNamingTheFrames) {
+  for (const std::int64_t bad : {std::int64_t{6}, std::int64_t{0}, kMaxWireValue}) {
+    auto c = make_config(2, 60.0, 1.0);
+    c.sync.late_policy = config::LatePolicy::kWait;
+    auto m = pair_in_frame1(c);  // Ready 0 from both; frame 1 is open
+    const auto out = m.on_message(kB, msg::Ready{FrameNumber{bad}, {}}, at_us(18'000));
+    EXPECT_EQ(out.disconnect, std::vector<NodeId>{kB}) << bad;
+    ASSERT_TRUE(has_event(out, "dropped", kB)) << bad;
+    for (const Event& e : out.events) {
+      if (e.kind != "dropped") continue;
+      EXPECT_EQ(e.detail, bad == 0
+                              ? "malformed input: Ready for frame 0 after its Ready for frame 0"
+                              : "malformed input: Ready for frame " + std::to_string(bad) +
+                                    ", which it was not given (latest FrameStart 1)");
+    }
+    // The wall goes on without it: A's Ready releases frame 1.
+    EXPECT_EQ(
+        sent<msg::Swap>(m.on_message(kA, msg::Ready{FrameNumber{1}, {}}, at_us(18'500))).size(),
+        1u);
+  }
 }
 
 TEST(MasterCoreRecordsTest, ANodeThatNeverConnectedIsAbsentAndOneNeverInTheWallIsJoining) {
@@ -105,8 +131,9 @@ TEST(MasterCoreRecordsTest, ANodeThatReconnectedOwesNothingFromItsOldConnection)
 TEST(MasterCoreRecordsTest, WithSwaplockOffARepeatedReadyStartsNoFrameTwice) {
   MasterCore m = free_running_node();
   EXPECT_EQ(sent<msg::FrameStart>(m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'000))).size(), 1u);
-  EXPECT_TRUE(sent<msg::FrameStart>(m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'100))).empty());
-  EXPECT_TRUE(sent<msg::FrameStart>(m.on_message(kA, msg::Ready{FrameNumber{7}, {}}, at_us(10'200))).empty());
+  const auto again = m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(10'100));
+  EXPECT_TRUE(sent<msg::FrameStart>(again).empty());
+  EXPECT_EQ(again.disconnect, std::vector<NodeId>{kA});  // malformed: once per FrameStart
 }
 
 TEST(MasterCoreRecordsTest, WithSwaplockOffRowsWaitForASlowNodeButNotForASilentOne) {
