@@ -73,8 +73,8 @@ struct MasterProcess::Impl final : ServerListener {
     apply(core->on_message(node, message, clock.now()));
   }
   void on_disconnected(config::NodeId node, const std::string& reason) override {
-    log("node '" + names[node.value] + "' disconnected: " + reason);
-    apply(core->on_disconnected(node, clock.now()));
+    // Its dropped/left event line names the frame and the reason.
+    apply(core->on_disconnected(node, clock.now(), "disconnected: " + reason));
   }
 
   void log(const std::string& line) {

@@ -75,7 +75,7 @@ struct ServerCore {
     }
   }
   void accept_next();
-  // The Hello check: the listener's, plus "a session mid-handshake already claims it".
+  // The Hello check: the listener's, plus "a joined session already holds it".
   // A Hello for a node whose joined session has been silent past replace_after
   // passes here; join() decides once the challenge is answered.
   Result<config::NodeId> check_hello(const sync::msg::Hello& hello);
@@ -152,7 +152,8 @@ class Session : public std::enable_shared_from_this<Session> {
     if (!writing_) write();
   }
 
-  // Replaced by a new connection for the same node: the unsent backlog is
+  // Replaced by a new connection for the same node, or cut off for malformed
+  // input: the unsent backlog is
   // dropped (a process that wakes up must read the Quit next, not stale
   // frames), the Quit goes out, and the connection is closed once it is
   // written or after kRetireGrace, whichever is first. The caller tells the listener.
@@ -169,7 +170,7 @@ class Session : public std::enable_shared_from_this<Session> {
       // Reset instead of FIN: the peer may never read what is still queued.
       std::error_code ignored;
       self->socket_.set_option(asio::socket_base::linger(true, 0), ignored);
-      self->fail("replaced connection did not take its Quit within " +
+      self->fail("retired connection did not take its Quit within " +
                  std::to_string(ms_of(kRetireGrace)) + " ms");
     });
   }
@@ -230,6 +231,24 @@ class Session : public std::enable_shared_from_this<Session> {
     server->report_later(*node, reason);
   }
 
+  // Malformed input. A joined node is told why (Quit, failed: it said "master
+  // gone" before) and its connection ends as a replaced one's does; the
+  // listener hears at once. Anyone else is just closed.
+  void reject(const std::string& reason) {
+    if (closed_ || !server_) return;
+    if (!node_) {
+      fail(reason);
+      return;
+    }
+    ServerCore* server = server_;
+    const config::NodeId node = *node_;
+    server->log("closing " + who() + ": " + reason);
+    auto keep = shared_from_this();
+    if (server->by_node[node.value].get() == this) server->by_node[node.value].reset();
+    retire(reason);
+    server->listener.on_disconnected(node, reason);
+  }
+
   void read() {
     if (closed_) return;
     socket_.async_read_some(
@@ -253,7 +272,7 @@ class Session : public std::enable_shared_from_this<Session> {
     while (start < used_) {
       auto decoded = sync::decode(std::span<const std::uint8_t>(in_.data() + start, used_ - start));
       if (!decoded) {
-        fail("malformed input: " + decoded.error().message);
+        reject("malformed input: " + decoded.error().message);
         return false;
       }
       if (decoded->need_more()) {

@@ -81,10 +81,11 @@ MasterOutput MasterCore::on_message(config::NodeId from, const Message& message,
   return out;
 }
 
-MasterOutput MasterCore::on_disconnected(config::NodeId node, TimePoint now) {
+MasterOutput MasterCore::on_disconnected(config::NodeId node, TimePoint now,
+                                         const std::string& why) {
   MasterOutput out;
   if (impl_->finished || node.value >= impl_->slots.size()) return out;
-  impl_->remove(node, now, "disconnected", out);
+  impl_->remove(node, now, why, out);
   impl_->start_when_all_admitted(now, out);  // a gone process's connection closing
   impl_->set_wake(out, now);
   return out;

@@ -152,7 +152,9 @@ class MasterCore {
   MasterOutput on_joined(config::NodeId node, TimePoint now);
   // Ready, TimeRequest, GenlockReport, Quit; anything else from a node is ignored.
   MasterOutput on_message(config::NodeId from, const Message& message, TimePoint now);
-  MasterOutput on_disconnected(config::NodeId node, TimePoint now);
+  // `why`: the detail of its dropped/left event.
+  MasterOutput on_disconnected(config::NodeId node, TimePoint now,
+                               const std::string& why = "disconnected");
   // The launcher saw the node's process exit: frames need not wait for it to
   // start (once every other node is admitted); it may still join later.
   MasterOutput on_process_gone(config::NodeId node, TimePoint now);

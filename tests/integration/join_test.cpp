@@ -131,6 +131,31 @@ TEST_F(JoinTest, ANodeWhoseConfigHasAnotherRefreshRateSaysSoAndExitsTwo) {
   EXPECT_TRUE(master_logged("display.refresh_hz = 120")) << master_->log();
 }
 
+// Malformed input from a joined node: it is told why before the connection
+// closes (it read "master gone"), and the master's line names node, frame and cause.
+TEST_F(JoinTest, AJoinedNodeSendingGarbageIsToldWhyAndTheMasterNamesItsFrame) {
+  RawClient c(port_, 5s);
+  ASSERT_TRUE(c.connected());
+  ASSERT_TRUE(c.join(hello("n0", "r0c0"), kToken).welcomed);
+  const std::vector<std::uint8_t> garbage(16, 0xAB);
+  ASSERT_TRUE(c.send_bytes(garbage));
+  sync::Message m;
+  sync::msg::Quit quit;
+  bool got_quit = false;
+  while (!got_quit && c.read(m, 3s) == RawClient::Read::kMessage) {
+    if (const auto* q = std::get_if<sync::msg::Quit>(&m)) {
+      quit = *q;
+      got_quit = true;
+    }
+  }
+  ASSERT_TRUE(got_quit);
+  EXPECT_TRUE(quit.failed);
+  EXPECT_EQ(quit.reason.rfind("malformed input: bad magic", 0), 0u) << quit.reason;
+  EXPECT_TRUE(
+      master_logged("master: frame 0: node 'n0' left (disconnected: malformed input: bad magic"))
+      << master_->log();
+}
+
 TEST_F(JoinTest, TilesThatDoNotMatchTheConfigAreRefused) {
   const auto j = join(hello("n0", "r0c1"), kToken);
   ASSERT_TRUE(j.refused);
