@@ -272,6 +272,18 @@ class Session : public std::enable_shared_from_this<Session> {
     while (start < used_) {
       auto decoded = sync::decode(std::span<const std::uint8_t>(in_.data() + start, used_ - start));
       if (!decoded) {
+        const auto version =
+            sync::foreign_version(std::span<const std::uint8_t>(in_.data() + start, used_ - start));
+        if (version && !node_) {
+          // A node of another version: said in a Refuse, which every version reads.
+          const std::string why = "protocol version " + std::to_string(*version) +
+                                  " is not supported (master speaks " +
+                                  std::to_string(sync::kProtocolVersion) + ")";
+          server_->log("refused " + who() + ": " + why);
+          send(sync::msg::Refuse{why});
+          close_after_flush();
+          return false;
+        }
         reject("malformed input: " + decoded.error().message);
         return false;
       }

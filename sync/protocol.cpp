@@ -372,7 +372,7 @@ Result<Header> decode_header(std::span<const std::uint8_t> bytes) {
                           std::to_string(bytes.size()));
   Header h{read_u32(bytes, 0), read_u16(bytes, 4), read_u16(bytes, 6), read_u32(bytes, 8)};
   if (h.magic != kProtocolMagic) return protocol_error("bad magic: not a wallsync message");
-  if (h.version != kProtocolVersion)
+  if (h.version != kProtocolVersion && h.type != static_cast<std::uint16_t>(msg::Type::kRefuse))
     return protocol_error("unsupported protocol version " + std::to_string(h.version) +
                           " (this build speaks " + std::to_string(kProtocolVersion) + ")");
   if (h.type == 0 || h.type > kLastType)
@@ -381,6 +381,13 @@ Result<Header> decode_header(std::span<const std::uint8_t> bytes) {
     return protocol_error("message body of " + std::to_string(h.body_bytes) +
                           " bytes exceeds the limit of " + std::to_string(kMaxBodyBytes));
   return h;
+}
+
+std::optional<std::uint16_t> foreign_version(std::span<const std::uint8_t> bytes) {
+  if (bytes.size() < 6 || read_u32(bytes, 0) != kProtocolMagic) return std::nullopt;
+  const std::uint16_t v = read_u16(bytes, 4);
+  if (v == kProtocolVersion) return std::nullopt;
+  return v;
 }
 
 std::size_t encoded_size(const Message& m) {

@@ -168,7 +168,13 @@ struct Header {
 };
 
 // Checks a header (needs kHeaderBytes): magic, version, type in range, body length bounded.
+// A Refuse of any version is taken: its layout (one string) is the same in
+// every version, so a peer of another version can always be told why.
 Result<Header> decode_header(std::span<const std::uint8_t> bytes);
+
+// The version of a wallsync header (magic right) whose version is not this
+// build's; empty otherwise, or with fewer than 6 bytes.
+std::optional<std::uint16_t> foreign_version(std::span<const std::uint8_t> bytes);
 
 // Bytes `encode` will produce for m (header included).
 std::size_t encoded_size(const Message& m);

@@ -41,12 +41,20 @@ ProtocolOutcome check_protocol_input(const std::uint8_t* data, std::size_t size)
         d->consumed > sync::kMaxMessageBytes)
       broken("consumed byte count out of range");
     const auto whole = rest.first(d->consumed);
-    const auto again = sync::encode(*d->message);
+    auto again = sync::encode(*d->message);
+    // A Refuse of another version is read too: it re-encodes in this one.
+    if (sync::foreign_version(whole)) {
+      if (!std::holds_alternative<sync::msg::Refuse>(*d->message))
+        broken("a foreign version decodes");
+      again[4] = whole[4];
+      again[5] = whole[5];
+    }
     if (again.size() != whole.size() || !std::equal(again.begin(), again.end(), whole.begin()))
       broken("decoded message does not re-encode to its bytes");
     auto exact = sync::decode_exact(whole);
     if (!exact.ok()) broken("decode_exact rejects a message decode accepts");
-    if (sync::encode(*exact) != again) broken("decode_exact decodes differently");
+    if (sync::encode(*exact) != sync::encode(*d->message))
+      broken("decode_exact decodes differently");
     ++outcome.messages;
     rest = rest.subspan(d->consumed);
   }

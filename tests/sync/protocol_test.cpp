@@ -239,6 +239,24 @@ TEST(ProtocolTest, OtherProtocolVersionsAreRejectedByName) {
         << d.error().message;
     auto h = decode_header(bytes);
     EXPECT_FALSE(h.ok());
+    EXPECT_EQ(foreign_version(bytes), static_cast<std::uint16_t>(v));
+  }
+  EXPECT_FALSE(foreign_version(encode(msg::Quit{"bye"})).has_value());
+  EXPECT_FALSE(foreign_version(std::vector<std::uint8_t>{'X', 'S', 'Y', 'N', 4, 0}).has_value());
+}
+
+// A master of another version can always say why it refuses: a Refuse's
+// layout is the same in every version.
+TEST(ProtocolTest, ARefuseOfAnyVersionIsRead) {
+  for (int v : {1, 2, 4, 0xFFFF}) {
+    auto bytes = encode(msg::Refuse{"protocol version 3 is not supported (master speaks 4)"});
+    bytes[4] = static_cast<std::uint8_t>(v);
+    bytes[5] = static_cast<std::uint8_t>(v >> 8);
+    auto d = decode_exact(bytes);
+    ASSERT_TRUE(d.ok()) << v << ": " << d.error().message;
+    ASSERT_TRUE(std::holds_alternative<msg::Refuse>(*d));
+    EXPECT_EQ(std::get<msg::Refuse>(*d).reason,
+              "protocol version 3 is not supported (master speaks 4)");
   }
 }
 
