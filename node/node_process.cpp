@@ -223,7 +223,9 @@ struct NodeProcess::Impl {
   void on_signal(int signo) {
     if (exit_code >= 0) return;
     const std::string what = signo == SIGINT ? "SIGINT" : signo == SIGHUP ? "SIGHUP" : "SIGTERM";
-    if (client->joined()) client->send(sync::msg::Quit{"node '" + name + "' stopped by " + what});
+    if (client->joined())
+      client->send(
+          sync::msg::Quit{"node '" + name + "' stopped by " + what, false, core.take_unsent()});
     end(0, "stopped by " + what + " after " + std::to_string(presented) + " frames");
   }
 

@@ -74,6 +74,7 @@ MasterOutput MasterCore::on_message(config::NodeId from, const Message& message,
   } else if (const auto* g = std::get_if<msg::GenlockReport>(&message)) {
     s.on_report(from, *g, now, out);
   } else if (const auto* q = std::get_if<msg::Quit>(&message)) {
+    s.rows.take(q->records, from, out.frames, out.events);  // its last present's, as a rule
     s.remove(from, now, "left: " + q->reason, out);
     out.disconnect.push_back(from);
   }

@@ -362,6 +362,14 @@ NodeOutput NodeCore::on_presented(FrameNumber frame, TimePoint submitted_local,
   return out;
 }
 
+std::vector<NodeFrameRecord> NodeCore::take_unsent() {
+  std::vector<NodeFrameRecord> out = std::move(impl_->unsent);
+  impl_->unsent.clear();
+  if (out.size() > kMaxRecordsPerQuit)
+    out.erase(out.begin(), out.end() - static_cast<std::ptrdiff_t>(kMaxRecordsPerQuit));
+  return out;
+}
+
 NodePhase NodeCore::phase() const { return impl_->phase; }
 config::NodeId NodeCore::id() const { return impl_->self; }
 const std::string& NodeCore::name() const { return impl_->name; }

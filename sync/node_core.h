@@ -138,6 +138,10 @@ class NodeCore {
   NodeOutput on_presented(FrameNumber frame, TimePoint submitted_local,
                           std::optional<TimePoint> now_local = std::nullopt);
 
+  // The records not yet sent, the last kMaxRecordsPerQuit of them, for the
+  // Quit of a node that stops on its own; none are sent after this.
+  std::vector<NodeFrameRecord> take_unsent();
+
   NodePhase phase() const;
   config::NodeId id() const;
   const std::string& name() const;

@@ -310,14 +310,24 @@ bool read_body(Reader& r, msg::GenlockReport& m) {
 }
 
 void write_body(Writer& w, const msg::Quit& m) {
+  if (m.records.size() > kMaxRecordsPerQuit)
+    bug("Quit carries more than kMaxRecordsPerQuit records");
   w.str(m.reason);
   w.uint(static_cast<std::uint8_t>(m.failed ? 1 : 0));
+  w.count(m.records.size());
+  for (const auto& rec : m.records) write_record(w, rec);
 }
 bool read_body(Reader& r, msg::Quit& m) {
   std::uint8_t failed = 0;
   if (!(r.str(m.reason, "Quit.reason") && r.uint(failed, "Quit.failed"))) return false;
   if (failed > 1) return r.fail("Quit.failed", "is not 0 or 1");
   m.failed = failed == 1;
+  std::size_t n = 0;
+  if (!r.count(n, kNodeFrameRecordWireBytes, "Quit.records")) return false;
+  if (n > kMaxRecordsPerQuit) return r.fail("Quit.records", "holds more than 64 records");
+  m.records.resize(n);
+  for (auto& rec : m.records)
+    if (!read_record(r, rec)) return false;
   return true;
 }
 

@@ -32,7 +32,8 @@
 namespace wallsync::sync {
 
 inline constexpr std::uint32_t kProtocolMagic = 0x4E595357u;  // "WSYN" read as LE u32
-inline constexpr std::uint16_t kProtocolVersion = 3;          // 2: FrameStart.drain; 3: Quit.failed
+// 2: FrameStart.drain; 3: Quit.failed; 4: Quit.records
+inline constexpr std::uint16_t kProtocolVersion = 4;
 inline constexpr std::size_t kHeaderBytes = 12;
 inline constexpr std::size_t kMaxMessageBytes = 64 * 1024;  // header + body
 inline constexpr std::size_t kMaxBodyBytes = kMaxMessageBytes - kHeaderBytes;
@@ -49,6 +50,8 @@ inline constexpr double kMaxRecordMetric = 1e15;
 // mapping) fits int64, so a wild peer cannot overflow the master's arithmetic.
 inline constexpr std::int64_t kMaxWireValue = std::int64_t{1} << 61;
 inline constexpr std::size_t kMaxRecordsPerReady = (kMaxBodyBytes - 8 - 2) / kNodeFrameRecordWireBytes;
+// A Quit's records (the last ones), leaving room for its reason.
+inline constexpr std::size_t kMaxRecordsPerQuit = 64;
 
 namespace msg {
 
@@ -147,6 +150,9 @@ struct Quit {
   // master -> node: the node's run failed (its connection was replaced as
   // stale): it exits with status 1, not 0.
   bool failed = false;
+  // node -> master: the records not yet sent, at most kMaxRecordsPerQuit (a
+  // node stopped by a signal leaves with the record of its last present).
+  std::vector<NodeFrameRecord> records = {};
   friend bool operator==(const Quit&, const Quit&) = default;
 };
 

@@ -92,7 +92,11 @@ sync::Message random_message(std::mt19937_64& rng) {
     case 10:
       return msg::GenlockReport{random_i64(rng), random_i64(rng), static_cast<std::uint8_t>(rng() % 3),
                                 random_i64(rng), random_i64(rng)};
-    default: return msg::Quit{random_string(rng, 20)};
+    default: {
+      msg::Quit q{random_string(rng, 20), rng() % 2 == 0};
+      for (std::size_t i = rng() % 3; i > 0; --i) q.records.push_back(random_record(rng));
+      return q;
+    }
   }
 }
 

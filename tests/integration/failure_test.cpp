@@ -306,6 +306,40 @@ void expect_every_present_recorded(const ClusterSpec& spec, const std::string& o
   }
 }
 
+// A node stopped by SIGTERM leaves with the record of its last present in its
+// Quit: its log said one frame more than frames.csv in 6 of 9 runs. That
+// record waits for the next Ready, sent once the next frame is rendered: a
+// 14 ms render at 60 Hz holds it most of each frame, and two nodes are stopped.
+TEST_F(FailureTest, NodesStoppedBySigtermLeaveWithTheRecordOfEveryFrameTheyPresented) {
+  spec_.nodes = default_nodes(3);
+  for (int i : {1, 2}) {
+    spec_.nodes[i].render_ms = 14.0;
+    spec_.nodes[i].render_jitter_ms = 0.0;
+  }
+  config_ = write_config(dir_, spec_);
+  out_ = dir_.str("out");
+  launch_ =
+      std::make_unique<ChildProcess>(std::vector<std::string>{wallsync_exe(), "launch", config_,
+                                                              "--out", out_, "--frames", "100000"},
+                                     dir_.str("launch.log"));
+  for (const char* name : {"n1", "n2"}) {
+    const std::int64_t at = max_frame_in(out_ + "/frames.csv") + 40;
+    ASSERT_TRUE(wait_until([&] { return max_frame_in(out_ + "/frames.csv") >= at; }, 30s))
+        << launch_->log();
+    const pid_t pid = node_pid(name);
+    kill(pid, SIGTERM);
+    ASSERT_TRUE(wait_until([&] { return gone_or_reaped(pid); }, 5s)) << name;
+  }
+  launch_->signal(SIGINT);
+  ASSERT_TRUE(launch_->wait_for(20s)) << launch_->log();
+  const RunReport r = read_report(out_);
+  for (const char* name : {"n1", "n2"}) {
+    EXPECT_EQ(frames_presented_in_log(out_, name), r.presented.at(name).size())
+        << read_file(out_ + "/logs/" + name + ".log");
+    EXPECT_FALSE(r.event_frames("dropped", name).empty()) << r.summary.dump(2);
+  }
+}
+
 // A node slower than the barrier timeout is dropped and presents late, over
 // and over, up to the end: each frame it presented still has its record.
 TEST(SlowNodeTest, ANodeDroppedEveryFrameHasARecordOfEveryFrameItPresented) {

@@ -163,17 +163,17 @@ TEST_F(JoinTest, AHelloOfAnotherVersionInItsHeaderIsRefusedNamingTheVersion) {
   RawClient c(port_, 5s);
   ASSERT_TRUE(c.connected());
   auto h = hello("n0", "r0c0");
-  h.protocol_version = 4;
+  h.protocol_version = 9;
   auto bytes = sync::encode(h);
-  bytes[4] = 4;  // the header's version
+  bytes[4] = 9;  // the header's version
   ASSERT_TRUE(c.send_bytes(bytes));
   sync::Message m;
   ASSERT_EQ(c.read(m, 3s), RawClient::Read::kMessage);
   ASSERT_TRUE(std::holds_alternative<sync::msg::Refuse>(m));
   EXPECT_EQ(std::get<sync::msg::Refuse>(m).reason,
-            "protocol version 4 is not supported (master speaks 3)");
+            "protocol version 9 is not supported (master speaks 4)");
   EXPECT_TRUE(c.wait_closed(3s));
-  EXPECT_TRUE(master_logged("protocol version 4 is not supported")) << master_->log();
+  EXPECT_TRUE(master_logged("protocol version 9 is not supported")) << master_->log();
 }
 
 TEST_F(JoinTest, TilesThatDoNotMatchTheConfigAreRefused) {

@@ -69,12 +69,17 @@ double median(std::vector<double> v) {
 }
 
 std::optional<std::size_t> frames_presented_in_log(const std::string& out_dir, const std::string& node) {
+  // Its statistics line: "node 'NAME': N frames presented; wake-up error ...".
   const std::string log = read_file(out_dir + "/logs/" + node + ".log");
-  const auto at = log.find(" frames presented)");
+  const std::string prefix = "node '" + node + "': ";
+  const auto at = log.rfind(" frames presented; ");
   if (at == std::string::npos) return std::nullopt;
-  const auto from = log.rfind('(', at);
+  const auto from = log.rfind(prefix, at);
   if (from == std::string::npos) return std::nullopt;
-  return static_cast<std::size_t>(std::stoul(log.substr(from + 1, at - from - 1)));
+  const std::string count = log.substr(from + prefix.size(), at - from - prefix.size());
+  if (count.empty() || count.find_first_not_of("0123456789") != std::string::npos)
+    return std::nullopt;
+  return static_cast<std::size_t>(std::stoul(count));
 }
 
 }  // namespace wallsync::integration

@@ -32,7 +32,7 @@ struct RunReport {
 
 RunReport read_report(const std::string& out_dir);
 double median(std::vector<double> v);
-// N from the "(N frames presented)" a node's log ends with; empty if absent.
+// N from the "N frames presented; ..." statistics line of a node's log; empty if absent.
 std::optional<std::size_t> frames_presented_in_log(const std::string& out_dir, const std::string& node);
 
 }  // namespace wallsync::integration

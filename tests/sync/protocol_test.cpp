@@ -56,6 +56,7 @@ std::vector<Message> sample_messages() {
       msg::GenlockReport{5'000'000'000, -8'333'333, 2, -1'000'000, 250'000},
       msg::Quit{""},
       msg::Quit{"replaced", true},
+      msg::Quit{"node 'n1' stopped by SIGTERM", false, {sample_record(1, 40)}},
   };
 }
 
@@ -229,7 +230,7 @@ TEST(ProtocolTest, CorruptedMagicIsRejectedAsSoonAsItShows) {
 }
 
 TEST(ProtocolTest, OtherProtocolVersionsAreRejectedByName) {
-  for (int v : {0, 1, 2, 4, 0x0100, 0xFFFF}) {
+  for (int v : {0, 1, 2, 3, 5, 0x0100, 0xFFFF}) {
     auto bytes = encode(msg::Quit{"bye"});
     bytes[4] = static_cast<std::uint8_t>(v);
     bytes[5] = static_cast<std::uint8_t>(v >> 8);
@@ -311,8 +312,9 @@ TEST(ProtocolTest, NonFiniteHeadOffsetIsRejected) {
 
 TEST(ProtocolTest, AQuitFailedFlagOtherThanZeroOrOneIsRejected) {
   auto bytes = encode(msg::Quit{"replaced", true});
-  ASSERT_EQ(bytes.back(), 1);
-  bytes.back() = 2;
+  const std::size_t flag_at = kHeaderBytes + 2 + std::string("replaced").size();
+  ASSERT_EQ(bytes[flag_at], 1);
+  bytes[flag_at] = 2;
   auto d = decode(bytes);
   ASSERT_FALSE(d.ok());
   EXPECT_NE(d.error().message.find("Quit.failed"), std::string::npos) << d.error().message;
@@ -432,6 +434,25 @@ TEST(ProtocolTest, TimesIndicesAndFramesBeyondTheWireRangeAreRejectedByField) {
     for (const std::int64_t fine : {kMaxWireValue, -kMaxWireValue})
       EXPECT_TRUE(decode(encode(make(fine))).ok()) << field << " " << fine;
   }
+}
+
+TEST(ProtocolTest, AQuitWithMoreThan64RecordsIsRejected) {
+  msg::Quit q{"stopped", false,
+              std::vector<NodeFrameRecord>(kMaxRecordsPerQuit, sample_record(0, 1))};
+  EXPECT_TRUE(decode(encode(q)).ok());
+  auto bytes = encode(q);
+  // One record more, written by hand (the encoder refuses it): count + body length.
+  const auto extra = encode(msg::Ready{FrameNumber{0}, {sample_record(0, 1)}});
+  bytes.insert(bytes.end(), extra.end() - static_cast<std::ptrdiff_t>(kNodeFrameRecordWireBytes),
+               extra.end());
+  const std::size_t count_at = kHeaderBytes + 2 + q.reason.size() + 1;
+  bytes[count_at] = static_cast<std::uint8_t>(kMaxRecordsPerQuit + 1);
+  set_body_length(bytes,
+                  body_length_of(bytes) + static_cast<std::uint32_t>(kNodeFrameRecordWireBytes));
+  const auto d = decode(bytes);
+  ASSERT_FALSE(d.ok());
+  EXPECT_NE(d.error().message.find("Quit.records holds more than 64 records"), std::string::npos)
+      << d.error().message;
 }
 
 TEST(ProtocolTest, UnknownGenlockStateIsRejected) {
