@@ -59,7 +59,18 @@ MasterOutput MasterCore::on_message(config::NodeId from, const Message& message,
   MasterOutput out;
   if (s.finished || from.value >= s.slots.size() || !s.connected(from)) return out;
   s.rows.heard(from, now, std::holds_alternative<msg::Ready>(message));
-  if (const auto* r = std::get_if<msg::Ready>(&message)) {
+  const auto* ready = std::get_if<msg::Ready>(&message);
+  const auto* quit = std::get_if<msg::Quit>(&message);
+  const std::string wrong = ready  ? s.implausible(ready->records)
+                            : quit ? s.implausible(quit->records)
+                                   : "";
+  if (!wrong.empty()) {
+    s.remove(from, now, "malformed input: " + wrong, out);
+    out.disconnect.push_back(from);
+    s.set_wake(out, now);
+    return out;
+  }
+  if (const auto* r = ready) {
     const std::string bad = s.ready_out_of_order(from, r->frame.value);
     if (!bad.empty()) {
       s.remove(from, now, "malformed input: " + bad, out);

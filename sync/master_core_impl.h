@@ -435,6 +435,20 @@ struct MasterCore::Impl {
     emit_complete(out, false, now);
   }
 
+  // Why a record is impossible, or empty: a node names the house retrace
+  // nearest its present with the house sync of its Welcome, so this one's
+  // retrace must be it (a wild one made a split swap of a frame that had none).
+  std::string implausible(const std::vector<NodeFrameRecord>& records) const {
+    for (const NodeFrameRecord& r : records) {
+      const std::int64_t house_retrace = house.nearest_index(from_ns(r.t_present_true_ns));
+      if (r.retrace != house_retrace)
+        return "record of frame " + std::to_string(r.frame.value) + " names retrace " +
+               std::to_string(r.retrace) + ", but its present time is at house retrace " +
+               std::to_string(house_retrace);
+    }
+    return "";
+  }
+
   // Why a Ready for `frame` from n breaks the order, or empty.
   std::string ready_out_of_order(config::NodeId n, std::int64_t frame) const {
     const NodeSlot& s = slots[n.value];

@@ -228,7 +228,7 @@ TEST(MasterOverflowTest, NodeThatNeverReadsIsDroppedAndTheReportsStayWhole) {
     return wait_until([&] { return master.log().find(text) != std::string::npos; }, 5000ms);
   };
   EXPECT_TRUE(logged("send queue over")) << master.log();
-  EXPECT_TRUE(logged("node 'n0' disconnected")) << master.log();
+  EXPECT_TRUE(logged("node 'n0' left (disconnected: send queue over")) << master.log();
   ASSERT_FALSE(master.wait_for(0ms)) << "the master died:\n" << master.log();
   // The master still takes a join, and ends in order.
   RawClient other(spec.port, 5s);
@@ -248,8 +248,8 @@ TEST(MasterOverflowTest, NodeThatNeverReadsIsDroppedAndTheReportsStayWhole) {
   }
   EXPECT_EQ(left, 1) << summary.dump(2);
   const std::string text = master.log();
-  const auto first = text.find("node 'n0' disconnected");
-  EXPECT_EQ(text.find("node 'n0' disconnected", first + 1), std::string::npos) << text;
+  const auto first = text.find("node 'n0' left (disconnected");
+  EXPECT_EQ(text.find("node 'n0' left (disconnected", first + 1), std::string::npos) << text;
 }
 
 TEST(MasterStartTest, NonLoopbackAddressWithoutTokenIsRefusedAtStart) {

@@ -58,6 +58,24 @@ TEST(MasterCoreRecordsTest, AReadyOutOfOrderClosesTheConnectionNamingTheFrames) 
   }
 }
 
+// A node names the house retrace nearest its present time; a record whose
+// retrace is another (2^62 once) made a split swap of a frame that had none.
+TEST(MasterCoreRecordsTest, ARecordWhoseRetraceIsNotItsPresentTimesClosesTheConnection) {
+  auto m = pair_in_frame1(make_config(2, 60.0, 1.0));
+  NodeFrameRecord wild = record(0, 16'666'666);
+  wild.retrace = kMaxWireValue;
+  const auto out = m.on_message(kA, msg::Ready{FrameNumber{1}, {wild}}, at_us(18'000));
+  EXPECT_EQ(out.disconnect, std::vector<NodeId>{kA});
+  EXPECT_TRUE(out.frames.empty());
+  ASSERT_TRUE(has_event(out, "dropped", kA));
+  for (const Event& e : out.events) {
+    if (e.kind != "dropped") continue;
+    EXPECT_EQ(e.detail, "malformed input: record of frame 0 names retrace " +
+                            std::to_string(kMaxWireValue) +
+                            ", but its present time is at house retrace 1");
+  }
+}
+
 TEST(MasterCoreRecordsTest, ANodeThatNeverConnectedIsAbsentAndOneNeverInTheWallIsJoining) {
   auto c = make_config(3, 60.0, 1.0);
   MasterOptions o;
@@ -89,8 +107,7 @@ TEST(MasterCoreRecordsTest, ANodeDroppedFromAFrameThatPresentsItLateShowsInItsRo
   // kB wakes: its late Ready gets frame 0's Swap, and it is back at frame 2.
   ASSERT_EQ(sent<msg::Swap>(m.on_message(kB, msg::Ready{FrameNumber{0}, {}}, at_us(150'000))).size(), 1u);
   m.on_message(kA, msg::Ready{FrameNumber{1}, {}}, at_us(151'000));
-  NodeFrameRecord late = record(0, 133'333'333);
-  late.retrace = 2;  // one retrace after kA's
+  const NodeFrameRecord late = record(0, 133'333'333);  // one retrace after kA's
   const auto b = m.on_message(kB, msg::Ready{FrameNumber{2}, {late}}, at_us(168'000));
   ASSERT_EQ(b.frames.size(), 1u);  // owed: its late Swap released frame 0 to it
   EXPECT_FALSE(has_event(b, "bad_record", kB));

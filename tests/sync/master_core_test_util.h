@@ -48,10 +48,12 @@ inline MasterCore started_pair(const config::Config& c, MasterOptions o = {}) {
   return m;
 }
 
+// A record presented at true time t_present_ns, on the house retrace nearest
+// it (as a node names it) of a 60 Hz wall started at time 0.
 inline NodeFrameRecord record(std::int64_t frame, std::int64_t t_present_ns) {
   NodeFrameRecord r;
   r.frame = FrameNumber{frame};
-  r.retrace = frame + 1;
+  r.retrace = HouseSync::from_refresh(60.0, TimePoint{}).nearest_index(from_ns(t_present_ns));
   r.t_present_true_ns = t_present_ns;
   r.t_swap_received_true_ns = t_present_ns - 10'000'000;
   return r;
