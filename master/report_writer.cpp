@@ -57,8 +57,15 @@ double rounded(double v) {
   return r == 0.0 ? 0.0 : r;
 }
 
+// No samples: null, not a 0 that reads as a measurement (a one-frame run's
+// interval, an absent node, a run whose every barrier timed out).
 nlohmann::ordered_json stats_json(const sync::StatsSummary& s) {
   nlohmann::ordered_json j;
+  if (s.count == 0) {
+    for (const char* k : {"p50", "p95", "p99", "max", "mean", "min"}) j[k] = nullptr;
+    j["count"] = 0;
+    return j;
+  }
   j["p50"] = rounded(s.p50);
   j["p95"] = rounded(s.p95);
   j["p99"] = rounded(s.p99);
@@ -67,6 +74,22 @@ nlohmann::ordered_json stats_json(const sync::StatsSummary& s) {
   j["min"] = rounded(s.min);
   j["count"] = s.count;
   return j;
+}
+
+// "p50/p99" of `s` in ms, or "-" when it has no samples, in the table's 17 columns.
+std::string p50_p99(const sync::StatsSummary& s) {
+  if (s.count == 0) return "        -/-       ";
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%8.2f/%-8.2f", s.p50, s.p99);
+  return buf;
+}
+
+// " p50 A us, p99 B us" or " -" when `s` has no samples.
+std::string us_p50_p99(const sync::StatsSummary& s) {
+  if (s.count == 0) return " -";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, " p50 %.1f us, p99 %.1f us", s.p50, s.p99);
+  return buf;
 }
 
 std::string format_line(const char* fmt, auto... args) {
@@ -305,24 +328,24 @@ std::string format_summary_table(const RunSummary& summary) {
   out += format_line("%-*s %-*s %8s %7s %17s %17s %17s\n", name_w, "node", status_w, "status", "frames",
                      "missed", "interval p50/p99", "barrier p50/p99", "vsync p50/p99");
   for (const auto& n : summary.nodes) {
-    out += format_line("%-*s %-*s %8llu %7lld %8.2f/%-8.2f %8.2f/%-8.2f %8.2f/%-8.2f\n", name_w,
-                       n.name.c_str(), status_w, n.status.c_str(),
-                       static_cast<unsigned long long>(n.frames_presented),
-                       static_cast<long long>(n.missed_retraces), n.ms_between_presents.p50,
-                       n.ms_between_presents.p99, n.ms_barrier_wait.p50, n.ms_barrier_wait.p99,
-                       n.ms_vsync_wait.p50, n.ms_vsync_wait.p99);
+    out += format_line("%-*s %-*s %8llu %7lld %s %s %s\n", name_w, n.name.c_str(), status_w,
+                       n.status.c_str(), static_cast<unsigned long long>(n.frames_presented),
+                       static_cast<long long>(n.missed_retraces),
+                       p50_p99(n.ms_between_presents).c_str(), p50_p99(n.ms_barrier_wait).c_str(),
+                       p50_p99(n.ms_vsync_wait).c_str());
   }
   out += "(times in ms)\n";
   const ClusterSummary& c = summary.cluster;
-  out += format_line("cluster: %llu frames, swap skew p50 %.1f us, p99 %.1f us, max %.1f us\n",
-                     static_cast<unsigned long long>(c.frames), c.swap_skew_us.p50,
-                     c.swap_skew_us.p99, c.swap_skew_us.max);
+  out += format_line(
+      "cluster: %llu frames, swap skew%s%s\n", static_cast<unsigned long long>(c.frames),
+      us_p50_p99(c.swap_skew_us).c_str(),
+      c.swap_skew_us.count == 0 ? "" : format_line(", max %.1f us", c.swap_skew_us.max).c_str());
   if (summary.true_time_source != TrueTimeSource::kSharedLocalClock)
     out += "         (nodes on other hosts: swap skew and split swaps compare their unrelated "
            "machine clocks)\n";
-  out += format_line("         split swaps %llu, barrier latency p50 %.1f us, p99 %.1f us\n",
-                     static_cast<unsigned long long>(c.split_swaps), c.barrier_latency_us.p50,
-                     c.barrier_latency_us.p99);
+  out += format_line("         split swaps %llu, barrier latency%s\n",
+                     static_cast<unsigned long long>(c.split_swaps),
+                     us_p50_p99(c.barrier_latency_us).c_str());
   constexpr std::size_t kShownEvents = 20;
   out += format_line("events: %llu\n", static_cast<unsigned long long>(c.events_total));
   std::vector<std::string> names;

@@ -440,9 +440,27 @@ TEST(ReportWriterTest, SummaryOfAnEmptyRunStillHasEveryKey) {
   RunStats stats(kNames);
   const auto j = nlohmann::json::parse(summary_json(stats.summary()));
   EXPECT_EQ(j["nodes"]["left"]["frames_presented"], 0);
-  EXPECT_EQ(j["nodes"]["left"]["ms_render"]["p99"], 0.0);
+  // No samples: null, not a 0 that reads as a measurement.
+  EXPECT_TRUE(j["nodes"]["left"]["ms_render"]["p99"].is_null());
+  EXPECT_EQ(j["nodes"]["left"]["ms_render"]["count"], 0);
+  EXPECT_TRUE(j["cluster"]["barrier_latency_us"]["max"].is_null());
   EXPECT_EQ(j["cluster"]["split_swaps"], 0);
   EXPECT_TRUE(j["cluster"]["events"].is_array());
+}
+
+// A one-frame run has no frame interval; a wall whose every barrier timed out
+// has no barrier latency: the table says "-", not 0.00.
+TEST(ReportWriterTest, TheSummaryTableShowsADashForAFigureWithoutSamples) {
+  RunStats stats(kNames);
+  stats.add(frame_record(0, 1, 11.3));
+  sync::ClusterFrameRecord c;
+  c.frame = FrameNumber{1};
+  c.nodes_presented = 1;
+  stats.add(c);  // no barrier latency
+  const auto table = format_summary_table(stats.summary());
+  EXPECT_NE(table.find("barrier latency -\n"), std::string::npos) << table;
+  EXPECT_NE(table.find("       -/-       "), std::string::npos) << table;  // right: nothing at all
+  EXPECT_NE(table.find("11.30/11.30"), std::string::npos) << table;        // left's vsync wait
 }
 
 }  // namespace
