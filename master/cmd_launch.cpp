@@ -114,6 +114,8 @@ int run_launch(const RunArgs& args) {
   };
   MasterProcess master(*config, options);
   master_ptr = &master;
+  if (Status s = ReportWriter::check_folder(options.out_dir); !s)
+    return report_start_error(s.error());
   if (Status s = launcher.check_logs(); !s) {
     std::fprintf(stderr, "launch: %s\n", s.error().to_string().c_str());
     return 1;

@@ -92,8 +92,8 @@ int run_simulate(const SimulateArgs& args) {
   const std::string out_dir = args.out_dir ? *args.out_dir : cfg.report.out_dir;
   auto writer = ReportWriter::open(out_dir, sim.node_names());
   if (!writer) {
-    std::cerr << writer.error().to_string() << "\n";
-    return 1;
+    std::cerr << "wallsync simulate: " << writer.error().to_string() << "\n";
+    return writer.error().code == ErrorCode::kInvalidInput ? 2 : 1;
   }
   WriterSink sink(writer.value());
   const auto wall_start = std::chrono::steady_clock::now();

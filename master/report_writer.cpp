@@ -370,8 +370,23 @@ ReportWriter::ReportWriter(std::filesystem::path out_dir, std::vector<std::strin
 
 ReportWriter::~ReportWriter() { (void)flush(); }
 
+Status ReportWriter::check_folder(const std::filesystem::path& out_dir) {
+  std::error_code ec;
+  for (std::filesystem::path p = out_dir; !p.empty(); p = p.parent_path()) {
+    const auto type = std::filesystem::status(p, ec).type();
+    if (type == std::filesystem::file_type::directory) break;
+    if (!ec && type != std::filesystem::file_type::not_found)
+      return make_error(ErrorCode::kInvalidInput,
+                        "report folder " + out_dir.string() + ": " + p.string() +
+                            " is not a folder, expected a folder or a new name");
+    if (p == p.parent_path()) break;
+  }
+  return {};
+}
+
 Result<ReportWriter> ReportWriter::open(const std::filesystem::path& out_dir,
                                         std::vector<std::string> node_names) {
+  if (Status s = check_folder(out_dir); !s) return s.error();
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec)

@@ -137,7 +137,11 @@ std::string format_summary_table(const RunSummary& summary);
 
 class ReportWriter {
  public:
-  // Errors (kIo) name the path that could not be created or opened.
+  // A wrong --out, as bad input (kInvalidInput): the folder, or a folder
+  // above it, exists and is not a folder.
+  static Status check_folder(const std::filesystem::path& out_dir);
+  // Errors (kIo) name the path that could not be created or opened;
+  // check_folder's are kInvalidInput.
   static Result<ReportWriter> open(const std::filesystem::path& out_dir,
                                    std::vector<std::string> node_names);
 

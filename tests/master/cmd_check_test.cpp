@@ -294,6 +294,25 @@ TEST(CheckCommandTest, OutOfRangeOptionValuesOfEveryCommandAreOneLineAndExitTwo)
   }
 }
 
+// --out naming a file (or a path under one) is a wrong argument: exit 2, not
+// the 1 of a failed write.
+TEST(CheckCommandTest, AnOutFolderThatIsAFileIsBadInputForEveryRunningCommand) {
+  const std::string wall = example("local-2x2.toml");
+  const std::string file = testing::TempDir() + "wallsync_out_file_" + std::to_string(getpid());
+  std::ofstream(file) << "not a folder\n";
+  for (const std::string command : {"launch", "master", "simulate"}) {
+    for (const std::string& out : {file, file + "/run"}) {
+      const Outcome run = wallsync(command + " " + wall + " --frames 5 --out '" + out + "'");
+      EXPECT_EQ(run.status, 2) << command << " " << out << ": " << run.err;
+      EXPECT_EQ(count_lines(run.err), 1u) << run.err;
+      EXPECT_NE(run.err.find(file + " is not a folder, expected a folder or a new name"),
+                std::string::npos)
+          << run.err;
+    }
+  }
+  std::remove(file.c_str());
+}
+
 TEST(CheckCommandTest, MisspeltCommandGetsASuggestion) {
   const Outcome run = wallsync("chek x.toml");
   EXPECT_EQ(run.status, 2);

@@ -293,7 +293,7 @@ TEST(ReportWriterTest, OpeningUnderAFileFailsWithAnErrorNamingThePath) {
   std::ofstream(dir / "file") << "x";
   auto w = ReportWriter::open(dir / "file" / "run", kNames);
   ASSERT_FALSE(w.ok());
-  EXPECT_EQ(w.error().code, ErrorCode::kIo);
+  EXPECT_EQ(w.error().code, ErrorCode::kInvalidInput);  // a wrong --out, not a failed write
   EXPECT_NE(w.error().message.find((dir / "file" / "run").string()), std::string::npos)
       << w.error().message;
 }
