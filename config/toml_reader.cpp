@@ -12,8 +12,21 @@ namespace wallsync::config {
 
 namespace {
 
-// Messages are one line: control bytes from keys or strings are escaped.
+// Messages are one line: control bytes from keys or strings are escaped, and
+// a message made long by a long value keeps its start (the key) and its end
+// (what was expected) around an ellipsis.
 std::string one_line(std::string_view text) {
+  constexpr std::size_t kKeep = 240;
+  std::string shortened;
+  if (text.size() > 2 * kKeep + 40) {
+    std::size_t head = kKeep, tail = text.size() - kKeep;
+    while (head > 0 && (static_cast<unsigned char>(text[head]) & 0xC0) == 0x80)
+      --head;  // whole UTF-8
+    while (tail < text.size() && (static_cast<unsigned char>(text[tail]) & 0xC0) == 0x80) ++tail;
+    shortened = std::string(text.substr(0, head)) + "…(" + std::to_string(tail - head) +
+                " bytes left out)…" + std::string(text.substr(tail));
+    text = shortened;
+  }
   std::string out;
   out.reserve(text.size());
   for (char ch : text) {

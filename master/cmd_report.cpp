@@ -54,7 +54,9 @@ std::vector<fs::path> script_candidates() {
 }
 
 int fail(const std::string& message, int status) {
-  std::cerr << "wallsync report: error: " << message << "\n";
+  // Error::to_string escapes control bytes: a newline in DIR stays in its line.
+  std::cerr << "wallsync report: " << make_error(ErrorCode::kInvalidInput, message).to_string()
+            << "\n";
   return status;
 }
 

@@ -421,7 +421,7 @@ def make_report(folder):
     path = os.path.join(folder, "report.html")
     write_file(path, render_html(run, plots).encode("utf-8"))
     drawn = sum(p[2] is not None for p in plots)
-    print(f"report: {path} ({drawn} plots, {len(run.nodes)} nodes, {run.cluster_rows} frames)")
+    print(one_line(f"report: {path} ({drawn} plots, {len(run.nodes)} nodes, {run.cluster_rows} frames)"))
 
 
 def one_line(message):

@@ -242,6 +242,16 @@ TEST(ConfigLoaderTest, KeysNestedDeeperThanTheLimitAreRefusedWhereTheyPassIt) {
   EXPECT_NE(error_of(dotted(64) + " = 1\n" + kBase).find("unknown key 'a'"), std::string::npos);
 }
 
+// A 100,000-character name was echoed whole: one line, but of 100 KB.
+TEST(ConfigLoaderTest, AMessageMadeLongByAValueKeepsItsStartAndEnd) {
+  const std::string e =
+      error_of(replace_line(kBase, 2, "name = \"" + std::string(100000, 'x') + "\""));
+  EXPECT_LT(e.size(), 600u);
+  EXPECT_EQ(e.rfind("t.toml:2:8: error: cluster.name = \"xxx", 0), 0u) << e;
+  EXPECT_NE(e.find("bytes left out)"), std::string::npos) << e;
+  EXPECT_NE(e.find("xxx\" is not a valid name, expected 1-64 of letters"), std::string::npos) << e;
+}
+
 TEST(ConfigLoaderTest, DotsInValuesStringsCommentsAndQuotedKeysAreNoKeyDepth) {
   const std::string many_dots(200, '.');
   const std::string text = replace_line(kBase, 3, "\"" + many_dots + "\" = 1 # " + many_dots);

@@ -227,6 +227,11 @@ TEST_F(ReportCommandTest, MissingFolderExitsTwoNamingIt) {
   EXPECT_EQ(run.status, 2);
   EXPECT_EQ(count_lines(run.err), 1u) << run.err;
   EXPECT_NE(run.err.find("no-such-run: no such folder"), std::string::npos) << run.err;
+  // A newline in the name stays escaped in the one line.
+  const Outcome odd = wallsync("report " + quoted(scratch() / "no\nsuch"));
+  EXPECT_EQ(odd.status, 2);
+  EXPECT_EQ(count_lines(odd.err), 1u) << odd.err;
+  EXPECT_NE(odd.err.find("no\\x0asuch: no such folder"), std::string::npos) << odd.err;
 }
 
 TEST_F(ReportCommandTest, FolderWithoutFilesExitsTwoNamingTheMissingFile) {
