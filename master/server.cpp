@@ -67,7 +67,19 @@ struct ServerCore {
         unreported(cfg.nodes.size()),
         max_handshaking(2 * cfg.nodes.size() + 8) {}
 
-  void log(const std::string& line) const {
+  // One line each: a peer's bytes (a node name) may hold newlines or escapes.
+  void log(const std::string& text) const {
+    std::string line;
+    for (const char ch : text) {
+      const auto c = static_cast<unsigned char>(ch);
+      if (c >= 0x20 && c != 0x7f) {
+        line += ch;
+      } else {
+        char hex[8];
+        std::snprintf(hex, sizeof hex, "\\x%02x", static_cast<unsigned>(c));
+        line += hex;
+      }
+    }
     if (options.log) {
       options.log(line);
     } else {
@@ -204,7 +216,10 @@ class Session : public std::enable_shared_from_this<Session> {
  private:
   std::string who() const {
     std::string s = "connection from " + peer_;
-    if (!handshake_.claimed_name().empty()) s += " (node '" + handshake_.claimed_name() + "')";
+    // A peer's name may be 65535 bytes: the first 64 say who it claims to be.
+    const std::string& name = handshake_.claimed_name();
+    if (!name.empty())
+      s += " (node '" + (name.size() > 64 ? name.substr(0, 64) + "..." : name) + "')";
     return s;
   }
 

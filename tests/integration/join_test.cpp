@@ -176,6 +176,19 @@ TEST_F(JoinTest, AHelloOfAnotherVersionInItsHeaderIsRefusedNamingTheVersion) {
   EXPECT_TRUE(master_logged("protocol version 9 is not supported")) << master_->log();
 }
 
+// A peer's node name went into the master's log whole and raw: one refusal
+// spread over many lines, 65 KB long.
+TEST_F(JoinTest, ARefusedNameWithANewlineIsLoggedOnOneShortLine) {
+  const auto j = join(hello("evil\nname" + std::string(5000, 'x'), "r0c0"), kToken);
+  ASSERT_TRUE(j.refused);
+  ASSERT_TRUE(master_logged("refused connection from")) << master_->log();
+  const std::string log = master_->log();
+  const std::size_t at = log.find("refused connection from");
+  const std::string line = log.substr(at, log.find('\n', at) - at);
+  EXPECT_NE(line.find("(node 'evil\\x0anamexxx"), std::string::npos) << line;
+  EXPECT_LT(line.size(), 600u) << line;
+}
+
 TEST_F(JoinTest, TilesThatDoNotMatchTheConfigAreRefused) {
   const auto j = join(hello("n0", "r0c1"), kToken);
   ASSERT_TRUE(j.refused);
