@@ -210,6 +210,12 @@ class Session : public std::enable_shared_from_this<Session> {
   std::size_t queued() const { return pending_.size() + in_flight_.size(); }
   const std::string& peer() const { return peer_; }
   SteadyClock::duration quiet_for() const { return SteadyClock::now() - last_rx_; }
+  // Bytes the kernel holds that the loop has not read: a master loop that
+  // stalled has not heard a live node that did speak.
+  bool has_unread() const {
+    std::error_code ec;
+    return socket_.available(ec) > 0 && !ec;
+  }
   bool handshaking() const { return !node_ && !retired_ && !closed_; }
   void set_joined(config::NodeId node) { node_ = node; }
 
@@ -391,7 +397,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
 bool ServerCore::is_stale(config::NodeId node) const {
   const auto& s = by_node[node.value];
-  return s && s->quiet_for() >= replace_after;
+  return s && s->quiet_for() >= replace_after && !s->has_unread();
 }
 
 Result<config::NodeId> ServerCore::check_hello(const sync::msg::Hello& hello) {
