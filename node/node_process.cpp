@@ -41,12 +41,14 @@ struct PresentJob {
 using Job = std::variant<RenderJob, PresentJob>;
 
 // How long the frame thread may take to notice a stop before the process
-// leaves without it (the one-second exit rule when the master is gone).
-constexpr auto kFrameThreadGrace = std::chrono::milliseconds(600);
+// leaves without it: a hung master is noticed after kMasterSilence, and the
+// node must be gone within one second of it (DESIGN.md, failure semantics).
+constexpr auto kFrameThreadGrace = std::chrono::milliseconds(150);
 constexpr int kRealtimeNetworkPriority = kRealtimeWaitPriority - 1;
 constexpr auto kQuitFlushGrace = std::chrono::milliseconds(200);
 constexpr sync::Duration kMasterSilence = std::chrono::milliseconds(800);
 static_assert(kMasterSilence >= 3 * sync::NodeCore::kMaxRequestGap);
+static_assert(kMasterSilence + kFrameThreadGrace < std::chrono::milliseconds(1000));
 
 sync::Duration ms(double v) {
   return sync::Duration(static_cast<std::int64_t>(v * 1e6));
