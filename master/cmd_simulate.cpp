@@ -37,7 +37,10 @@ class WriterSink final : public sync::sim::RecordSink {
   void on_frame(const sync::NodeFrameRecord& r) override { writer_.append(r); }
   void on_cluster(const sync::ClusterFrameRecord& r) override { writer_.append(r); }
   void on_timing(const sync::TimingRecord& r) override { writer_.append(r); }
-  void on_event(const sync::Event& e) override { writer_.append(e); }
+  void on_event(const sync::Event& e) override {
+    writer_.append(e);
+    stopped_ = stopped_ || e.kind == "stopped";
+  }
   void on_status(config::NodeId node, const std::string& status) override { writer_.set_status(node, status); }
   void on_flush(sync::TimePoint) override {
     if (!error_) {
@@ -46,9 +49,12 @@ class WriterSink final : public sync::sim::RecordSink {
     }
   }
   const std::optional<Error>& error() const { return error_; }
+  // The late policy `stop` ended the run: a failed run, as under master and launch.
+  bool stopped() const { return stopped_; }
 
  private:
   ReportWriter& writer_;
+  bool stopped_ = false;
   std::optional<Error> error_;
 };
 
@@ -115,7 +121,7 @@ int run_simulate(const SimulateArgs& args) {
     std::cerr << "wallsync simulate: error: the run did not finish within its simulated time limit\n";
     return 1;
   }
-  return 0;
+  return sink.stopped() ? 1 : 0;
 }
 
 }  // namespace

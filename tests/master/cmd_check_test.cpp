@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -311,6 +312,24 @@ TEST(CheckCommandTest, AnOutFolderThatIsAFileIsBadInputForEveryRunningCommand) {
     }
   }
   std::remove(file.c_str());
+}
+
+// The late policy `stop` ending a run fails it under master and launch (1);
+// simulate said 0.
+TEST(CheckCommandTest, SimulateExitsOneWhenTheStopPolicyEndsTheRun) {
+  const std::string base = testing::TempDir() + "wallsync_sim_stop_" + std::to_string(getpid());
+  std::ofstream(base + ".toml") << "[cluster]\nname = \"s\"\n[display]\nrefresh_hz = 60.0\n"
+                                   "resolution = [64, 36]\n[wall]\nrows = 1\ncolumns = 2\n"
+                                   "[sync]\nlate_policy = \"stop\"\nbarrier_timeout_ms = 50\n"
+                                   "[[node]]\nname = \"a\"\ntiles = [\"r0c0\"]\n"
+                                   "[[node]]\nname = \"b\"\ntiles = [\"r0c1\"]\n"
+                                   "[[simulation.fault]]\nkind = \"stall\"\nnode = \"b\"\n"
+                                   "at_s = 3.0\nduration_s = 0.4\n";
+  const Outcome run = wallsync("simulate '" + base + ".toml' --seconds 6 --out '" + base + "_out'");
+  EXPECT_EQ(run.status, 1) << run.out << run.err;
+  EXPECT_NE(run.out.find("stopped"), std::string::npos) << run.out;
+  std::filesystem::remove_all(base + "_out");
+  std::remove((base + ".toml").c_str());
 }
 
 TEST(CheckCommandTest, MisspeltCommandGetsASuggestion) {
