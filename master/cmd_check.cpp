@@ -126,8 +126,31 @@ void print_layout(std::ostream& out, const Config& cfg) {
   print_table(out, rows);
 }
 
+// Explicit tiles whose canvas rectangles overlap: valid (the loader encloses
+// them), but a stitched wall.png paints one over the other, and a typo in
+// canvas_px looks just like it.
+void print_overlaps(std::ostream& err, const std::string& path, const Config& cfg) {
+  if (cfg.wall.is_grid) return;
+  const auto& tiles = cfg.wall.tiles;
+  for (std::size_t i = 0; i < tiles.size(); ++i) {
+    const config::PixelRect a =
+        config::tile_pixel_rect(cfg, config::TileId{static_cast<std::uint32_t>(i)});
+    for (std::size_t j = i + 1; j < tiles.size(); ++j) {
+      const config::PixelRect b =
+          config::tile_pixel_rect(cfg, config::TileId{static_cast<std::uint32_t>(j)});
+      const std::int64_t w = std::min(a.x + a.width, b.x + b.width) - std::max(a.x, b.x);
+      const std::int64_t h = std::min(a.y + a.height, b.y + b.height) - std::max(a.y, b.y);
+      if (w <= 0 || h <= 0) continue;
+      err << path << ": warning: tiles '" << tiles[i].name << "' and '" << tiles[j].name
+          << "' overlap on the canvas (" << w << " x " << h << " px at " << std::max(a.x, b.x)
+          << ", " << std::max(a.y, b.y) << "): a stitched wall.png shows one over the other\n";
+    }
+  }
+}
+
 // What `launch` would say at its first remote node, said before the run.
 void print_warnings(std::ostream& err, const std::string& path, const Config& cfg) {
+  print_overlaps(err, path, cfg);
   for (const config::NodeConfig& node : cfg.nodes) {
     if (is_local_host(node.host)) continue;
     const std::string command =

@@ -332,6 +332,38 @@ TEST(CheckCommandTest, SimulateExitsOneWhenTheStopPolicyEndsTheRun) {
   std::remove((base + ".toml").c_str());
 }
 
+std::string two_tiles_at(int b_x) {
+  return "[cluster]\nname = \"t\"\n[display]\nrefresh_hz = 60.0\nresolution = [100, 100]\n[wall]\n"
+         "[[wall.tile]]\nname = \"A\"\nlower_left = [-1.0, 0.0, -1.0]\nlower_right = [0.0, 0.0, "
+         "-1.0]\n"
+         "upper_left = [-1.0, 1.0, -1.0]\ncanvas_px = [0, 0]\n"
+         "[[wall.tile]]\nname = \"B\"\nlower_left = [0.0, 0.0, -1.0]\nlower_right = [1.0, 0.0, "
+         "-1.0]\n"
+         "upper_left = [0.0, 1.0, -1.0]\ncanvas_px = [" +
+         std::to_string(b_x) +
+         ", 0]\n"
+         "[viewer]\neye_m = [0.0, 0.5, 1.0]\n[[node]]\nname = \"a\"\ntiles = [\"A\", \"B\"]\n";
+}
+
+// Overlapping explicit tiles are valid, but a typo in canvas_px looks just like
+// it and the stitched image paints one over the other: check says so.
+TEST(CheckCommandTest, ExplicitTilesThatOverlapOnTheCanvasGetAWarning) {
+  const std::string path =
+      testing::TempDir() + "wallsync_overlap_" + std::to_string(getpid()) + ".toml";
+  std::ofstream(path) << two_tiles_at(50);
+  const Outcome overlapping = wallsync("check '" + path + "'");
+  EXPECT_EQ(overlapping.status, 0) << overlapping.err;
+  EXPECT_EQ(overlapping.err,
+            path +
+                ": warning: tiles 'A' and 'B' overlap on the canvas (50 x 100 px at "
+                "50, 0): a stitched wall.png shows one over the other\n");
+  std::ofstream(path) << two_tiles_at(100);
+  const Outcome side_by_side = wallsync("check '" + path + "'");
+  EXPECT_EQ(side_by_side.status, 0) << side_by_side.err;
+  EXPECT_EQ(side_by_side.err, "");
+  std::remove(path.c_str());
+}
+
 TEST(CheckCommandTest, MisspeltCommandGetsASuggestion) {
   const Outcome run = wallsync("chek x.toml");
   EXPECT_EQ(run.status, 2);
