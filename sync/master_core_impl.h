@@ -74,6 +74,8 @@ struct MasterCore::Impl {
   bool idle = false;  // swaplock on, started: no node in the wall, no frame open
   std::optional<TimePoint> first_join;
   std::optional<TimePoint> first_frame_at;
+  // Swaplock on: house retraces the releases aimed at (first, latest, the one before).
+  std::optional<std::int64_t> first_target, last_target, prev_target;
   std::int64_t next_frame = 0;  // swaplock on: the next frame to open
   std::int64_t frames_released = 0;
   std::set<std::int64_t> uncounted;         // frames every node was late for, no Swap yet
@@ -142,16 +144,27 @@ struct MasterCore::Impl {
     start(now, out);
   }
 
-  // A timed run's end: run_duration after the first frame.
+  // A timed run's end: half a period short of run_duration after the first
+  // frame, so S seconds at R Hz are S·R frames: frame S·R starts about S
+  // after frame 0, a little before or after it as the machine wakes.
   std::optional<TimePoint> timed_end() const {
     if (!options.run_duration || !first_frame_at) return std::nullopt;
-    return *first_frame_at + *options.run_duration;
+    return *first_frame_at + *options.run_duration - house.period() / 2;
   }
 
+  // Swaplock on, a timed run ends before the first frame that would be shown
+  // S or more after frame 0: at R Hz that is S·R frames, at a wall slowed to
+  // half rate S·R/2 (open times jitter; the releases' targets do not).
   bool end_reached(std::int64_t frame, TimePoint now) {
     if (options.frame_limit && frame >= *options.frame_limit) return true;
-    if (options.run_duration && first_frame_at && now - *first_frame_at >= *options.run_duration)
+    if (config.sync.swaplock && options.run_duration && first_target && last_target) {
+      const std::int64_t step =
+          prev_target ? std::max<std::int64_t>(1, *last_target - *prev_target) : 1;
+      const Duration shown = house.time_of(*last_target + step) - house.time_of(*first_target);
+      if (shown >= *options.run_duration - house.period() / 2) time_up = true;
+    } else if (const auto end = timed_end(); end && now >= *end) {
       time_up = true;
+    }
     return time_up;
   }
 
@@ -242,6 +255,9 @@ struct MasterCore::Impl {
       const msg::Swap swap{step.frame,
                            house.index_at_or_after(now + max_latency(step.arrived) + margin),
                            to_ns(now)};
+      if (!first_target) first_target = swap.target_retrace;
+      prev_target = last_target;
+      last_target = swap.target_retrace;
       for (const auto n : step.arrived) out.send.push_back({n, swap});
       BarrierFacts facts;
       // A release at the timeout or at a departure waited for what never came.
@@ -480,9 +496,7 @@ struct MasterCore::Impl {
     if (!config.sync.swaplock && started) {
       // The end of a timed run, then the moment each node still running counts as silent.
       std::optional<TimePoint> end;
-      if (!time_up && options.run_duration && first_frame_at &&
-          *first_frame_at + *options.run_duration > now)
-        end = *first_frame_at + *options.run_duration;
+      if (!time_up && timed_end() && *timed_end() > now) end = *timed_end();
       const bool ending = free_end_has_come(now);
       for (std::uint32_t i = 0; i < slots.size() && ending; ++i) {
         if (slots[i].state != MasterNodeState::kActive || slots[i].done) continue;

@@ -96,8 +96,7 @@ void MasterCore::Impl::late_undrained(const char* why, MasterOutput& out) {
 
 bool MasterCore::Impl::free_end_has_come(TimePoint now) const {
   if (time_up || (options.frame_limit && next_frame >= *options.frame_limit)) return true;
-  if (options.run_duration && first_frame_at && now - *first_frame_at >= *options.run_duration)
-    return true;
+  if (const auto end = timed_end(); end && now >= *end) return true;
   for (const auto& s : slots)
     if (s.drain_frame) return true;
   return false;

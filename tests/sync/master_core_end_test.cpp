@@ -253,9 +253,11 @@ TEST(MasterCoreEndTest, ATimedRunWithNoNodeLeftInTheWallEndsOnTimeAndSaysItWasId
   const auto gone = m.on_disconnected(kB, at_us(60'000));
   EXPECT_TRUE(has_event(gone, "idle", std::nullopt));
   ASSERT_TRUE(gone.wake_at.has_value());
-  EXPECT_LE(*gone.wake_at, at_us(500'200));
-  EXPECT_FALSE(m.on_tick(at_us(500'199)).finished);
-  const auto end = m.on_tick(at_us(500'200));
+  // The run's time, half a period short (so S seconds are S·R frames), after the first frame.
+  const TimePoint over = at_us(200) + std::chrono::milliseconds(500) - m.house().period() / 2;
+  EXPECT_LE(*gone.wake_at, over);
+  EXPECT_FALSE(m.on_tick(over - std::chrono::microseconds(1)).finished);
+  const auto end = m.on_tick(over);
   EXPECT_TRUE(end.finished);
   EXPECT_FALSE(has_event(end, "idle", std::nullopt));  // said once, when the wall emptied
 }

@@ -31,6 +31,20 @@ double mean_of(const std::vector<NodeFrameRecord>& rs, double NodeFrameRecord::*
   return n ? sum / static_cast<double>(n) : 0.0;
 }
 
+// S seconds at R Hz are S·R frames (they were S·R + 1: frame S·R opens a
+// little before S), and S·R/2 on a wall that a slow node holds to half rate.
+TEST(SimulatorTest, ARunOfSSecondsShowsTheFramesOfSSeconds) {
+  for (const auto& [render_ms, per_second] : {std::pair{2.0, 60u}, std::pair{22.0, 30u}}) {
+    for (const double seconds : {0.5, 1.0, 3.0}) {
+      SimOptions o;
+      o.seconds = seconds;
+      const auto rc = run(make_config(2, 60.0, render_ms), o);
+      EXPECT_EQ(rc.cluster.size(), static_cast<std::size_t>(seconds * per_second))
+          << render_ms << " ms render, " << seconds << " s";
+    }
+  }
+}
+
 TEST(SimulatorTest, VsyncQuantizationPresentsEveryOtherRefreshAt60HzWith22msRender) {
   auto c = make_config(1, 60.0, 22.0);
   SimOptions o;
