@@ -173,13 +173,16 @@ struct MasterCore::Impl {
   void open_next(TimePoint now, MasterOutput& out) {
     // After the drain's release nothing opens: an admission then waits for the end.
     if (finished || barrier.is_open() || last_records_deadline) return;
-    // Admissions become members at this boundary.
+    // Admissions become members at this boundary; at the drain (nothing is
+    // shown) one only answers with its records: no "rejoined".
+    const bool at_drain =
+        drain_frame ? next_frame >= *drain_frame : first_frame_at && end_reached(next_frame, now);
     bool any = false;
     for (std::uint32_t i = 0; i < slots.size(); ++i) {
       auto& s = slots[i];
       if (s.state == MasterNodeState::kAdmitted) {
         s.state = MasterNodeState::kActive;
-        if (s.ever_active)
+        if (s.ever_active && !at_drain)
           out.events.push_back(event(config::NodeId{i}, "rejoined", "back in the barrier"));
         out.status.emplace_back(config::NodeId{i}, "ok");
         s.ever_active = true;

@@ -240,6 +240,26 @@ TEST(MasterCoreEndTest, AStopDuringTheEndWaitWaitsAtMostTheStopsDrainWait) {
   EXPECT_EQ(sent<msg::Quit>(out)[0].second.reason, "master stopped by SIGINT");
 }
 
+// A node back from a late Swap comes back in the next frame; when that frame
+// is the drain (shown by no one) it only answers with its records: "rejoined"
+// at the drain read as a node back in a wall that had ended.
+TEST(MasterCoreEndTest, ANodeBackAtTheDrainHasNoRejoinedEvent) {
+  for (const std::int64_t limit : {std::int64_t{2}, std::int64_t{3}}) {
+    auto c = make_config(2, 60.0, 1.0);
+    c.sync.barrier_timeout_ms = 100;
+    MasterOptions o;
+    o.frame_limit = limit;
+    auto m = started_pair(c, o);  // frame 0 opened at 200 us
+    m.on_message(kA, msg::Ready{FrameNumber{0}, {}}, at_us(1000));
+    m.on_tick(at_us(100'200));  // kB dropped, frame 1 opens
+    m.on_message(kB, msg::Ready{FrameNumber{0}, {}},
+                 at_us(110'000));  // late: Swap 0, back at frame 2
+    const auto out =
+        m.on_message(kA, msg::Ready{FrameNumber{1}, {record(0, 116'666'666)}}, at_us(120'000));
+    EXPECT_EQ(has_event(out, "rejoined", kB), limit == 3) << "frame limit " << limit;
+  }
+}
+
 // Every node gone from the wall: no frame opens, and the end check ran only
 // at a release, so a timed run went on for ever (reports unfinished).
 TEST(MasterCoreEndTest, ATimedRunWithNoNodeLeftInTheWallEndsOnTimeAndSaysItWasIdle) {
