@@ -471,12 +471,11 @@ struct MasterCore::Impl {
   // Why a Ready for `frame` from n breaks the order, or empty.
   std::string ready_out_of_order(config::NodeId n, std::int64_t frame) const {
     const NodeSlot& s = slots[n.value];
-    const std::string f = std::to_string(frame);
     if (!s.latest_start || frame > *s.latest_start)
-      return "Ready for frame " + f + ", which it was not given (latest FrameStart " +
+      return "Ready for frame " + std::to_string(frame) + ", which it was not given (latest FrameStart " +
              (s.latest_start ? std::to_string(*s.latest_start) : std::string("none")) + ")";
     if (s.latest_ready && frame <= *s.latest_ready)
-      return "Ready for frame " + f + " after its Ready for frame " +
+      return "Ready for frame " + std::to_string(frame) + " after its Ready for frame " +
              std::to_string(*s.latest_ready);
     return "";
   }
