@@ -8,6 +8,7 @@
 #include <csignal>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <set>
 
 #include "cluster_harness.h"
@@ -172,6 +173,17 @@ TEST(ClusterTest, NodeWith22MsRenderAt60HzPresentsAt30HzWaiting11MsForVsync) {
   EXPECT_GE(intervals, 100u);  // excusing is for single frames, not for the run
 }
 
+// `wallsync launch` of `spec` for 60 s into `out`, once frame `frame` is in
+// frames.csv; empty (the test failed) when it is not within 30 s.
+std::unique_ptr<ChildProcess> launch_until_frame(const TempDir& dir, const ClusterSpec& spec,
+                                                 const std::string& out, std::int64_t frame) {
+  auto launch = std::make_unique<ChildProcess>(
+      launch_args(write_config(dir, spec), out, {"--seconds", "60"}), dir.str("launch.log"));
+  if (wait_until([&] { return max_frame_in(out + "/frames.csv") >= frame; }, 30s)) return launch;
+  ADD_FAILURE() << "frame " << frame << " not reached:\n" << launch->log();
+  return nullptr;
+}
+
 // Closing the launcher's terminal sends SIGHUP: it ended the run as a crash
 // (status 129, nodes not told, summary unfinished).
 TEST(ClusterTest, SighupStopsTheRunInOrderAsSigtermDoes) {
@@ -179,10 +191,9 @@ TEST(ClusterTest, SighupStopsTheRunInOrderAsSigtermDoes) {
   ClusterSpec spec;
   spec.nodes = default_nodes(2);
   const std::string out = dir.str("out");
-  ChildProcess launch(launch_args(write_config(dir, spec), out, {"--seconds", "60"}),
-                      dir.str("launch.log"));
-  ASSERT_TRUE(wait_until([&] { return max_frame_in(out + "/frames.csv") >= 30; }, 30s))
-      << launch.log();
+  const auto running = launch_until_frame(dir, spec, out, 30);
+  ASSERT_TRUE(running);
+  ChildProcess& launch = *running;
   launch.signal(SIGHUP);
   ASSERT_TRUE(launch.wait_for(10s)) << launch.log();
   EXPECT_EQ(launch.exit_code(), 0) << launch.log();
@@ -201,11 +212,10 @@ TEST(ClusterTest, SigintStopsTheRunInOrderWithCompleteParsableFramesCsv) {
   ClusterSpec spec;
   spec.nodes = default_nodes(3);
   const std::string out = dir.str("out");
-  ChildProcess launch(launch_args(write_config(dir, spec), out, {"--seconds", "60"}),
-                      dir.str("launch.log"));
   // frames.csv grows once a second (the flush); wait for two seconds' worth.
-  ASSERT_TRUE(wait_until([&] { return max_frame_in(out + "/frames.csv") >= 120; }, 30s))
-      << launch.log();
+  const auto running = launch_until_frame(dir, spec, out, 120);
+  ASSERT_TRUE(running);
+  ChildProcess& launch = *running;
   const std::int64_t flushed_before = max_frame_in(out + "/frames.csv");
   launch.signal(SIGINT);
   ASSERT_TRUE(launch.wait_for(10s)) << launch.log();
