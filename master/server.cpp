@@ -96,6 +96,9 @@ struct ServerCore {
   std::optional<std::string> join(const std::shared_ptr<Session>& s, config::NodeId node,
                                   const sync::msg::Hello& hello);
   void forget(Session* s);
+  // Ends a joined node's connection with a failed Quit saying why (replaced,
+  // or malformed input) and tells the listener at once.
+  void retire_joined(config::NodeId node, const std::string& reason);
   // Tells the listener of a joined node's disconnect from the loop, later; until
   // then the node is neither connected nor free to join (join() tells it first).
   void report_later(config::NodeId node, const std::string& reason);
@@ -261,13 +264,9 @@ class Session : public std::enable_shared_from_this<Session> {
       fail(reason);
       return;
     }
-    ServerCore* server = server_;
-    const config::NodeId node = *node_;
-    server->log("closing " + who() + ": " + reason);
+    server_->log("closing " + who() + ": " + reason);
     auto keep = shared_from_this();
-    if (server->by_node[node.value].get() == this) server->by_node[node.value].reset();
-    retire(reason);
-    server->listener.on_disconnected(node, reason);
+    server_->retire_joined(*node_, reason);
   }
 
   void read() {
@@ -436,9 +435,7 @@ std::optional<std::string> ServerCore::join(const std::shared_ptr<Session>& s, c
         "replaced by a new connection from " + s->peer() + " after " + quiet_ms + " ms of silence";
     log("node '" + hello.node_name + "': connection from " + old->peer() + " silent for " +
         quiet_ms + " ms, replaced by the connection from " + s->peer());
-    by_node[node.value].reset();
-    old->retire(reason);
-    listener.on_disconnected(node, reason);
+    retire_joined(node, reason);
     if (stopped) return "the master is stopping";
   }
   // Again: the Hello may have skipped it (replacing), and the listener's state can change.
@@ -490,6 +487,13 @@ void ServerCore::report_now_if_pending(config::NodeId node) {
   std::optional<std::string> reason = std::move(unreported[node.value]);
   unreported[node.value].reset();
   if (reason) listener.on_disconnected(node, *reason);
+}
+
+void ServerCore::retire_joined(config::NodeId node, const std::string& reason) {
+  const std::shared_ptr<Session> s = std::move(by_node[node.value]);
+  by_node[node.value].reset();
+  if (s) s->retire(reason);
+  listener.on_disconnected(node, reason);
 }
 
 void ServerCore::forget(Session* s) {
