@@ -286,13 +286,16 @@ Status Launcher::ensure_group() {
 }
 
 Status Launcher::check_logs() const {
+  // Nothing is made here: a launch that then cannot listen leaves the folder as it was.
   std::error_code ec;
-  std::filesystem::create_directories(options_.log_dir, ec);
-  if (ec)
-    return make_error(ErrorCode::kIo, "cannot create " + options_.log_dir + ": " + ec.message());
+  const auto dir = std::filesystem::status(options_.log_dir, ec).type();
+  if (dir == std::filesystem::file_type::not_found) return {};
+  if (dir != std::filesystem::file_type::directory)
+    return make_error(ErrorCode::kIo, "cannot create " + options_.log_dir + ": not a folder");
   for (const config::NodeConfig& n : config_->nodes) {
     const std::string log_path = options_.log_dir + "/" + n.name + ".log";
-    const int fd = open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+    const int fd = open(log_path.c_str(), O_WRONLY | O_APPEND | O_CLOEXEC);
+    if (fd < 0 && errno == ENOENT) continue;
     if (fd < 0) return io_error("cannot open " + log_path);
     close(fd);
   }

@@ -95,8 +95,8 @@ class Launcher {
   Launcher(const Launcher&) = delete;
   Launcher& operator=(const Launcher&) = delete;
 
-  // Whether every node's log file can be written (created if missing, not
-  // cut): checked before the master touches the folder, so a launch that
+  // Whether every node's existing log file can be written (nothing is made
+  // or cut): checked before the master touches the folder, so a launch that
   // cannot start leaves an earlier run's logs and records as they were.
   Status check_logs() const;
   // Starts every node of the config. Stops at the first failure to start one.

@@ -94,8 +94,9 @@ struct MasterProcess::Impl final : ServerListener {
       return node_clocks.at(node.value).to_base(t_local);
     };
     core.emplace(config, std::move(mo));
-    // Listening first: a master that cannot start leaves an earlier run's
-    // reports in the folder as they were.
+    // A wrong --out first (bad input, whatever the port), then listening: a
+    // master that cannot start leaves an earlier run's reports as they were.
+    if (Status s = ReportWriter::check_folder(options.out_dir); !s) return s;
     if (Status s = server.start(); !s) return s;
     auto w = ReportWriter::open(options.out_dir, names);
     if (!w) return w.error();

@@ -295,12 +295,17 @@ class Session : public std::enable_shared_from_this<Session> {
         const auto version =
             sync::foreign_version(std::span<const std::uint8_t>(in_.data() + start, used_ - start));
         if (version && !node_) {
-          // A node of another version: said in a Refuse, which every version reads.
+          // A node of another version: said in a Refuse, which every version
+          // reads, in a header of its version (an older decoder checks it).
           const std::string why = "protocol version " + std::to_string(*version) +
                                   " is not supported (master speaks " +
                                   std::to_string(sync::kProtocolVersion) + ")";
           server_->log("refused " + who() + ": " + why);
-          send(sync::msg::Refuse{why});
+          const std::size_t at = pending_.size();
+          sync::encode_to(sync::msg::Refuse{why}, pending_);
+          pending_[at + 4] = static_cast<std::uint8_t>(*version);
+          pending_[at + 5] = static_cast<std::uint8_t>(*version >> 8);
+          if (!writing_) write();
           close_after_flush();
           return false;
         }
@@ -391,7 +396,7 @@ class Session : public std::enable_shared_from_this<Session> {
   bool writing_ = false;
   bool closing_ = false;
   bool closed_ = false;
-  bool retired_ = false;  // replaced by a newer connection for its node
+  bool retired_ = false;  // replaced by a newer connection, or cut off for malformed input
 };
 
 bool ServerCore::is_stale(config::NodeId node) const {

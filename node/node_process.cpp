@@ -41,14 +41,16 @@ struct PresentJob {
 using Job = std::variant<RenderJob, PresentJob>;
 
 // How long the frame thread may take to notice a stop before the process
-// leaves without it: a hung master is noticed after kMasterSilence, and the
-// node must be gone within one second of it (DESIGN.md, failure semantics).
-constexpr auto kFrameThreadGrace = std::chrono::milliseconds(150);
+// leaves without it: at an orderly end (a tile's PNG may still be saving),
+// and when the master is gone, which is noticed after kMasterSilence at worst
+// and must see the node gone within one second (DESIGN.md, failure semantics).
+constexpr auto kFrameThreadGrace = std::chrono::milliseconds(600);
+constexpr auto kMasterGoneGrace = std::chrono::milliseconds(150);
 constexpr int kRealtimeNetworkPriority = kRealtimeWaitPriority - 1;
 constexpr auto kQuitFlushGrace = std::chrono::milliseconds(200);
 constexpr sync::Duration kMasterSilence = std::chrono::milliseconds(800);
 static_assert(kMasterSilence >= 3 * sync::NodeCore::kMaxRequestGap);
-static_assert(kMasterSilence + kFrameThreadGrace < std::chrono::milliseconds(1000));
+static_assert(kMasterSilence + kMasterGoneGrace < std::chrono::milliseconds(1000));
 
 sync::Duration ms(double v) {
   return sync::Duration(static_cast<std::int64_t>(v * 1e6));
@@ -103,6 +105,7 @@ struct NodeProcess::Impl {
   bool stop_jobs = false;
   std::atomic<bool> cancel{false};
   std::atomic<bool> frame_thread_done{false};
+  bool master_gone = false;    // the end came from the master's silence or closed connection
   bool said_realtime = false;  // frame thread only
 
   sync::NodeOptions make_core_options() {
@@ -374,7 +377,8 @@ struct NodeProcess::Impl {
       stop_jobs = true;
     }
     cv.notify_one();
-    const auto until = std::chrono::steady_clock::now() + kFrameThreadGrace;
+    const auto until =
+        std::chrono::steady_clock::now() + (master_gone ? kMasterGoneGrace : kFrameThreadGrace);
     while (!frame_thread_done && std::chrono::steady_clock::now() < until) {
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
@@ -431,6 +435,7 @@ struct NodeProcess::Impl {
     client->start([this](Result<sync::msg::Welcome> w) { on_join(std::move(w)); },
                   [this](const sync::Message& m) { on_message(m); },
                   [this](const Error& e) {
+                    master_gone = true;
                     end(1, "master " + client->peer() + " gone (" + e.message + "); exiting");
                   });
     swap_poll = std::chrono::microseconds(config.sync.swap_poll_us);

@@ -61,23 +61,20 @@ MasterOutput MasterCore::on_message(config::NodeId from, const Message& message,
   s.rows.heard(from, now, std::holds_alternative<msg::Ready>(message));
   const auto* ready = std::get_if<msg::Ready>(&message);
   const auto* quit = std::get_if<msg::Quit>(&message);
-  const std::string wrong = ready  ? s.implausible(ready->records)
-                            : quit ? s.implausible(quit->records)
-                                   : "";
+  std::string wrong = ready  ? s.implausible(ready->records)
+                      : quit ? s.implausible(quit->records)
+                             : "";
+  if (wrong.empty() && ready) wrong = s.ready_out_of_order(from, ready->frame.value);
   if (!wrong.empty()) {
-    s.remove(from, now, "malformed input: " + wrong, out);
+    // Well-formed bytes, impossible content: the node is told why, and may rejoin.
+    const std::string why = "malformed input: " + wrong;
+    out.send.push_back({from, msg::Quit{why, true}});
+    s.remove(from, now, why, out);
     out.disconnect.push_back(from);
     s.set_wake(out, now);
     return out;
   }
   if (const auto* r = ready) {
-    const std::string bad = s.ready_out_of_order(from, r->frame.value);
-    if (!bad.empty()) {
-      s.remove(from, now, "malformed input: " + bad, out);
-      out.disconnect.push_back(from);
-      s.set_wake(out, now);
-      return out;
-    }
     s.slots[from.value].latest_ready = r->frame.value;
     s.on_ready(from, *r, now, out);
   } else if (const auto* t = std::get_if<msg::TimeRequest>(&message)) {

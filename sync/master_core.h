@@ -34,7 +34,9 @@
 // "dropped", "stopped"). A dropped node that is still connected and sends a
 // late Ready gets that frame's Swap (it presents late) and is admitted again at
 // the next frame boundary.
-// End: after frame_limit frames, or run_duration after the first frame, one
+// End: after frame_limit frames, or once the next frame would be shown
+// run_duration or more after the first (swaplock off, or with no node in the
+// wall: a period short of run_duration by the clock), one
 // more FrameStart, marked drain, brings the last records (the node answers
 // it at once without rendering; its Ready gets Quit, not Swap); stop()
 // drains the same way from the open frame (its FrameStart went out
@@ -150,7 +152,10 @@ class MasterCore {
                                                                const msg::Hello& hello);
   // Requires: check_hello() accepted this node and it is kAbsent.
   MasterOutput on_joined(config::NodeId node, TimePoint now);
-  // Ready, TimeRequest, GenlockReport, Quit; anything else from a node is ignored.
+  // Ready, TimeRequest, GenlockReport, Quit; anything else from a node is
+  // ignored. A Ready out of order (a frame the node was not given, or one it
+  // answered) or a record with another retrace than its present time's is
+  // malformed: the node gets a failed Quit saying why and is disconnected.
   MasterOutput on_message(config::NodeId from, const Message& message, TimePoint now);
   // `why`: the detail of its dropped/left event.
   MasterOutput on_disconnected(config::NodeId node, TimePoint now,

@@ -74,8 +74,9 @@ struct MasterCore::Impl {
   bool idle = false;  // swaplock on, started: no node in the wall, no frame open
   std::optional<TimePoint> first_join;
   std::optional<TimePoint> first_frame_at;
-  // Swaplock on: house retraces the releases aimed at (first, latest, the one before).
-  std::optional<std::int64_t> first_target, last_target, prev_target;
+  // Swaplock on: house retraces the releases aimed at (first, latest) and the
+  // last two steps between them.
+  std::optional<std::int64_t> first_target, last_target, last_step, step_before;
   std::int64_t next_frame = 0;  // swaplock on: the next frame to open
   std::int64_t frames_released = 0;
   std::set<std::int64_t> uncounted;         // frames every node was late for, no Swap yet
@@ -144,12 +145,13 @@ struct MasterCore::Impl {
     start(now, out);
   }
 
-  // A timed run's end: half a period short of run_duration after the first
-  // frame, so S seconds at R Hz are S·R frames: frame S·R starts about S
-  // after frame 0, a little before or after it as the machine wakes.
+  // A timed run's end by the clock (swaplock off, or a wall with no node):
+  // frame k of a free-running node starts about (k − 1) periods after frame 0
+  // plus a render, so a period short of run_duration makes S seconds at R Hz
+  // S·R frames (for renders shorter than a period).
   std::optional<TimePoint> timed_end() const {
     if (!options.run_duration || !first_frame_at) return std::nullopt;
-    return *first_frame_at + *options.run_duration - house.period() / 2;
+    return *first_frame_at + *options.run_duration - house.period();
   }
 
   // Swaplock on, a timed run ends before the first frame that would be shown
@@ -158,8 +160,11 @@ struct MasterCore::Impl {
   bool end_reached(std::int64_t frame, TimePoint now) {
     if (options.frame_limit && frame >= *options.frame_limit) return true;
     if (config.sync.swaplock && options.run_duration && first_target && last_target) {
-      const std::int64_t step =
-          prev_target ? std::max<std::int64_t>(1, *last_target - *prev_target) : 1;
+      // The next frame's step: the smaller of the last two (one late frame at the end is not the
+      // rate).
+      std::int64_t step =
+          std::min(last_step.value_or(1), step_before.value_or(last_step.value_or(1)));
+      step = std::max<std::int64_t>(1, step);
       const Duration shown = house.time_of(*last_target + step) - house.time_of(*first_target);
       if (shown >= *options.run_duration - house.period() / 2) time_up = true;
     } else if (const auto end = timed_end(); end && now >= *end) {
@@ -259,14 +264,16 @@ struct MasterCore::Impl {
                            house.index_at_or_after(now + max_latency(step.arrived) + margin),
                            to_ns(now)};
       if (!first_target) first_target = swap.target_retrace;
-      prev_target = last_target;
+      if (last_target) {
+        step_before = last_step;
+        last_step = swap.target_retrace - *last_target;
+      }
       last_target = swap.target_retrace;
       for (const auto n : step.arrived) out.send.push_back({n, swap});
       BarrierFacts facts;
       // A release at the timeout or at a departure waited for what never came.
       if (step.last_arrival && step.by_ready) facts.last_ready_true_ns = to_ns(*step.last_arrival);
-      facts.released = step.arrived;
-      std::sort(facts.released.begin(), facts.released.end());
+      facts.released = step.arrived;  // ascending, as the barrier gives it
       facts.nodes_in_barrier = step.nodes_in_barrier;
       facts.late_nodes = step.late;
       for (const auto n : waited_for)

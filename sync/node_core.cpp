@@ -109,9 +109,10 @@ struct NodeCore::Impl {
     r.phase_error_ns = to_ns(house.phase_of(clock.to_master(t_ret)));
     r.state = static_cast<std::uint8_t>(servo.state());
     r.clock_offset_estimate_ns = to_ns(clock.to_master(t_ret)) - to_ns(t_ret);
+    // "Unknown" is the widest the wire carries (it bounds every time to ±2^61).
     const Duration bound = clock.error_bound(t_ret);
-    r.clock_error_bound_ns = bound == Duration::max() ? std::numeric_limits<std::int64_t>::max()
-                                                      : to_ns(bound);
+    r.clock_error_bound_ns =
+        std::min(kMaxWireValue, to_ns(std::min(bound, Duration(kMaxWireValue))));
     return r;
   }
 

@@ -324,6 +324,7 @@ bool read_body(Reader& r, msg::Quit& m) {
   m.failed = failed == 1;
   std::size_t n = 0;
   if (!r.count(n, kNodeFrameRecordWireBytes, "Quit.records")) return false;
+  static_assert(kMaxRecordsPerQuit == 64, "the message below names the limit");
   if (n > kMaxRecordsPerQuit) return r.fail("Quit.records", "holds more than 64 records");
   m.records.resize(n);
   for (auto& rec : m.records)

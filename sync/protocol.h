@@ -4,7 +4,8 @@
 //   magic u32 "WSYN" (bytes 'W' 'S' 'Y' 'N'), version u16, type u16, body length u32.
 // Body fields are fixed-width integers, IEEE-754 doubles as their u64 bits,
 // strings as u16 length + bytes, vectors as u16 count + elements.
-// `decode` never trusts a length: the header is checked (magic, version, type,
+// `decode` never trusts a length: the header is checked (magic, version (any
+// for a Refuse), type,
 // body length <= kMaxMessageBytes - kHeaderBytes) before any body byte is read
 // or anything is allocated, every field is bounds-checked, and the body must be
 // consumed exactly. Malformed input is an Error with code kProtocol, never a
@@ -111,7 +112,7 @@ struct FrameStart {
   friend bool operator==(const FrameStart&, const FrameStart&) = default;
 };
 // node -> master: frame rendered; carries the records of f-1 and any not yet sent.
-// Requires (encode): records.size() <= kMaxRecordsPerReady.
+// Requires (encode): records.size() <= kMaxRecordsPerReady (a Quit's <= kMaxRecordsPerQuit).
 struct Ready {
   FrameNumber frame;
   std::vector<NodeFrameRecord> records;

@@ -168,7 +168,7 @@ TEST_F(JoinTest, AHelloOfAnotherVersionInItsHeaderIsRefusedNamingTheVersion) {
   bytes[4] = 9;  // the header's version
   ASSERT_TRUE(c.send_bytes(bytes));
   sync::Message m;
-  ASSERT_EQ(c.read(m, 3s), RawClient::Read::kMessage);
+  ASSERT_EQ(c.read(m, 3s), RawClient::Read::kMessage);  // a Refuse of any version is read
   ASSERT_TRUE(std::holds_alternative<sync::msg::Refuse>(m));
   EXPECT_EQ(std::get<sync::msg::Refuse>(m).reason,
             "protocol version 9 is not supported (master speaks 4)");

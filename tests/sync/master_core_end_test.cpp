@@ -273,8 +273,8 @@ TEST(MasterCoreEndTest, ATimedRunWithNoNodeLeftInTheWallEndsOnTimeAndSaysItWasId
   const auto gone = m.on_disconnected(kB, at_us(60'000));
   EXPECT_TRUE(has_event(gone, "idle", std::nullopt));
   ASSERT_TRUE(gone.wake_at.has_value());
-  // The run's time, half a period short (so S seconds are S·R frames), after the first frame.
-  const TimePoint over = at_us(200) + std::chrono::milliseconds(500) - m.house().period() / 2;
+  // The run's time, a period short (as a free-running wall's), after the first frame.
+  const TimePoint over = at_us(200) + std::chrono::milliseconds(500) - m.house().period();
   EXPECT_LE(*gone.wake_at, over);
   EXPECT_FALSE(m.on_tick(over - std::chrono::microseconds(1)).finished);
   const auto end = m.on_tick(over);

@@ -43,6 +43,10 @@ TEST(MasterCoreRecordsTest, AReadyOutOfOrderClosesTheConnectionNamingTheFrames) 
     auto m = pair_in_frame1(c);  // Ready 0 from both; frame 1 is open
     const auto out = m.on_message(kB, msg::Ready{FrameNumber{bad}, {}}, at_us(18'000));
     EXPECT_EQ(out.disconnect, std::vector<NodeId>{kB}) << bad;
+    const auto quits = sent<msg::Quit>(out);  // told why, not "master gone"
+    ASSERT_EQ(quits.size(), 1u) << bad;
+    EXPECT_TRUE(quits[0].second.failed);
+    EXPECT_EQ(quits[0].second.reason.rfind("malformed input: Ready for frame ", 0), 0u);
     ASSERT_TRUE(has_event(out, "dropped", kB)) << bad;
     for (const Event& e : out.events) {
       if (e.kind != "dropped") continue;

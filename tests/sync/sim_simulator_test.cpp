@@ -34,13 +34,17 @@ double mean_of(const std::vector<NodeFrameRecord>& rs, double NodeFrameRecord::*
 // S seconds at R Hz are S·R frames (they were S·R + 1: frame S·R opens a
 // little before S), and S·R/2 on a wall that a slow node holds to half rate.
 TEST(SimulatorTest, ARunOfSSecondsShowsTheFramesOfSSeconds) {
-  for (const auto& [render_ms, per_second] : {std::pair{2.0, 60u}, std::pair{22.0, 30u}}) {
-    for (const double seconds : {0.5, 1.0, 3.0}) {
-      SimOptions o;
-      o.seconds = seconds;
-      const auto rc = run(make_config(2, 60.0, render_ms), o);
-      EXPECT_EQ(rc.cluster.size(), static_cast<std::size_t>(seconds * per_second))
-          << render_ms << " ms render, " << seconds << " s";
+  for (const bool swaplock : {true, false}) {
+    for (const auto& [render_ms, per_second] : {std::pair{2.0, 60u}, std::pair{22.0, 30u}}) {
+      for (const double seconds : {0.5, 1.0, 3.0}) {
+        SimOptions o;
+        o.seconds = seconds;
+        auto c = make_config(2, 60.0, render_ms);
+        c.sync.swaplock = swaplock;
+        const auto rc = run(c, o);
+        EXPECT_EQ(rc.cluster.size(), static_cast<std::size_t>(seconds * per_second))
+            << "swaplock " << swaplock << ", " << render_ms << " ms render, " << seconds << " s";
+      }
     }
   }
 }
