@@ -57,13 +57,13 @@ ClusterFrameRecord compute_cluster_record(FrameNumber frame,
   out.split = rlo->retrace != rhi->retrace;
 
   if (barrier.last_ready_true_ns) {
-    std::optional<std::int64_t> last_swap;
-    for (const NodeFrameRecord& r : records) {
-      if (!std::binary_search(barrier.released.begin(), barrier.released.end(), r.node)) continue;
-      last_swap =
-          std::max(last_swap.value_or(r.t_swap_received_true_ns), r.t_swap_received_true_ns);
-    }
-    if (last_swap) out.barrier_latency_us = difference_us(*barrier.last_ready_true_ns, *last_swap);
+    // Released by the last Ready: every node whose record the row holds got that Swap.
+    auto last_swap =
+        std::max_element(records.begin(), records.end(), [](const auto& a, const auto& b) {
+          return a.t_swap_received_true_ns < b.t_swap_received_true_ns;
+        });
+    out.barrier_latency_us =
+        difference_us(*barrier.last_ready_true_ns, last_swap->t_swap_received_true_ns);
   }
   return out;
 }

@@ -47,11 +47,9 @@ struct NodeFrameRecord {
 struct BarrierFacts {
   // True time the last Ready of the frame arrived at the master; empty when the
   // frame had no barrier (swaplock off) or was released by no Ready (at the
-  // barrier timeout, or by a member leaving).
+  // barrier timeout, or by a member leaving: then a node dropped from the
+  // frame may bring the record of its late Swap, which is no barrier's).
   std::optional<std::int64_t> last_ready_true_ns;
-  // The nodes sent Swap at the release, ascending: barrier latency is theirs
-  // (a node dropped from the frame gets its Swap with its late Ready).
-  std::vector<config::NodeId> released;
   std::uint32_t nodes_in_barrier = 0;
   // Missed the barrier timeout this frame; swaplock off: ran free since before
   // it but its record is not in the row (FrameRows::emit).

@@ -273,7 +273,6 @@ struct MasterCore::Impl {
       BarrierFacts facts;
       // A release at the timeout or at a departure waited for what never came.
       if (step.last_arrival && step.by_ready) facts.last_ready_true_ns = to_ns(*step.last_arrival);
-      facts.released = step.arrived;  // ascending, as the barrier gives it
       facts.nodes_in_barrier = step.nodes_in_barrier;
       facts.late_nodes = step.late;
       for (const auto n : waited_for)

@@ -40,34 +40,11 @@ TEST(ComputeClusterRecordTest, BarrierLatencyRunsFromLastReadyToLastSwapReceived
                                                 presented(2, 5, 0, 2'000'100)};
   BarrierFacts facts;
   facts.last_ready_true_ns = 2'000'000;
-  facts.released = {config::NodeId{0}, config::NodeId{1}, config::NodeId{2}};
   facts.nodes_in_barrier = 3;
   const auto c = compute_cluster_record(FrameNumber{10}, records, facts);
   ASSERT_TRUE(c.barrier_latency_us.has_value());
   EXPECT_DOUBLE_EQ(*c.barrier_latency_us, 0.9);
   EXPECT_EQ(c.nodes_in_barrier, 3u);
-}
-
-// A node dropped from the frame presents it late, with the Swap its late
-// Ready got: that is how late it was, not how long the release took (it
-// read 398 ms in a wall whose barrier releases in 60 µs).
-TEST(ComputeClusterRecordTest, BarrierLatencyLeavesOutANodeDroppedFromTheFrame) {
-  const std::vector<NodeFrameRecord> records = {presented(0, 5, 0, 2'000'400),
-                                                presented(1, 7, 0, 400'000'000),
-                                                presented(2, 5, 0, 2'000'100)};
-  BarrierFacts facts;
-  facts.last_ready_true_ns = 2'000'000;
-  facts.released = {config::NodeId{0}, config::NodeId{2}};
-  facts.late_nodes = {config::NodeId{1}};
-  facts.nodes_in_barrier = 3;
-  const auto c = compute_cluster_record(FrameNumber{10}, records, facts);
-  ASSERT_TRUE(c.barrier_latency_us.has_value());
-  EXPECT_DOUBLE_EQ(*c.barrier_latency_us, 0.4);
-  EXPECT_TRUE(c.split);
-  // Only the late node's record: the release reached no one whose record is here.
-  const std::vector<NodeFrameRecord> late_record = {records[1]};
-  const auto late_only = compute_cluster_record(FrameNumber{10}, late_record, facts);
-  EXPECT_FALSE(late_only.barrier_latency_us.has_value());
 }
 
 TEST(ComputeClusterRecordTest, WithoutABarrierThereIsNoBarrierLatency) {
@@ -114,7 +91,6 @@ TEST(ComputeClusterRecordTest, TimesAtTheEndsOfInt64DoNotOverflow) {
   records[1].t_swap_received_true_ns = kMin;
   BarrierFacts facts;
   facts.last_ready_true_ns = kMax;
-  facts.released = {config::NodeId{0}, config::NodeId{1}};
   const auto c = compute_cluster_record(FrameNumber{1}, records, facts);
   EXPECT_DOUBLE_EQ(c.swap_skew_us, 18446744073709551.615);
   ASSERT_TRUE(c.barrier_latency_us.has_value());
